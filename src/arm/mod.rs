@@ -1,0 +1,20 @@
+//! The arm model: forward and inverse kinematics, joint limits, conventions.
+//!
+//! [`ArmModel`] is what the sampling and retrieval stages need; [`LevelledArm`] is the
+//! paper's 3-DOF-constrained youBot (and any arm of its shape), loadable from TOML.
+
+mod config;
+mod driver;
+mod joints;
+mod levelled;
+mod limit;
+mod model;
+mod surface;
+
+pub use joints::{deg, Actuated, DriverAngles, Interval, JointAngles, JointBox};
+pub use levelled::{
+    Geometry, JointSpec, LevelledArm, AXIS_CLEARANCE_M, JOINT_NAMES, STRETCH_SNAP_M,
+};
+pub use limit::{Limit, Violations};
+pub use model::{Affine, ArmModel, IkSolution};
+pub use surface::{Side, Surface};

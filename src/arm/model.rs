@@ -1,0 +1,108 @@
+//! What the sampling and retrieval stages need from an arm: the contract every arm model
+//! implements.
+//!
+//! Joint space is the three actuated joints ([`Actuated`]); every limited joint value,
+//! actuated or derived (the youBot's levelling A4), is an affine function of them, so each
+//! limit is a plane in joint space and each limit surface is the image of a planar face.
+//! The inverse kinematics picks one branch; [`ArmModel::branch_margin_m`] says where in
+//! joint space that branch lives. Sampling and retrieval use nothing else, so another
+//! 3-joint arm plugs in by implementing this trait.
+
+use nalgebra::Point3;
+
+use super::joints::{Actuated, JointAngles, JointBox};
+use super::limit::{Limit, Violations};
+use crate::Result;
+
+/// A joint value as an affine function of the actuated joints:
+/// `value = offset_rad + coefficients . q`.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct Affine {
+    /// Coefficient of each actuated joint.
+    pub coefficients: [f64; 3],
+    /// Constant part, radians.
+    pub offset_rad: f64,
+}
+
+impl Affine {
+    /// The value at `q`.
+    pub fn eval(&self, q: &Actuated) -> f64 {
+        self.offset_rad
+            + self.coefficients[0] * q[0]
+            + self.coefficients[1] * q[1]
+            + self.coefficients[2] * q[2]
+    }
+}
+
+/// The inverse kinematics' answer for one commanded position.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct IkSolution {
+    /// The angles on the model's branch, paper convention, radians; beyond a limit when
+    /// the position is not feasible (positions beyond reach get the stretched arm pointing
+    /// at them, positions inside the inner radius the folded arm).
+    pub angles: JointAngles,
+    /// Which limits those angles violate, and by how much.
+    pub violations: Violations,
+    /// Distance of the commanded point from the shoulder (A2) pivot, metres.
+    pub shoulder_distance_m: f64,
+}
+
+impl IkSolution {
+    /// Whether the position is feasible: every limit holds.
+    pub fn is_reachable(&self) -> bool {
+        self.violations.is_empty()
+    }
+}
+
+/// A 3-joint positioning arm as the joint-limit pipeline sees it.
+pub trait ArmModel: Sync {
+    /// Human-readable name.
+    fn name(&self) -> &str;
+
+    /// Name of the frame positions are given in (e.g. `arm_link_0`).
+    fn frame(&self) -> &str;
+
+    /// Every limit, including the workspace limit.
+    fn limits(&self) -> &[Limit];
+
+    /// Joint `joint` (0-based, including derived joints) as an affine function of the
+    /// actuated joints.
+    fn joint_affine(&self, joint: usize) -> Affine;
+
+    /// Number of limited joints (actuated plus derived).
+    fn joint_count(&self) -> usize;
+
+    /// Forward kinematics: the command point (the A4 origin for the youBot) in the base
+    /// frame, metres.
+    fn forward(&self, q: &Actuated) -> Point3<f64>;
+
+    /// Inverse kinematics on the model's branch; never NaN. Fails only on non-finite input.
+    fn inverse(&self, position: &Point3<f64>) -> Result<IkSolution>;
+
+    /// How far inside the inverse kinematics' branch `q` is, metres: where this is
+    /// negative, `inverse(forward(q))` returns a different configuration, so `q` is never
+    /// commanded and its image is not on the boundary of the feasible set.
+    fn branch_margin_m(&self, q: &Actuated) -> f64;
+
+    /// An upper bound on `|d forward(q + t dq) / dt|` (metres per radian of `t`) over all
+    /// `q` in `within`.
+    fn speed_bound(&self, dq: &[f64; 3], within: &JointBox) -> f64;
+
+    /// A box of joint space that holds every branch configuration whose command point is
+    /// within `radius_m` of `forward(q)`. Intervals may be unbounded.
+    fn preimage_box(&self, q: &Actuated, radius_m: f64) -> JointBox;
+
+    /// All limited joint angles at `q`.
+    fn angles(&self, q: &Actuated) -> JointAngles {
+        let mut theta_rad = [0.0; 4];
+        for (j, t) in theta_rad.iter_mut().enumerate().take(self.joint_count()) {
+            *t = self.joint_affine(j).eval(q);
+        }
+        JointAngles { theta_rad }
+    }
+
+    /// Slack of `limit` at `q`: positive inside, zero on the surface, negative beyond.
+    fn slack(&self, limit: &Limit, q: &Actuated) -> f64 {
+        limit.slack(self.joint_affine(limit.joint).eval(q))
+    }
+}

@@ -1,0 +1,75 @@
+//! CSV: a header row `x,y,z,surface,theta1,theta2,theta3,theta4`, positions in metres,
+//! the surface by name (`A1min` ... `workspace`), angles in radians (paper convention).
+
+use std::io::Write;
+
+use nalgebra::Point3;
+
+use crate::arm::{JointAngles, Surface};
+use crate::sampling::{JointLimitCloud, Sample};
+
+/// The header row.
+pub(super) const HEADER: &str = "x,y,z,surface,theta1,theta2,theta3,theta4";
+
+pub(super) fn write(out: &mut dyn Write, cloud: &JointLimitCloud) -> std::io::Result<()> {
+    writeln!(out, "{HEADER}")?;
+    for s in cloud.iter() {
+        let (p, a) = (s.position, s.angles.theta_rad);
+        writeln!(
+            out,
+            "{:?},{:?},{:?},{},{:?},{:?},{:?},{:?}",
+            p.x, p.y, p.z, s.surface, a[0], a[1], a[2], a[3]
+        )?;
+    }
+    Ok(())
+}
+
+pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
+    let text = std::str::from_utf8(bytes).map_err(|_| "CSV file is not UTF-8 text")?;
+    let mut lines = text
+        .lines()
+        .enumerate()
+        .filter(|(_, l)| !l.trim().is_empty());
+    let (_, header) = lines.next().ok_or("empty CSV file")?;
+    let names: Vec<&str> = header.split(',').map(str::trim).collect();
+    let col = |n: &str| {
+        names
+            .iter()
+            .position(|m| *m == n)
+            .ok_or_else(|| format!("CSV header has no `{n}` column (expected `{HEADER}`)"))
+    };
+    let xyz = [col("x")?, col("y")?, col("z")?];
+    let surface_col = col("surface")?;
+    let theta =
+        ["theta1", "theta2", "theta3", "theta4"].map(|n| names.iter().position(|m| *m == n));
+    let mut out = Vec::new();
+    for (n, line) in lines {
+        let cells: Vec<&str> = line.split(',').map(str::trim).collect();
+        let line_no = n + 1;
+        let number = |c: usize| -> Result<f64, String> {
+            let cell = cells
+                .get(c)
+                .ok_or_else(|| format!("line {line_no}: too few columns"))?;
+            cell.parse::<f64>()
+                .map_err(|_| format!("line {line_no}: `{cell}` is not a number"))
+        };
+        let name = cells
+            .get(surface_col)
+            .ok_or_else(|| format!("line {line_no}: too few columns"))?;
+        let surface = Surface::from_name(name)
+            .or_else(|| name.parse::<u8>().ok().and_then(Surface::from_code))
+            .ok_or_else(|| format!("line {line_no}: `{name}` is not a surface name"))?;
+        let mut theta_rad = [0.0; 4];
+        for (t, c) in theta_rad.iter_mut().zip(theta) {
+            if let Some(c) = c {
+                *t = number(c)?;
+            }
+        }
+        out.push(Sample {
+            position: Point3::new(number(xyz[0])?, number(xyz[1])?, number(xyz[2])?),
+            surface,
+            angles: JointAngles { theta_rad },
+        });
+    }
+    Ok(out)
+}

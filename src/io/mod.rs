@@ -1,0 +1,97 @@
+//! Files: the cloud as PLY, PCD or CSV, the formats PCL, Open3D and CloudCompare read,
+//! written atomically and read back.
+//!
+//! Every format carries the position (metres, in the arm's frame), the surface label (see
+//! [`Surface`](crate::arm::Surface) for the code table, which each file's header repeats)
+//! and the four joint angles (paper convention, radians).
+
+mod atomic;
+mod csv;
+mod pcd;
+mod ply;
+
+use std::path::Path;
+
+pub use atomic::write_atomically;
+
+use crate::sampling::{JointLimitCloud, Sample};
+use crate::{Error, Result};
+
+/// A point-cloud file format.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum CloudFormat {
+    /// Stanford PLY.
+    Ply,
+    /// PCL's PCD v0.7.
+    Pcd,
+    /// Comma-separated values with a header row.
+    Csv,
+}
+
+/// Binary or text encoding, for the formats that have both.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Default)]
+pub enum Encoding {
+    /// Little-endian binary (the default: compact and exact).
+    #[default]
+    Binary,
+    /// Text.
+    Ascii,
+}
+
+impl CloudFormat {
+    /// The format named by a file's extension.
+    pub fn from_path(path: &Path) -> Result<CloudFormat> {
+        let ext = path
+            .extension()
+            .map(|e| e.to_string_lossy().to_ascii_lowercase())
+            .unwrap_or_default();
+        match ext.as_str() {
+            "ply" => Ok(CloudFormat::Ply),
+            "pcd" => Ok(CloudFormat::Pcd),
+            "csv" => Ok(CloudFormat::Csv),
+            _ => Err(Error::format(
+                path,
+                format!(
+                    "unknown extension `.{ext}`: name the file .ply, .pcd or .csv to choose the format"
+                ),
+            )),
+        }
+    }
+}
+
+/// Write `cloud` to `path` in the format its extension names.
+pub fn write_cloud(path: &Path, cloud: &JointLimitCloud, encoding: Encoding) -> Result<()> {
+    let format = CloudFormat::from_path(path)?;
+    write_atomically(path, |out| match format {
+        CloudFormat::Ply => ply::write(out, cloud, encoding),
+        CloudFormat::Pcd => pcd::write(out, cloud, encoding),
+        CloudFormat::Csv => csv::write(out, cloud),
+    })
+}
+
+/// Read the samples of a file written by [`write_cloud`] (or any PLY/PCD/CSV with the
+/// same fields).
+pub fn read_samples(path: &Path) -> Result<Vec<Sample>> {
+    let format = CloudFormat::from_path(path)?;
+    let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    match format {
+        CloudFormat::Ply => ply::read(&bytes),
+        CloudFormat::Pcd => pcd::read(&bytes),
+        CloudFormat::Csv => csv::read(&bytes),
+    }
+    .map_err(|problem| Error::format(path, problem))
+}
+
+/// Header comment lines shared by the formats.
+fn header_comments(cloud: &JointLimitCloud) -> Vec<String> {
+    vec![
+        "limen joint-limit cloud".to_string(),
+        format!("arm {}", cloud.arm_name()),
+        format!(
+            "frame {}; x y z in metres; theta1..theta4 paper convention, radians",
+            cloud.frame()
+        ),
+        format!("spacing {} m", cloud.spacing_m()),
+        format!("surface codes: {}", crate::arm::Surface::code_table()),
+    ]
+}

@@ -1,0 +1,275 @@
+//! PLY: `x y z` double, `surface` uchar, `theta1..theta4` double; binary little-endian
+//! or ASCII.
+
+use std::io::Write;
+
+use nalgebra::Point3;
+
+use super::{header_comments, Encoding};
+use crate::arm::{JointAngles, Surface};
+use crate::sampling::{JointLimitCloud, Sample};
+
+pub(super) fn write(
+    out: &mut dyn Write,
+    cloud: &JointLimitCloud,
+    encoding: Encoding,
+) -> std::io::Result<()> {
+    let format = match encoding {
+        Encoding::Binary => "binary_little_endian",
+        Encoding::Ascii => "ascii",
+    };
+    writeln!(out, "ply\nformat {format} 1.0")?;
+    for c in header_comments(cloud) {
+        writeln!(out, "comment {c}")?;
+    }
+    writeln!(out, "element vertex {}", cloud.len())?;
+    for p in ["x", "y", "z"] {
+        writeln!(out, "property double {p}")?;
+    }
+    writeln!(out, "property uchar surface")?;
+    for p in ["theta1", "theta2", "theta3", "theta4"] {
+        writeln!(out, "property double {p}")?;
+    }
+    writeln!(out, "end_header")?;
+    let (pos, ang, srf) = (cloud.positions(), cloud.angles(), cloud.surfaces());
+    match encoding {
+        Encoding::Binary => {
+            let mut record = [0u8; 57];
+            for i in 0..cloud.len() {
+                for k in 0..3 {
+                    record[8 * k..8 * k + 8].copy_from_slice(&pos[i][k].to_le_bytes());
+                }
+                record[24] = srf[i].code();
+                for k in 0..4 {
+                    record[25 + 8 * k..33 + 8 * k].copy_from_slice(&ang[i][k].to_le_bytes());
+                }
+                out.write_all(&record)?;
+            }
+        }
+        Encoding::Ascii => {
+            for i in 0..cloud.len() {
+                let (p, a) = (pos[i], ang[i]);
+                writeln!(
+                    out,
+                    "{:?} {:?} {:?} {} {:?} {:?} {:?} {:?}",
+                    p[0],
+                    p[1],
+                    p[2],
+                    srf[i].code(),
+                    a[0],
+                    a[1],
+                    a[2],
+                    a[3]
+                )?;
+            }
+        }
+    }
+    Ok(())
+}
+
+#[derive(Copy, Clone, Debug)]
+enum Scalar {
+    I8,
+    U8,
+    I16,
+    U16,
+    I32,
+    U32,
+    F32,
+    F64,
+}
+
+impl Scalar {
+    fn parse(name: &str) -> Option<Scalar> {
+        Some(match name {
+            "char" | "int8" => Scalar::I8,
+            "uchar" | "uint8" => Scalar::U8,
+            "short" | "int16" => Scalar::I16,
+            "ushort" | "uint16" => Scalar::U16,
+            "int" | "int32" => Scalar::I32,
+            "uint" | "uint32" => Scalar::U32,
+            "float" | "float32" => Scalar::F32,
+            "double" | "float64" => Scalar::F64,
+            _ => return None,
+        })
+    }
+
+    fn size(self) -> usize {
+        match self {
+            Scalar::I8 | Scalar::U8 => 1,
+            Scalar::I16 | Scalar::U16 => 2,
+            Scalar::I32 | Scalar::U32 | Scalar::F32 => 4,
+            Scalar::F64 => 8,
+        }
+    }
+
+    fn read_le(self, b: &[u8]) -> f64 {
+        match self {
+            Scalar::I8 => b[0] as i8 as f64,
+            Scalar::U8 => b[0] as f64,
+            Scalar::I16 => i16::from_le_bytes([b[0], b[1]]) as f64,
+            Scalar::U16 => u16::from_le_bytes([b[0], b[1]]) as f64,
+            Scalar::I32 => i32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+            Scalar::U32 => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+            Scalar::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
+            Scalar::F64 => f64::from_le_bytes(b[..8].try_into().expect("8 bytes")),
+        }
+    }
+}
+
+/// Which columns hold our fields.
+pub(super) struct Columns {
+    pub xyz: [usize; 3],
+    pub surface: usize,
+    pub theta: [Option<usize>; 4],
+}
+
+impl Columns {
+    pub(super) fn find(names: &[String]) -> Result<Columns, String> {
+        let find = |n: &str| names.iter().position(|m| m == n);
+        let need = |n: &str| find(n).ok_or_else(|| format!("no `{n}` field"));
+        Ok(Columns {
+            xyz: [need("x")?, need("y")?, need("z")?],
+            surface: find("surface")
+                .or_else(|| find("label"))
+                .ok_or("no `surface` (or `label`) field")?,
+            theta: ["theta1", "theta2", "theta3", "theta4"].map(find),
+        })
+    }
+
+    pub(super) fn sample(&self, values: &[f64], row: usize) -> Result<Sample, String> {
+        let code = values[self.surface];
+        let surface = Surface::from_code(code as u8)
+            .filter(|_| code.fract() == 0.0 && code >= 0.0)
+            .ok_or_else(|| {
+                format!(
+                    "point {row}: surface code {code} is not one of {}",
+                    Surface::code_table()
+                )
+            })?;
+        let mut theta_rad = [0.0; 4];
+        for (t, c) in theta_rad.iter_mut().zip(self.theta) {
+            *t = c.map_or(0.0, |c| values[c]);
+        }
+        Ok(Sample {
+            position: Point3::new(
+                values[self.xyz[0]],
+                values[self.xyz[1]],
+                values[self.xyz[2]],
+            ),
+            surface,
+            angles: JointAngles { theta_rad },
+        })
+    }
+}
+
+pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
+    let end = find_subslice(bytes, b"end_header").ok_or("not a PLY file: no `end_header`")?;
+    let mut body = end + "end_header".len();
+    if bytes.get(body) == Some(&b'\r') {
+        body += 1;
+    }
+    if bytes.get(body) != Some(&b'\n') {
+        return Err("malformed PLY header: `end_header` not followed by a newline".into());
+    }
+    body += 1;
+    let header = std::str::from_utf8(&bytes[..end]).map_err(|_| "PLY header is not text")?;
+    let mut lines = header.lines();
+    if lines.next().map(str::trim) != Some("ply") {
+        return Err("not a PLY file: it does not start with `ply`".into());
+    }
+    let mut binary = None;
+    let mut vertices = None;
+    let mut props: Vec<(String, Scalar)> = Vec::new();
+    let mut in_vertex = false;
+    let mut element_before_vertex = false;
+    for line in lines {
+        let words: Vec<&str> = line.split_whitespace().collect();
+        match words.as_slice() {
+            ["format", "ascii", _] => binary = Some(false),
+            ["format", "binary_little_endian", _] => binary = Some(true),
+            ["format", other, _] => {
+                return Err(format!(
+                    "PLY format `{other}` is not supported; write binary_little_endian or ascii"
+                ))
+            }
+            ["comment", ..] | ["obj_info", ..] | [] => {}
+            ["element", "vertex", count] => {
+                if vertices.is_some() {
+                    return Err("two vertex elements".into());
+                }
+                if element_before_vertex {
+                    return Err("vertex must be the first element".into());
+                }
+                vertices = Some(
+                    count
+                        .parse::<usize>()
+                        .map_err(|_| format!("bad vertex count `{count}`"))?,
+                );
+                in_vertex = true;
+            }
+            ["element", _, count] => {
+                if count.parse::<usize>().ok() != Some(0) && vertices.is_none() {
+                    element_before_vertex = true;
+                }
+                in_vertex = false;
+            }
+            ["property", "list", ..] if in_vertex => {
+                return Err("list properties on vertices are not supported".into())
+            }
+            ["property", ty, name] if in_vertex => {
+                let ty = Scalar::parse(ty).ok_or_else(|| format!("unknown PLY type `{ty}`"))?;
+                props.push((name.to_string(), ty));
+            }
+            ["property", ..] => {}
+            _ => return Err(format!("unexpected PLY header line `{line}`")),
+        }
+    }
+    let binary = binary.ok_or("PLY header has no format line")?;
+    let count = vertices.ok_or("PLY header has no vertex element")?;
+    let names: Vec<String> = props.iter().map(|(n, _)| n.clone()).collect();
+    let columns = Columns::find(&names)?;
+    let data = &bytes[body..];
+    let mut out = Vec::with_capacity(count.min(data.len() / 8 + 1));
+    let mut values = vec![0.0; props.len()];
+    if binary {
+        let stride: usize = props.iter().map(|(_, t)| t.size()).sum();
+        if data.len() < stride.saturating_mul(count) {
+            return Err(format!(
+                "truncated: header says {count} points of {stride} bytes, the file has {} bytes of data",
+                data.len()
+            ));
+        }
+        for row in 0..count {
+            let mut at = row * stride;
+            for (v, (_, t)) in values.iter_mut().zip(&props) {
+                *v = t.read_le(&data[at..]);
+                at += t.size();
+            }
+            out.push(columns.sample(&values, row)?);
+        }
+    } else {
+        let text = std::str::from_utf8(data).map_err(|_| "ASCII PLY body is not text")?;
+        let mut rows = text.lines().filter(|l| !l.trim().is_empty());
+        for row in 0..count {
+            let line = rows
+                .next()
+                .ok_or_else(|| format!("truncated: {row} of {count} points"))?;
+            let mut words = line.split_whitespace();
+            for v in values.iter_mut() {
+                let w = words
+                    .next()
+                    .ok_or_else(|| format!("point {row}: too few values"))?;
+                *v = w
+                    .parse()
+                    .map_err(|_| format!("point {row}: `{w}` is not a number"))?;
+            }
+            out.push(columns.sample(&values, row)?);
+        }
+    }
+    Ok(out)
+}
+
+pub(super) fn find_subslice(haystack: &[u8], needle: &[u8]) -> Option<usize> {
+    haystack.windows(needle.len()).position(|w| w == needle)
+}

@@ -1,0 +1,11 @@
+#![doc = include_str!("../README.md")]
+#![warn(missing_docs)]
+#![deny(unsafe_code)]
+
+pub mod arm;
+mod error;
+pub mod io;
+pub mod retrieval;
+pub mod sampling;
+
+pub use error::{Error, Result};

@@ -1,0 +1,13 @@
+//! Stage 2 of the paper: fetch the local joint-limit cloud for the current command.
+//!
+//! [`LocalRetrieval`] computes the windows in constant time and reads them from the
+//! cloud's cell table; [`SampleTree`] is the paper's tree over the same windows;
+//! [`GlobalKdTree`] is the Cartesian baseline that does not know about joint space.
+
+mod kdtree;
+mod local;
+mod tree;
+
+pub use kdtree::GlobalKdTree;
+pub use local::{LocalCloud, LocalRetrieval, Window, MAX_WINDOWS};
+pub use tree::SampleTree;

@@ -1,0 +1,209 @@
+//! The joint-limit cloud: every sample with its surface and joint angles, and, per
+//! surface, the grid of cells that indexes it (the constant-time table of the retrieval
+//! stage is this index).
+
+use std::ops::Range;
+
+use nalgebra::Point3;
+
+use super::face::FaceGrid;
+use crate::arm::{JointAngles, Surface};
+
+/// One sample of the boundary.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct Sample {
+    /// Position of the command point, metres, in the arm's frame.
+    pub position: Point3<f64>,
+    /// The surface it lies on.
+    pub surface: Surface,
+    /// Its configuration, paper convention, radians.
+    pub angles: JointAngles,
+}
+
+/// One surface's samples and their cell index.
+#[derive(Clone, Debug)]
+pub struct Face {
+    /// The face's grid.
+    pub grid: FaceGrid,
+    /// Where its samples are in the cloud's arrays.
+    pub points: Range<usize>,
+    /// `cell_start[c] .. cell_start[c + 1]` are the samples of cell `c` (absolute indices).
+    pub(crate) cell_start: Vec<u32>,
+}
+
+impl Face {
+    /// The surface.
+    pub fn surface(&self) -> Surface {
+        self.grid.limit.surface
+    }
+
+    /// Sample indices of cells `j_lo ..= j_hi` in row `i`: one contiguous range.
+    #[inline]
+    pub fn row_range(&self, i: usize, j_lo: usize, j_hi: usize) -> Range<usize> {
+        let a = self.grid.cell_index(i, j_lo);
+        let b = self.grid.cell_index(i, j_hi) + 1;
+        self.cell_start[a] as usize..self.cell_start[b] as usize
+    }
+
+    /// Sample indices of cell `(i, j)`.
+    pub fn cell_range(&self, i: usize, j: usize) -> Range<usize> {
+        self.row_range(i, j, j)
+    }
+}
+
+/// Why a limit surface has no samples.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Unreachable {
+    /// The surface.
+    pub surface: Surface,
+    /// Other limits that fail on the whole face (in every configuration of it).
+    pub excluded_everywhere_by: Vec<Surface>,
+    /// Whether the inverse kinematics' branch excludes the whole face.
+    pub outside_branch_everywhere: bool,
+    /// Limits that fail somewhere on the face.
+    pub excluded_somewhere_by: Vec<Surface>,
+    /// Whether the branch fails somewhere on the face.
+    pub outside_branch_somewhere: bool,
+}
+
+impl Unreachable {
+    /// A sentence saying why.
+    pub fn reason(&self) -> String {
+        let names = |v: &[Surface]| {
+            v.iter()
+                .map(|s| describe(*s))
+                .collect::<Vec<_>>()
+                .join(", ")
+        };
+        let branch = "the IK branch (the arm would lean behind the A1 axis, and atan2 \
+                      puts theta1 on the other side instead)";
+        if !self.excluded_everywhere_by.is_empty() {
+            format!(
+                "every configuration on it violates {}",
+                names(&self.excluded_everywhere_by)
+            )
+        } else if self.outside_branch_everywhere {
+            format!("every configuration on it is outside {branch}")
+        } else {
+            let mut parts = Vec::new();
+            if !self.excluded_somewhere_by.is_empty() {
+                parts.push(names(&self.excluded_somewhere_by));
+            }
+            if self.outside_branch_somewhere {
+                parts.push(branch.to_string());
+            }
+            format!(
+                "every configuration on it violates at least one of: {}",
+                parts.join("; ")
+            )
+        }
+    }
+}
+
+fn describe(s: Surface) -> String {
+    match s {
+        Surface::Workspace => {
+            "the workspace limit (theta3 >= 0: the IK's elbow branch never bends back)".into()
+        }
+        other => format!("the {other} limit"),
+    }
+}
+
+/// The sampled joint-limit boundary of an arm at spacing w.
+#[derive(Clone, Debug)]
+pub struct JointLimitCloud {
+    pub(crate) arm_name: String,
+    pub(crate) frame: String,
+    pub(crate) spacing_m: f64,
+    pub(crate) positions: Vec<[f64; 3]>,
+    pub(crate) angles: Vec<[f64; 4]>,
+    pub(crate) surfaces: Vec<Surface>,
+    pub(crate) faces: Vec<Face>,
+    pub(crate) face_of: [Option<u8>; Surface::COUNT],
+    pub(crate) unreachable: Vec<Unreachable>,
+}
+
+impl JointLimitCloud {
+    /// Number of samples.
+    pub fn len(&self) -> usize {
+        self.positions.len()
+    }
+
+    /// Whether there are no samples.
+    pub fn is_empty(&self) -> bool {
+        self.positions.is_empty()
+    }
+
+    /// The spacing w it was sampled at, metres.
+    pub fn spacing_m(&self) -> f64 {
+        self.spacing_m
+    }
+
+    /// Name of the arm model.
+    pub fn arm_name(&self) -> &str {
+        &self.arm_name
+    }
+
+    /// Frame of the positions.
+    pub fn frame(&self) -> &str {
+        &self.frame
+    }
+
+    /// Sample `i`.
+    pub fn sample(&self, i: usize) -> Sample {
+        Sample {
+            position: self.position(i),
+            surface: self.surfaces[i],
+            angles: JointAngles {
+                theta_rad: self.angles[i],
+            },
+        }
+    }
+
+    /// Position of sample `i`, metres.
+    #[inline]
+    pub fn position(&self, i: usize) -> Point3<f64> {
+        let p = self.positions[i];
+        Point3::new(p[0], p[1], p[2])
+    }
+
+    /// All positions, metres (for building spatial indices).
+    pub fn positions(&self) -> &[[f64; 3]] {
+        &self.positions
+    }
+
+    /// All joint angles, paper convention, radians.
+    pub fn angles(&self) -> &[[f64; 4]] {
+        &self.angles
+    }
+
+    /// All surface labels.
+    pub fn surfaces(&self) -> &[Surface] {
+        &self.surfaces
+    }
+
+    /// Every sample, in storage order (grouped by surface, then cell).
+    pub fn iter(&self) -> impl Iterator<Item = Sample> + '_ {
+        (0..self.len()).map(|i| self.sample(i))
+    }
+
+    /// The faces that have samples.
+    pub fn faces(&self) -> &[Face] {
+        &self.faces
+    }
+
+    /// The face of `surface`, if it has samples.
+    pub fn face(&self, surface: Surface) -> Option<&Face> {
+        self.face_of[surface.index()].map(|k| &self.faces[usize::from(k)])
+    }
+
+    /// Number of samples on `surface`.
+    pub fn count(&self, surface: Surface) -> usize {
+        self.face(surface).map_or(0, |f| f.points.len())
+    }
+
+    /// Surfaces of the arm that the IK branch can never reach, with the reason.
+    pub fn unreachable(&self) -> &[Unreachable] {
+        &self.unreachable
+    }
+}

@@ -1,0 +1,534 @@
+//! Algorithm 1: sample every joint-limit surface and the workspace limit.
+//!
+//! For each limit, the face `limit joint = bound` is gridded over its two free joints at
+//! the increments of [`increments`](super::increments); a grid point is kept when every
+//! other limit holds and it is on the IK branch. A clipped grid leaves up to one cell
+//! uncovered along the face's edges, which a proxy of radius w could slip through, so
+//! the edges are sampled too: every edge with another limit plane is walked at the
+//! spacing with its corners found exactly, and where the branch boundary clips the grid
+//! the crossing on each grid line is found by bisection.
+
+use nalgebra::Point3;
+
+use super::cloud::{Face, JointLimitCloud, Unreachable};
+use super::face::FaceGrid;
+use super::increments::chord_angle;
+use crate::arm::{Actuated, Affine, ArmModel, Interval, JointBox, Limit, Side, Surface};
+use crate::{Error, Result};
+
+/// A limit counts as holding when its slack is at least `-SLACK_TOLERANCE_RAD`.
+pub const SLACK_TOLERANCE_RAD: f64 = 1e-12;
+
+/// Memory per sample while sampling (positions, angles, label and build scratch), bytes.
+const BYTES_PER_SAMPLE: u64 = 112;
+
+/// Where the sampler has got to, for progress bars.
+#[derive(Copy, Clone, Debug)]
+pub struct Progress {
+    /// Grid points done.
+    pub done: u64,
+    /// Grid points in all.
+    pub total: u64,
+}
+
+/// How to sample.
+#[derive(Clone, Debug)]
+pub struct SamplingOptions {
+    /// Cartesian spacing w, metres.
+    pub spacing_m: f64,
+    /// Refuse to sample when the cloud would need more than this many bytes. `None`: the
+    /// memory the operating system reports available (8 GiB where it reports none).
+    pub memory_budget_bytes: Option<u64>,
+}
+
+impl SamplingOptions {
+    /// Sample at spacing `spacing_m` with the default memory budget.
+    pub fn new(spacing_m: f64) -> Self {
+        SamplingOptions {
+            spacing_m,
+            memory_budget_bytes: None,
+        }
+    }
+}
+
+/// Sample the boundary of the feasible command set of `arm` at spacing `spacing_m`.
+///
+/// # Examples
+/// ```
+/// use limen::{arm::LevelledArm, arm::Surface, sampling::sample_boundary};
+/// let arm = LevelledArm::youbot();
+/// let cloud = sample_boundary(&arm, 0.01).unwrap();
+/// assert!(cloud.count(Surface::A1Max) > 0);
+/// // The paper's IK branch never reaches A3min or A4max (see docs/ARCHITECTURE.md).
+/// assert_eq!(cloud.count(Surface::A3Min), 0);
+/// ```
+pub fn sample_boundary<A: ArmModel + ?Sized>(arm: &A, spacing_m: f64) -> Result<JointLimitCloud> {
+    sample_boundary_with(arm, &SamplingOptions::new(spacing_m), &mut |_| {})
+}
+
+/// [`sample_boundary`] with options and a progress callback.
+pub fn sample_boundary_with<A: ArmModel + ?Sized>(
+    arm: &A,
+    options: &SamplingOptions,
+    progress: &mut (dyn FnMut(Progress) + Send),
+) -> Result<JointLimitCloud> {
+    let w = options.spacing_m;
+    if !(w.is_finite() && w > 0.0) {
+        return Err(Error::InvalidSpacing { spacing_m: w });
+    }
+    let actuated = actuated_box(arm);
+    let grids: Vec<FaceGrid> = arm
+        .limits()
+        .iter()
+        .filter_map(|l| FaceGrid::new(arm, l, &actuated, w))
+        .collect();
+
+    // Refuse before allocating anything large.
+    let estimate: f64 = grids
+        .iter()
+        .map(|g| {
+            let (a, b) = (g.count[0] as f64, g.count[1] as f64);
+            a * b + 4.0 * (a + b)
+        })
+        .sum();
+    let budget = options
+        .memory_budget_bytes
+        .unwrap_or_else(available_memory_bytes);
+    let needed = estimate * BYTES_PER_SAMPLE as f64;
+    if !(needed <= budget as f64) || estimate >= u32::MAX as f64 {
+        return Err(Error::TooLarge {
+            spacing_m: w,
+            points: estimate.min(u64::MAX as f64) as u64,
+            needed_mib: (needed / 1048576.0).min(u64::MAX as f64) as u64,
+            budget_mib: budget / 1048576,
+        });
+    }
+
+    let total: u64 = grids.iter().map(|g| g.cell_count() as u64).sum();
+    let done = std::sync::atomic::AtomicU64::new(0);
+    // Faces are independent: sample them on all cores, biggest first.
+    let mut order: Vec<usize> = (0..grids.len()).collect();
+    order.sort_by_key(|&k| std::cmp::Reverse(grids[k].cell_count()));
+    let next = std::sync::atomic::AtomicUsize::new(0);
+    let threads = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(grids.len().max(1));
+    let mut parts: Vec<Option<FacePart>> = (0..grids.len()).map(|_| None).collect();
+    let results = std::sync::Mutex::new(&mut parts);
+    let progress = std::sync::Mutex::new(progress);
+    std::thread::scope(|scope| {
+        for _ in 0..threads {
+            scope.spawn(|| loop {
+                let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+                let Some(&face) = order.get(k) else { break };
+                let sampler = FaceSampler::new(arm, grids[face].clone(), w);
+                let raw = sampler.run(&mut |_| {});
+                let part = if raw.is_empty() {
+                    FacePart::Empty(sampler.why_empty())
+                } else {
+                    FacePart::Sampled(place(arm, &sampler.grid, raw))
+                };
+                let cells = sampler.grid.cell_count() as u64;
+                let d = done.fetch_add(cells, std::sync::atomic::Ordering::Relaxed) + cells;
+                if let Ok(mut p) = progress.lock() {
+                    (*p)(Progress { done: d, total });
+                }
+                if let Ok(mut r) = results.lock() {
+                    r[face] = Some(part);
+                }
+            });
+        }
+    });
+    let points: usize = parts
+        .iter()
+        .map(|p| match p {
+            Some(FacePart::Sampled(s)) => s.positions.len(),
+            _ => 0,
+        })
+        .sum();
+    let mut cloud = JointLimitCloud {
+        arm_name: arm.name().to_string(),
+        frame: arm.frame().to_string(),
+        spacing_m: w,
+        positions: Vec::with_capacity(points),
+        angles: Vec::with_capacity(points),
+        surfaces: Vec::with_capacity(points),
+        faces: Vec::new(),
+        face_of: [None; Surface::COUNT],
+        unreachable: Vec::new(),
+    };
+    for (grid, part) in grids.into_iter().zip(parts) {
+        match part {
+            Some(FacePart::Sampled(placed)) => append_face(&mut cloud, grid, placed),
+            Some(FacePart::Empty(why)) => cloud.unreachable.push(why),
+            None => {}
+        }
+    }
+    Ok(cloud)
+}
+
+/// The box of actuated joint values allowed by the limits on single actuated joints.
+pub fn actuated_box<A: ArmModel + ?Sized>(arm: &A) -> JointBox {
+    let pi = std::f64::consts::PI;
+    let mut b = [Interval::new(-pi, pi); 3];
+    for limit in arm.limits() {
+        let a = arm.joint_affine(limit.joint);
+        let unit = (0..3).find(|&k| {
+            a.offset_rad == 0.0
+                && a.coefficients[k] == 1.0
+                && (0..3).all(|m| m == k || a.coefficients[m] == 0.0)
+        });
+        if let Some(k) = unit {
+            match limit.side {
+                Side::Min => b[k].lo = b[k].lo.max(limit.bound_rad),
+                Side::Max => b[k].hi = b[k].hi.min(limit.bound_rad),
+            }
+        }
+    }
+    b
+}
+
+/// A sample before it is placed: its configuration and free parameters.
+struct Raw {
+    q: Actuated,
+    cell: u32,
+}
+
+pub(crate) struct FaceSampler<'a, A: ArmModel + ?Sized> {
+    arm: &'a A,
+    grid: FaceGrid,
+    others: Vec<Limit>,
+    /// The joint value of each of `others` as an affine map, evaluated per grid point.
+    other_affines: Vec<Affine>,
+    face_box: JointBox,
+    spacing_m: f64,
+}
+
+impl<'a, A: ArmModel + ?Sized> FaceSampler<'a, A> {
+    pub(crate) fn new(arm: &'a A, grid: FaceGrid, spacing_m: f64) -> Self {
+        let others = arm
+            .limits()
+            .iter()
+            .filter(|l| l.surface != grid.limit.surface)
+            .copied()
+            .collect::<Vec<Limit>>();
+        let actuated = actuated_box(arm);
+        let face_box = grid.face_box(&actuated);
+        let other_affines = others
+            .iter()
+            .map(|l: &Limit| arm.joint_affine(l.joint))
+            .collect();
+        FaceSampler {
+            arm,
+            grid,
+            others,
+            other_affines,
+            face_box,
+            spacing_m,
+        }
+    }
+
+    fn limits_ok(&self, q: &Actuated) -> bool {
+        self.others
+            .iter()
+            .zip(&self.other_affines)
+            .all(|(l, a)| l.slack(a.eval(q)) >= -SLACK_TOLERANCE_RAD)
+    }
+
+    fn branch_ok(&self, q: &Actuated) -> bool {
+        self.arm.branch_margin_m(q) >= 0.0
+    }
+
+    pub(crate) fn feasible(&self, q: &Actuated) -> bool {
+        self.limits_ok(q) && self.branch_ok(q)
+    }
+
+    fn raw(&self, q: Actuated) -> Raw {
+        let (u, v) = self.grid.params_of(&q);
+        let cell = self
+            .grid
+            .cell_index(self.grid.cell_along(0, u), self.grid.cell_along(1, v));
+        Raw {
+            q,
+            cell: cell as u32,
+        }
+    }
+
+    /// The configuration at the feasible end of `[feasible_t, infeasible_t]` next to the
+    /// boundary, along the path `at(t)`.
+    pub(crate) fn bisect(
+        &self,
+        at: &dyn Fn(f64) -> Actuated,
+        mut feasible_t: f64,
+        mut infeasible_t: f64,
+    ) -> Actuated {
+        for _ in 0..64 {
+            let mid = 0.5 * (feasible_t + infeasible_t);
+            if mid == feasible_t || mid == infeasible_t {
+                break;
+            }
+            if self.feasible(&at(mid)) {
+                feasible_t = mid;
+            } else {
+                infeasible_t = mid;
+            }
+        }
+        at(feasible_t)
+    }
+
+    fn run(&self, progress: &mut dyn FnMut(u64)) -> Vec<Raw> {
+        let g = &self.grid;
+        let [nu, nv] = g.count;
+        let mut out = Vec::new();
+        // Grid points; remember which are on the branch and feasible.
+        let mut state = vec![(false, false); nu * nv];
+        for i in 0..nu {
+            let u = g.param(0, i);
+            for j in 0..nv {
+                let q = g.config(u, g.param(1, j));
+                let (lim, br) = (self.limits_ok(&q), self.branch_ok(&q));
+                state[g.cell_index(i, j)] = (lim, br);
+                if lim && br {
+                    out.push(self.raw(q));
+                }
+            }
+            if i % 64 == 63 {
+                progress((i * nv) as u64);
+            }
+        }
+        // Where the branch boundary crosses a grid line, sample the crossing.
+        let crossing = |a: (usize, usize), b: (usize, usize), out: &mut Vec<Raw>| {
+            let (sa, sb) = (state[g.cell_index(a.0, a.1)], state[g.cell_index(b.0, b.1)]);
+            if sa.1 == sb.1 {
+                return;
+            }
+            let (f, n) = if sa.0 && sa.1 { (a, b) } else { (b, a) };
+            let sf = state[g.cell_index(f.0, f.1)];
+            if !(sf.0 && sf.1) {
+                return;
+            }
+            let (uf, vf) = (g.param(0, f.0), g.param(1, f.1));
+            let (un, vn) = (g.param(0, n.0), g.param(1, n.1));
+            let at = |t: f64| g.config(uf + t * (un - uf), vf + t * (vn - vf));
+            out.push(self.raw(self.bisect(&at, 0.0, 1.0)));
+        };
+        for i in 0..nu {
+            for j in 0..nv {
+                if j + 1 < nv {
+                    crossing((i, j), (i, j + 1), &mut out);
+                }
+                if i + 1 < nu {
+                    crossing((i, j), (i + 1, j), &mut out);
+                }
+            }
+        }
+        for other in &self.others {
+            self.sample_edge(other, &mut out);
+        }
+        out
+    }
+
+    /// Walk the edge where `other`'s plane meets this face, at the spacing, with its
+    /// corners (where it leaves the feasible region) found by bisection.
+    fn sample_edge(&self, other: &Limit, out: &mut Vec<Raw>) {
+        let g = &self.grid;
+        let a = self.arm.joint_affine(other.joint);
+        let dot = |d: [f64; 3]| {
+            a.coefficients
+                .iter()
+                .zip(d)
+                .map(|(c, x)| c * x)
+                .sum::<f64>()
+        };
+        // other's joint value on the face: a0 + au u + av v.
+        let (au, av) = (dot(g.direction(0)), dot(g.direction(1)));
+        let a0 = a.eval(&g.config(0.0, 0.0));
+        let rhs = other.bound_rad - a0;
+        const FLAT: f64 = 1e-12;
+        if au.abs() < FLAT && av.abs() < FLAT {
+            return; // parallel planes
+        }
+        let on_grid_line = |axis: usize, x: f64| {
+            let n = g.count[axis];
+            if g.step_rad[axis] <= 0.0 {
+                return (x - g.origin_rad[axis]).abs() < FLAT;
+            }
+            let t = ((x - g.origin_rad[axis]) / g.step_rad[axis]).round();
+            t >= 0.0 && t <= (n - 1) as f64 && (g.param(axis, t as usize) - x).abs() < FLAT
+        };
+        if au.abs() < FLAT && on_grid_line(1, rhs / av) {
+            return;
+        }
+        if av.abs() < FLAT && on_grid_line(0, rhs / au) {
+            return;
+        }
+        // Parametrise by the axis along which the line is least steep.
+        let (p, o) = if av.abs() >= au.abs() { (0, 1) } else { (1, 0) };
+        let (ap, ao) = if p == 0 { (au, av) } else { (av, au) };
+        // o = (rhs - ap * t) / ao; keep o within its grid range.
+        let other_at = |t: f64| (rhs - ap * t) / ao;
+        let (mut t_lo, mut t_hi) = (g.origin_rad[p], g.param_max(p));
+        let (o_lo, o_hi) = (g.origin_rad[o], g.param_max(o));
+        if ap.abs() >= FLAT {
+            let (t1, t2) = ((rhs - ao * o_lo) / ap, (rhs - ao * o_hi) / ap);
+            t_lo = t_lo.max(t1.min(t2));
+            t_hi = t_hi.min(t1.max(t2));
+        } else {
+            let x = other_at(0.0);
+            if !(o_lo - FLAT..=o_hi + FLAT).contains(&x) {
+                return;
+            }
+        }
+        if !(t_lo <= t_hi) {
+            return;
+        }
+        let at = |t: f64| {
+            let x = other_at(t).clamp(o_lo, o_hi);
+            if p == 0 {
+                g.config(t, x)
+            } else {
+                g.config(x, t)
+            }
+        };
+        let mut d = [0.0; 3];
+        let (dp, dout) = (g.direction(p), g.direction(o));
+        for k in 0..3 {
+            d[k] = dp[k] - ap / ao * dout[k];
+        }
+        let step = chord_angle(self.spacing_m, self.arm.speed_bound(&d, &self.face_box));
+        let n = ((t_hi - t_lo) / step).ceil().clamp(0.0, 1e8) as usize;
+        let mut previous: Option<(f64, bool)> = None;
+        for k in 0..=n {
+            let t = if n == 0 {
+                t_lo
+            } else {
+                t_lo + (t_hi - t_lo) * k as f64 / n as f64
+            };
+            let q = at(t);
+            let ok = self.feasible(&q);
+            if ok {
+                out.push(self.raw(q));
+            }
+            if let Some((tp, okp)) = previous {
+                if okp != ok {
+                    let (tf, ti) = if ok { (t, tp) } else { (tp, t) };
+                    out.push(self.raw(self.bisect(&at, tf, ti)));
+                }
+            }
+            previous = Some((t, ok));
+        }
+    }
+
+    fn why_empty(&self) -> Unreachable {
+        let g = &self.grid;
+        let mut fails = vec![0usize; self.others.len()];
+        let (mut branch_fails, mut points) = (0usize, 0usize);
+        for i in 0..g.count[0] {
+            for j in 0..g.count[1] {
+                let q = g.config(g.param(0, i), g.param(1, j));
+                points += 1;
+                for (f, l) in fails.iter_mut().zip(&self.others) {
+                    if self.arm.slack(l, &q) < -SLACK_TOLERANCE_RAD {
+                        *f += 1;
+                    }
+                }
+                if !self.branch_ok(&q) {
+                    branch_fails += 1;
+                }
+            }
+        }
+        let pick = |all: bool| {
+            self.others
+                .iter()
+                .zip(&fails)
+                .filter(|(_, &f)| if all { f == points } else { f > 0 })
+                .map(|(l, _)| l.surface)
+                .collect::<Vec<_>>()
+        };
+        Unreachable {
+            surface: g.limit.surface,
+            excluded_everywhere_by: pick(true),
+            outside_branch_everywhere: branch_fails == points,
+            excluded_somewhere_by: pick(false),
+            outside_branch_somewhere: branch_fails > 0,
+        }
+    }
+}
+
+enum FacePart {
+    Sampled(Placed),
+    Empty(Unreachable),
+}
+
+/// One face's samples, sorted by cell, with positions and angles computed.
+struct Placed {
+    positions: Vec<[f64; 3]>,
+    angles: Vec<[f64; 4]>,
+    cell_start: Vec<u32>,
+}
+
+/// Sort a face's raw samples by cell (counting sort) and compute their positions.
+fn place<A: ArmModel + ?Sized>(arm: &A, grid: &FaceGrid, raw: Vec<Raw>) -> Placed {
+    let cells = grid.cell_count();
+    let mut cell_start = vec![0u32; cells + 1];
+    for r in &raw {
+        cell_start[r.cell as usize + 1] += 1;
+    }
+    for c in 0..cells {
+        cell_start[c + 1] += cell_start[c];
+    }
+    let mut order = vec![0u32; raw.len()];
+    let mut next = cell_start.clone();
+    for (k, r) in raw.iter().enumerate() {
+        let slot = &mut next[r.cell as usize];
+        order[*slot as usize] = k as u32;
+        *slot += 1;
+    }
+    let mut positions = Vec::with_capacity(raw.len());
+    let mut angles = Vec::with_capacity(raw.len());
+    for &k in &order {
+        let q = raw[k as usize].q;
+        let p: Point3<f64> = arm.forward(&q);
+        positions.push([p.x, p.y, p.z]);
+        angles.push(arm.angles(&q).theta_rad);
+    }
+    Placed {
+        positions,
+        angles,
+        cell_start,
+    }
+}
+
+fn append_face(cloud: &mut JointLimitCloud, grid: FaceGrid, placed: Placed) {
+    let base = cloud.positions.len();
+    let surface = grid.limit.surface;
+    cloud.positions.extend_from_slice(&placed.positions);
+    cloud.angles.extend_from_slice(&placed.angles);
+    cloud
+        .surfaces
+        .extend(std::iter::repeat_n(surface, placed.positions.len()));
+    let mut cell_start = placed.cell_start;
+    for s in cell_start.iter_mut() {
+        *s += base as u32;
+    }
+    cloud.face_of[surface.index()] = Some(cloud.faces.len() as u8);
+    cloud.faces.push(Face {
+        grid,
+        points: base..cloud.positions.len(),
+        cell_start,
+    });
+}
+
+/// Memory the operating system reports available, bytes (8 GiB where it reports none).
+pub fn available_memory_bytes() -> u64 {
+    std::fs::read_to_string("/proc/meminfo")
+        .ok()
+        .and_then(|text| {
+            text.lines()
+                .find(|l| l.starts_with("MemAvailable:"))
+                .and_then(|l| l.split_whitespace().nth(1))
+                .and_then(|kib| kib.parse::<u64>().ok())
+        })
+        .map(|kib| kib * 1024)
+        .unwrap_or(8 << 30)
+}
