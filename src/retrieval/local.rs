@@ -4,7 +4,8 @@
 //! The surfaces overlap in Cartesian space but not in joint space, so the local cloud is
 //! found in joint space: inverse kinematics gives the configuration; for every limit it
 //! reaches or violates, the configuration is clamped onto that limit's face and a window
-//! of cells around it is taken. The window's half-widths R_i are not fixed: they come
+//! of cells around it is taken (where the clamp lands on a part of the face that has no
+//! samples, on the nearest cell that has, precomputed per cell). The window's half-widths R_i are not fixed: they come
 //! from the contact radius rho through the arm model's
 //! [`preimage_box`](crate::arm::ArmModel::preimage_box), so that the window holds every
 //! sample of the surface within rho of the clamped point, wherever on the surface it is.
@@ -146,15 +147,24 @@ impl<'a, A: ArmModel + ?Sized> LocalRetrieval<'a, A> {
                 continue;
             }
             let grid = &face.grid;
-            let clamped = grid.clamp(&q);
-            let bounds = self.arm.preimage_box(&clamped, self.contact_radius_m);
+            let mut clamped = grid.clamp(&q);
             let (u, v) = grid.params_of(&clamped);
+            let mut center = [grid.cell_along(0, u), grid.cell_along(1, v)];
+            if face.cell_range(center[0], center[1]).is_empty() {
+                // The joint-space clamp left the feasible part of the face (e.g. behind
+                // the A1 axis): move to the nearest cell that has samples.
+                let (cell, sample) = face.nearest_filled(center[0], center[1]);
+                center = [cell.0, cell.1];
+                let a = self.cloud.angles()[sample];
+                clamped = [a[0], a[1], a[2]];
+            }
+            let bounds = self.arm.preimage_box(&clamped, self.contact_radius_m);
             local.windows[local.len] = Some(Window {
                 surface: limit.surface,
                 face: index,
                 clamped,
                 clamped_point: self.arm.forward(&clamped),
-                center: [grid.cell_along(0, u), grid.cell_along(1, v)],
+                center,
                 cells: grid.cells_within(bounds[grid.free[0]], bounds[grid.free[1]]),
             });
             local.len += 1;

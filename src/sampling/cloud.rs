@@ -29,6 +29,8 @@ pub struct Face {
     pub points: Range<usize>,
     /// `cell_start[c] .. cell_start[c + 1]` are the samples of cell `c` (absolute indices).
     pub(crate) cell_start: Vec<u32>,
+    /// For every cell, the nearest cell (8-connected grid steps) that has samples.
+    pub(crate) nearest_filled: Vec<u32>,
 }
 
 impl Face {
@@ -49,6 +51,46 @@ impl Face {
     pub fn cell_range(&self, i: usize, j: usize) -> Range<usize> {
         self.row_range(i, j, j)
     }
+
+    /// The cell nearest to `(i, j)` (in grid steps) that has samples, and its first sample.
+    #[inline]
+    pub fn nearest_filled(&self, i: usize, j: usize) -> ((usize, usize), usize) {
+        let c = self.nearest_filled[self.grid.cell_index(i, j)] as usize;
+        let n = self.grid.count[1];
+        ((c / n, c % n), self.cell_start[c] as usize)
+    }
+}
+
+/// For every cell of a `count[0] x count[1]` grid, the nearest cell with samples, by a
+/// multi-source breadth-first search over 8-connected cells.
+pub(crate) fn nearest_filled_cells(count: [usize; 2], cell_start: &[u32]) -> Vec<u32> {
+    let [nu, nv] = count;
+    let cells = nu * nv;
+    let mut nearest = vec![u32::MAX; cells];
+    let mut queue = std::collections::VecDeque::with_capacity(cells);
+    for c in 0..cells {
+        if cell_start[c + 1] > cell_start[c] {
+            nearest[c] = c as u32;
+            queue.push_back(c);
+        }
+    }
+    while let Some(c) = queue.pop_front() {
+        let (i, j) = ((c / nv) as isize, (c % nv) as isize);
+        for di in -1..=1isize {
+            for dj in -1..=1isize {
+                let (a, b) = (i + di, j + dj);
+                if a < 0 || b < 0 || a >= nu as isize || b >= nv as isize {
+                    continue;
+                }
+                let d = a as usize * nv + b as usize;
+                if nearest[d] == u32::MAX {
+                    nearest[d] = nearest[c];
+                    queue.push_back(d);
+                }
+            }
+        }
+    }
+    nearest
 }
 
 /// Why a limit surface has no samples.

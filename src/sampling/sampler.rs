@@ -507,6 +507,7 @@ fn append_face(cloud: &mut JointLimitCloud, grid: FaceGrid, placed: Placed) {
     cloud
         .surfaces
         .extend(std::iter::repeat_n(surface, placed.positions.len()));
+    let nearest_filled = super::cloud::nearest_filled_cells(grid.count, &placed.cell_start);
     let mut cell_start = placed.cell_start;
     for s in cell_start.iter_mut() {
         *s += base as u32;
@@ -516,6 +517,7 @@ fn append_face(cloud: &mut JointLimitCloud, grid: FaceGrid, placed: Placed) {
         grid,
         points: base..cloud.positions.len(),
         cell_start,
+        nearest_filled,
     });
 }
 

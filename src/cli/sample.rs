@@ -1,0 +1,113 @@
+//! `limen sample`.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::Result;
+use clap::Args;
+use limen::arm::Surface;
+use limen::io::{write_cloud, CloudFormat, Encoding};
+use limen::sampling::{gap::measure_gaps, sample_boundary_with, SamplingOptions};
+
+use super::{load_arm, parse_length, progress::ProgressLine};
+
+#[derive(Args, Debug)]
+pub struct SampleArgs {
+    /// Arm model file (TOML, as `limen info` prints); default: the built-in youBot.
+    #[arg(long, value_name = "FILE")]
+    arm: Option<PathBuf>,
+    /// Cartesian spacing w between samples: metres (0.002) or with a unit (2mm).
+    #[arg(long, short, value_parser = parse_length, value_name = "W", allow_hyphen_values = true)]
+    spacing: f64,
+    /// Write the cloud here; the extension chooses the format: .ply, .pcd or .csv.
+    #[arg(long, short, value_name = "FILE")]
+    out: Option<PathBuf>,
+    /// Write PLY or PCD as text instead of little-endian binary.
+    #[arg(long)]
+    ascii: bool,
+    /// Probes per surface for the gap measurement (0: do not measure).
+    #[arg(long, default_value_t = 20_000, value_name = "N")]
+    gap_probes: usize,
+}
+
+pub fn run(args: SampleArgs) -> Result<()> {
+    let arm = load_arm(args.arm.as_ref())?;
+    // Check the output name before the work, so a typo costs nothing.
+    if let Some(out) = &args.out {
+        CloudFormat::from_path(out)?;
+        let dir = out.parent().filter(|d| !d.as_os_str().is_empty());
+        if let Some(dir) = dir.filter(|d| !d.is_dir()) {
+            anyhow::bail!(
+                "{}: directory {} does not exist; create it or choose another --out",
+                out.display(),
+                dir.display()
+            );
+        }
+    }
+    let started = Instant::now();
+    let mut bar = ProgressLine::new("sampling");
+    let cloud = sample_boundary_with(&arm, &SamplingOptions::new(args.spacing), &mut |p| {
+        bar.update(p.done, p.total)
+    })?;
+    bar.finish();
+    let sampled_in = started.elapsed();
+
+    let gaps = if args.gap_probes > 0 {
+        let mut bar = ProgressLine::new("measuring gaps");
+        let g = measure_gaps(&arm, &cloud, args.gap_probes, 1, &mut |p| {
+            bar.update(p.done, p.total)
+        });
+        bar.finish();
+        Some(g)
+    } else {
+        None
+    };
+
+    println!("{}", arm_line(&cloud));
+    println!(
+        "spacing w = {} mm: {} samples in {:.0} ms",
+        cloud.spacing_m() * 1e3,
+        cloud.len(),
+        sampled_in.as_secs_f64() * 1e3
+    );
+    println!();
+    println!(
+        "{:<10} {:>10} {:>16}",
+        "surface", "samples", "largest gap (mm)"
+    );
+    for s in Surface::ALL {
+        let gap = gaps
+            .as_ref()
+            .and_then(|g| g.surfaces.iter().find(|x| x.surface == s))
+            .map_or("-".to_string(), |x| format!("{:.3}", x.largest_m * 1e3));
+        println!("{:<10} {:>10} {:>16}", s.name(), cloud.count(s), gap);
+    }
+    if let Some(g) = &gaps {
+        println!(
+            "\nlargest gap measured: {:.3} mm = {:.2} w ({} probes per surface, on faces and their edges)",
+            g.largest_m() * 1e3,
+            g.largest_m() / cloud.spacing_m(),
+            args.gap_probes
+        );
+    }
+    if !cloud.unreachable().is_empty() {
+        println!("\nnever reached by the IK branch, so not part of the boundary:");
+        for u in cloud.unreachable() {
+            println!("  {}: {}", u.surface, u.reason());
+        }
+    }
+    if let Some(out) = &args.out {
+        let encoding = if args.ascii {
+            Encoding::Ascii
+        } else {
+            Encoding::Binary
+        };
+        write_cloud(out, &cloud, encoding)?;
+        println!("\nwrote {} ({} points)", out.display(), cloud.len());
+    }
+    Ok(())
+}
+
+fn arm_line(cloud: &limen::sampling::JointLimitCloud) -> String {
+    format!("arm: {} (positions in {})", cloud.arm_name(), cloud.frame())
+}

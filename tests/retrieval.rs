@@ -1,0 +1,175 @@
+//! Algorithm 2, the local retrieval: windows checked against brute force, the paper's tree
+//! against the constant-time table, and the Cartesian kd-tree shown wrong where surfaces
+//! overlap (the paper's point about its Fig. 13).
+
+use std::collections::BTreeSet;
+
+use limen::arm::{ArmModel, LevelledArm, Surface};
+use limen::retrieval::{GlobalKdTree, LocalRetrieval, SampleTree};
+use limen::sampling::{gap::SplitMix64, sample_boundary, JointLimitCloud};
+use nalgebra::Point3;
+
+const D: f64 = std::f64::consts::PI / 180.0;
+
+/// Commands at or beyond the limits: configurations drawn from a box wider than the joint
+/// ranges, and positions beyond reach.
+fn commands(arm: &LevelledArm, n: usize, seed: u64) -> Vec<Point3<f64>> {
+    let mut rng = SplitMix64::new(seed);
+    let mut out = Vec::new();
+    while out.len() < n {
+        let q = [
+            rng.range(-180.0 * D, 180.0 * D),
+            rng.range(-80.0 * D, 105.0 * D),
+            rng.range(-10.0 * D, 165.0 * D),
+        ];
+        let p = arm.forward(&q);
+        let ik = arm.inverse(&p).unwrap();
+        if !ik.is_reachable() {
+            out.push(p);
+        }
+        if out.len() % 5 == 0 {
+            // Beyond reach too.
+            let dir = nalgebra::Vector3::new(
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+                rng.range(-1.0, 1.0),
+            );
+            out.push(Point3::new(0.024, 0.0, 0.115) + dir.normalize() * 0.4);
+        }
+    }
+    out
+}
+
+fn brute_force(
+    cloud: &JointLimitCloud,
+    surface: Surface,
+    centre: &Point3<f64>,
+    r: f64,
+) -> BTreeSet<usize> {
+    (0..cloud.len())
+        .filter(|&i| cloud.surfaces()[i] == surface && (cloud.position(i) - centre).norm() <= r)
+        .collect()
+}
+
+#[test]
+fn windows_hold_every_sample_within_the_contact_radius() {
+    let arm = LevelledArm::youbot();
+    let cloud = sample_boundary(&arm, 0.005).unwrap();
+    let tree = SampleTree::build(&cloud);
+    let mut windows = 0;
+    let mut max_window = 0;
+    for (k, rho) in [0.005, 0.01, 0.03].into_iter().enumerate() {
+        let retrieval = LocalRetrieval::new(&arm, &cloud, rho).unwrap();
+        for command in commands(&arm, 150, k as u64) {
+            let local = retrieval.at_position(&command).unwrap();
+            assert!(
+                !local.is_free(),
+                "{command} is beyond a limit but got no window"
+            );
+            let table: BTreeSet<usize> = local.points(&cloud).collect();
+            let walked: BTreeSet<usize> = tree.points(&local).collect();
+            assert_eq!(
+                table, walked,
+                "the tree and the table disagree at {command}"
+            );
+            max_window = max_window.max(table.len());
+            for w in local.windows() {
+                windows += 1;
+                for i in brute_force(&cloud, w.surface, &w.clamped_point, rho) {
+                    assert!(table.contains(&i), "sample {i} of {} is {} m from the clamped point of {command} but not in its window {:?}", w.surface, (cloud.position(i) - w.clamped_point).norm(), w.cells);
+                }
+            }
+            // Nothing from surfaces whose limit is not reached.
+            for i in &table {
+                assert!(local.window(cloud.surfaces()[*i]).is_some());
+            }
+        }
+    }
+    assert!(windows > 450, "{windows}");
+    assert!(max_window > 0);
+}
+
+#[test]
+fn a_window_too_small_is_caught() {
+    // The brute-force check above would fail for a window built for a smaller radius:
+    // proof that it tests something.
+    let arm = LevelledArm::youbot();
+    let cloud = sample_boundary(&arm, 0.005).unwrap();
+    let small = LocalRetrieval::new(&arm, &cloud, 0.002).unwrap();
+    let mut missed = 0;
+    for command in commands(&arm, 100, 9) {
+        let local = small.at_position(&command).unwrap();
+        let table: BTreeSet<usize> = local.points(&cloud).collect();
+        for w in local.windows() {
+            missed += brute_force(&cloud, w.surface, &w.clamped_point, 0.02)
+                .iter()
+                .filter(|i| !table.contains(i))
+                .count();
+        }
+    }
+    assert!(missed > 0);
+}
+
+#[test]
+fn feasible_commands_get_no_local_cloud() {
+    let arm = LevelledArm::youbot();
+    let cloud = sample_boundary(&arm, 0.01).unwrap();
+    let retrieval = LocalRetrieval::new(&arm, &cloud, 0.01).unwrap();
+    let p = arm.forward(&[10.0 * D, 20.0 * D, 40.0 * D]);
+    let local = retrieval.at_position(&p).unwrap();
+    assert!(local.is_free());
+    assert_eq!(local.points(&cloud).count(), 0);
+    assert!(LocalRetrieval::new(&arm, &cloud, f64::NAN).is_err());
+    assert!(retrieval
+        .at_position(&Point3::new(f64::NAN, 0.0, 0.0))
+        .is_err());
+}
+
+/// Fig. 13: the surfaces overlap in Cartesian space. Find commands beyond one limit where
+/// the nearest sample in Cartesian space belongs to another surface, far away in joint
+/// space, and check that local retrieval returns only the right surface near the command.
+#[test]
+fn local_retrieval_is_right_where_the_kd_tree_is_wrong() {
+    let arm = LevelledArm::youbot();
+    let cloud = sample_boundary(&arm, 0.005).unwrap();
+    let kd = GlobalKdTree::build(&cloud).unwrap();
+    let retrieval = LocalRetrieval::new(&arm, &cloud, 0.01).unwrap();
+    let mut found = 0;
+    for command in commands(&arm, 3000, 21) {
+        let local = retrieval.at_position(&command).unwrap();
+        let (nearest, _) = kd.nearest(&command);
+        let s = cloud.surfaces()[nearest];
+        if local.window(s).is_some() {
+            continue;
+        }
+        // The kd-tree's answer is on a surface whose limit is not reached; in joint space
+        // it is far from the command's configuration.
+        let q = local.ik.angles.theta_rad;
+        let a = cloud.angles()[nearest];
+        let joint_distance = (0..3).map(|k| (q[k] - a[k]).abs()).fold(0.0, f64::max);
+        if joint_distance < 20.0 * D {
+            continue;
+        }
+        found += 1;
+        // The local cloud is on the reached surfaces only and near the clamped points.
+        let points: Vec<usize> = local.points(&cloud).collect();
+        assert!(!points.is_empty());
+        for i in points {
+            let w = local
+                .window(cloud.surfaces()[i])
+                .expect("only reached surfaces");
+            let qa = cloud.angles()[i];
+            let near = (0..3)
+                .map(|k| (qa[k] - w.clamped[k]).abs())
+                .fold(0.0, f64::max);
+            assert!(
+                near < 90.0 * D,
+                "a retrieved point is far from the clamped configuration in joint space"
+            );
+        }
+    }
+    assert!(
+        found >= 1,
+        "expected overlapping surfaces to fool the kd-tree; found {found}"
+    );
+}
