@@ -284,6 +284,25 @@ impl LevelledArm {
     }
 }
 
+/// The range of `sin` over an interval.
+fn sin_range(x: Interval) -> Interval {
+    use std::f64::consts::{FRAC_PI_2, TAU};
+    if x.width().is_nan() || x.width() >= TAU {
+        return Interval::new(-1.0, 1.0);
+    }
+    let (a, b) = (x.lo.sin(), x.hi.sin());
+    let mut out = Interval::new(a.min(b), a.max(b));
+    // Does the interval contain a maximum (pi/2 + 2k pi) or a minimum (-pi/2 + 2k pi)?
+    let contains = |peak: f64| ((x.lo - peak) / TAU).ceil() <= ((x.hi - peak) / TAU).floor();
+    if contains(FRAC_PI_2) {
+        out.hi = 1.0;
+    }
+    if contains(-FRAC_PI_2) {
+        out.lo = -1.0;
+    }
+    out
+}
+
 /// `x` wrapped into (-pi, pi].
 pub(crate) fn wrap_angle(x: f64) -> f64 {
     use std::f64::consts::{PI, TAU};
@@ -404,7 +423,19 @@ impl ArmModel for LevelledArm {
         let d_max = (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * theta3_nearest_zero.cos())
             .max(0.0)
             .sqrt();
-        let rho_max = g.shoulder_offset_m + d_max;
+        // Distance from the A1 axis: offset + L1 sin(theta2) + L2 sin(theta2 + theta3),
+        // bounded termwise over the box.
+        let s2 = sin_range(within[1]);
+        let s23 = sin_range(Interval::new(
+            within[1].lo + within[2].lo,
+            within[1].hi + within[2].hi,
+        ));
+        let rho_lo = g.shoulder_offset_m + l1 * s2.lo + l2 * s23.lo;
+        let rho_hi = g.shoulder_offset_m + l1 * s2.hi + l2 * s23.hi;
+        let rho_max = rho_lo
+            .abs()
+            .max(rho_hi.abs())
+            .min(g.shoulder_offset_m + d_max);
         let (a, b) = (dq[1].abs(), dq[2].abs());
         // Two ways to sum the planar velocity: via A3 (link 1 and link 2 angular rates)
         // or via A2 and A3 directly; both are upper bounds, take the smaller.

@@ -74,7 +74,7 @@ impl FaceGrid {
             let width = range.width();
             if width > 0.0 {
                 let n = (width / step).ceil().max(1.0);
-                if !(n < u32::MAX as f64) {
+                if n.is_nan() || n >= u32::MAX as f64 {
                     // Reported as too large by the sampler's estimate; keep a marker.
                     grid.count[axis] = usize::MAX;
                     grid.step_rad[axis] = step;

@@ -95,7 +95,7 @@ pub fn sample_boundary_with<A: ArmModel + ?Sized>(
         .memory_budget_bytes
         .unwrap_or_else(available_memory_bytes);
     let needed = estimate * BYTES_PER_SAMPLE as f64;
-    if !(needed <= budget as f64) || estimate >= u32::MAX as f64 {
+    if needed.is_nan() || needed > budget as f64 || estimate >= u32::MAX as f64 {
         return Err(Error::TooLarge {
             spacing_m: w,
             points: estimate.min(u64::MAX as f64) as u64,
@@ -280,6 +280,7 @@ impl<'a, A: ArmModel + ?Sized> FaceSampler<'a, A> {
         let g = &self.grid;
         let [nu, nv] = g.count;
         let mut out = Vec::new();
+        let stride = self.row_strides();
         // Grid points; remember which are on the branch and feasible.
         let mut state = vec![(false, false); nu * nv];
         for i in 0..nu {
@@ -288,7 +289,7 @@ impl<'a, A: ArmModel + ?Sized> FaceSampler<'a, A> {
                 let q = g.config(u, g.param(1, j));
                 let (lim, br) = (self.limits_ok(&q), self.branch_ok(&q));
                 state[g.cell_index(i, j)] = (lim, br);
-                if lim && br {
+                if lim && br && (i % stride[j] == 0 || i + 1 == nu) {
                     out.push(self.raw(q));
                 }
             }
@@ -326,6 +327,38 @@ impl<'a, A: ArmModel + ?Sized> FaceSampler<'a, A> {
             self.sample_edge(other, &mut out);
         }
         out
+    }
+
+    /// For each grid row (fixed v), keep every k-th grid point along u, with k as large as
+    /// the row allows: the grid's u step is set by the face's largest lever, and rows
+    /// where the command point moves less per radian (close to the A1 axis, or with the
+    /// elbow folded) would otherwise be sampled far more densely than w.
+    fn row_strides(&self) -> Vec<usize> {
+        let g = &self.grid;
+        let [nu, nv] = g.count;
+        let step = g.step_rad[0];
+        if nu <= 2 || step <= 0.0 {
+            return vec![1; nv];
+        }
+        let mut single = [0.0; 3];
+        single[g.free[0]] = 1.0;
+        let along = g.direction(0);
+        (0..nv)
+            .map(|j| {
+                let v = g.param(1, j);
+                let mut row = self.face_box;
+                row[g.free[1]] = Interval::new(v, v);
+                let (a, b) = (
+                    g.config(g.origin_rad[0], v)[g.solved],
+                    g.config(g.param_max(0), v)[g.solved],
+                );
+                row[g.solved] = Interval::new(a.min(b), a.max(b));
+                let need = chord_angle(self.spacing_m, self.arm.speed_bound(&single, &row)).min(
+                    chord_angle(self.spacing_m, self.arm.speed_bound(&along, &row)),
+                );
+                ((need / step) * (1.0 - 1e-9)).floor().clamp(1.0, nu as f64) as usize
+            })
+            .collect()
     }
 
     /// Walk the edge where `other`'s plane meets this face, at the spacing, with its
@@ -379,7 +412,7 @@ impl<'a, A: ArmModel + ?Sized> FaceSampler<'a, A> {
                 return;
             }
         }
-        if !(t_lo <= t_hi) {
+        if t_lo.is_nan() || t_hi.is_nan() || t_lo > t_hi {
             return;
         }
         let at = |t: f64| {
