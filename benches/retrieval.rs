@@ -38,6 +38,16 @@ fn retrieval(c: &mut Criterion) {
     let sum = |cloud: &limen::sampling::JointLimitCloud, it: &mut dyn Iterator<Item = usize>| {
         it.map(|i| cloud.positions()[i][0]).sum::<f64>()
     };
+    let (mut in_windows, mut in_ball) = (0usize, 0usize);
+    for p in &commands {
+        in_windows += local.at_position(p).unwrap().points(&cloud).count();
+        in_ball += kd.within(p, rho).len();
+    }
+    eprintln!(
+        "points per command: table/tree windows {:.0}, kd-tree ball {:.0}",
+        in_windows as f64 / commands.len() as f64,
+        in_ball as f64 / commands.len() as f64
+    );
     let mut g = c.benchmark_group("local_retrieval_256_commands");
     g.warm_up_time(Duration::from_millis(600))
         .measurement_time(Duration::from_secs(3));
@@ -47,6 +57,15 @@ fn retrieval(c: &mut Criterion) {
             for p in &commands {
                 let l = local.at_position(black_box(p)).unwrap();
                 acc += sum(&cloud, &mut l.points(&cloud));
+            }
+            black_box(acc)
+        })
+    });
+    g.bench_function("table_windows_only", |b| {
+        b.iter(|| {
+            let mut acc = 0usize;
+            for p in &commands {
+                acc += local.at_position(black_box(p)).unwrap().window_count();
             }
             black_box(acc)
         })

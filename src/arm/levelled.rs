@@ -69,7 +69,7 @@ pub struct JointSpec {
 }
 
 /// The levelled offset arm. Build one with [`LevelledArm::youbot`] or
-/// [`LevelledArm::new`]; load one from TOML with [`LevelledArm::from_toml`](crate::arm).
+/// [`LevelledArm::new`]; load one from TOML with [`LevelledArm::from_toml_file`].
 #[derive(Clone, Debug, PartialEq)]
 pub struct LevelledArm {
     name: String,
