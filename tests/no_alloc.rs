@@ -56,7 +56,12 @@ fn retrieval_allocates_nothing() {
         }
     }
     let after = ALLOCATIONS.load(Ordering::SeqCst);
-    assert_eq!(after - before, 0, "the query path allocated {} times", after - before);
+    assert_eq!(
+        after - before,
+        0,
+        "the query path allocated {} times",
+        after - before
+    );
     assert!(windows >= 4 && touched.abs() < 1e-9, "{windows} {touched}");
     // The counter works.
     let v = std::hint::black_box(vec![1u8; 16]);
