@@ -7,6 +7,7 @@
 
 mod atomic;
 mod csv;
+mod fields;
 mod pcd;
 mod ply;
 

@@ -4,7 +4,7 @@
 
 use std::io::Write;
 
-use super::ply::{find_subslice, Columns};
+use super::fields::{find_subslice, read_ascii, write_ascii_row, Columns};
 use super::{header_comments, Encoding};
 use crate::sampling::{JointLimitCloud, Sample};
 
@@ -46,18 +46,12 @@ pub(super) fn write(
         Encoding::Ascii => {
             writeln!(out, "DATA ascii")?;
             for i in 0..n {
-                let (p, a) = (pos[i], ang[i]);
-                writeln!(
+                let p = pos[i];
+                write_ascii_row(
                     out,
-                    "{:?} {:?} {:?} {} {:?} {:?} {:?} {:?}",
-                    p[0] as f32,
-                    p[1] as f32,
-                    p[2] as f32,
+                    [p[0] as f32, p[1] as f32, p[2] as f32],
                     srf[i].code(),
-                    a[0],
-                    a[1],
-                    a[2],
-                    a[3]
+                    &ang[i],
                 )?;
             }
         }
@@ -136,23 +130,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
             }
         }
         Some("ascii") => {
-            let text = std::str::from_utf8(body).map_err(|_| "ASCII PCD body is not text")?;
-            let mut rows = text.lines().filter(|l| !l.trim().is_empty());
-            for row in 0..count {
-                let line = rows
-                    .next()
-                    .ok_or_else(|| format!("truncated: {row} of {count} points"))?;
-                let mut words = line.split_whitespace();
-                for v in values.iter_mut() {
-                    let w = words
-                        .next()
-                        .ok_or_else(|| format!("point {row}: too few values"))?;
-                    *v = w
-                        .parse()
-                        .map_err(|_| format!("point {row}: `{w}` is not a number"))?;
-                }
-                out.push(columns.sample(&values, row)?);
-            }
+            return read_ascii(body, count, fields.len(), &columns, "PCD");
         }
         other => {
             return Err(format!(

@@ -3,10 +3,8 @@
 
 use std::io::Write;
 
-use nalgebra::Point3;
-
+use super::fields::{find_subslice, read_ascii, write_ascii_row, Columns};
 use super::{header_comments, Encoding};
-use crate::arm::{JointAngles, Surface};
 use crate::sampling::{JointLimitCloud, Sample};
 
 pub(super) fn write(
@@ -48,19 +46,8 @@ pub(super) fn write(
         }
         Encoding::Ascii => {
             for i in 0..cloud.len() {
-                let (p, a) = (pos[i], ang[i]);
-                writeln!(
-                    out,
-                    "{:?} {:?} {:?} {} {:?} {:?} {:?} {:?}",
-                    p[0],
-                    p[1],
-                    p[2],
-                    srf[i].code(),
-                    a[0],
-                    a[1],
-                    a[2],
-                    a[3]
-                )?;
+                let p = pos[i];
+                write_ascii_row(out, [p[0], p[1], p[2]], srf[i].code(), &ang[i])?;
             }
         }
     }
@@ -114,52 +101,6 @@ impl Scalar {
             Scalar::F32 => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
             Scalar::F64 => f64::from_le_bytes(b[..8].try_into().expect("8 bytes")),
         }
-    }
-}
-
-/// Which columns hold our fields.
-pub(super) struct Columns {
-    pub xyz: [usize; 3],
-    pub surface: usize,
-    pub theta: [Option<usize>; 4],
-}
-
-impl Columns {
-    pub(super) fn find(names: &[String]) -> Result<Columns, String> {
-        let find = |n: &str| names.iter().position(|m| m == n);
-        let need = |n: &str| find(n).ok_or_else(|| format!("no `{n}` field"));
-        Ok(Columns {
-            xyz: [need("x")?, need("y")?, need("z")?],
-            surface: find("surface")
-                .or_else(|| find("label"))
-                .ok_or("no `surface` (or `label`) field")?,
-            theta: ["theta1", "theta2", "theta3", "theta4"].map(find),
-        })
-    }
-
-    pub(super) fn sample(&self, values: &[f64], row: usize) -> Result<Sample, String> {
-        let code = values[self.surface];
-        let surface = Surface::from_code(code as u8)
-            .filter(|_| code.fract() == 0.0 && code >= 0.0)
-            .ok_or_else(|| {
-                format!(
-                    "point {row}: surface code {code} is not one of {}",
-                    Surface::code_table()
-                )
-            })?;
-        let mut theta_rad = [0.0; 4];
-        for (t, c) in theta_rad.iter_mut().zip(self.theta) {
-            *t = c.map_or(0.0, |c| values[c]);
-        }
-        Ok(Sample {
-            position: Point3::new(
-                values[self.xyz[0]],
-                values[self.xyz[1]],
-                values[self.xyz[2]],
-            ),
-            surface,
-            angles: JointAngles { theta_rad },
-        })
     }
 }
 
@@ -249,27 +190,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
             out.push(columns.sample(&values, row)?);
         }
     } else {
-        let text = std::str::from_utf8(data).map_err(|_| "ASCII PLY body is not text")?;
-        let mut rows = text.lines().filter(|l| !l.trim().is_empty());
-        for row in 0..count {
-            let line = rows
-                .next()
-                .ok_or_else(|| format!("truncated: {row} of {count} points"))?;
-            let mut words = line.split_whitespace();
-            for v in values.iter_mut() {
-                let w = words
-                    .next()
-                    .ok_or_else(|| format!("point {row}: too few values"))?;
-                *v = w
-                    .parse()
-                    .map_err(|_| format!("point {row}: `{w}` is not a number"))?;
-            }
-            out.push(columns.sample(&values, row)?);
-        }
+        return read_ascii(data, count, props.len(), &columns, "PLY");
     }
     Ok(out)
-}
-
-pub(super) fn find_subslice(haystack: &[u8], needle: &[u8]) -> Option<usize> {
-    haystack.windows(needle.len()).position(|w| w == needle)
 }
