@@ -4,8 +4,10 @@
 
 pub mod arm;
 mod error;
+pub mod haptics;
 pub mod io;
 pub mod retrieval;
 pub mod sampling;
+pub mod simulation;
 
 pub use error::{Error, Result};

@@ -237,3 +237,21 @@ fn violations_say_which_limit_and_by_how_much() {
     let ik = arm.inverse(&arm.forward(&deg3(10.0, 20.0, 30.0))).unwrap();
     assert!(ik.is_reachable());
 }
+
+proptest! {
+    #[test]
+    fn jacobian_matches_finite_differences(q in branch_config()) {
+        let arm = arm();
+        let j = arm.jacobian(&q);
+        let h = 1e-6;
+        for k in 0..3 {
+            let (mut a, mut b) = (q, q);
+            a[k] += h;
+            b[k] -= h;
+            let d = (arm.forward(&a) - arm.forward(&b)) / (2.0 * h);
+            for r in 0..3 {
+                prop_assert!((d[r] - j[k][r]).abs() < 1e-8, "column {k} row {r}: {} vs {}", d[r], j[k][r]);
+            }
+        }
+    }
+}

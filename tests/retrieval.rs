@@ -173,3 +173,40 @@ fn local_retrieval_is_right_where_the_kd_tree_is_wrong() {
         "expected overlapping surfaces to fool the kd-tree; found {found}"
     );
 }
+
+#[test]
+fn around_a_configuration_holds_every_sample_within_the_radius() {
+    let arm = LevelledArm::youbot();
+    let cloud = sample_boundary(&arm, 0.005).unwrap();
+    let retrieval = LocalRetrieval::new(&arm, &cloud, 0.01).unwrap();
+    let mut rng = SplitMix64::new(12);
+    let mut checked = 0;
+    for _ in 0..400 {
+        // Configurations inside the limits, some close to them.
+        let q = [
+            rng.range(-170.0 * D, 170.0 * D),
+            rng.range(-65.0 * D, 90.0 * D),
+            rng.range(0.0, 150.0 * D),
+        ];
+        let ik = arm.inverse(&arm.forward(&q)).unwrap();
+        if !ik.is_reachable() {
+            continue;
+        }
+        let q = ik.angles.actuated();
+        let centre = arm.forward(&q);
+        for rho in [0.004, 0.012, 0.03] {
+            let local = retrieval.around(&q, rho);
+            let got: BTreeSet<usize> = local.points(&cloud).collect();
+            let want: BTreeSet<usize> = (0..cloud.len())
+                .filter(|&i| (cloud.position(i) - centre).norm() <= rho)
+                .collect();
+            assert!(
+                want.is_subset(&got),
+                "{} samples within {rho} m of {centre} missing",
+                want.difference(&got).count()
+            );
+            checked += want.len();
+        }
+    }
+    assert!(checked > 1000, "{checked}");
+}

@@ -408,6 +408,22 @@ impl ArmModel for LevelledArm {
         })
     }
 
+    fn jacobian(&self, q: &Actuated) -> [[f64; 3]; 3] {
+        let g = &self.geometry;
+        let (l1, l2) = (g.link1_m, g.link2_m);
+        let (s1, c1) = q[0].sin_cos();
+        let (s2, c2) = q[1].sin_cos();
+        let (s23, c23) = (q[1] + q[2]).sin_cos();
+        let rho = g.shoulder_offset_m + l1 * s2 + l2 * s23;
+        let (drho2, dup2) = (l1 * c2 + l2 * c23, -l1 * s2 - l2 * s23);
+        let (drho3, dup3) = (l2 * c23, -l2 * s23);
+        [
+            [-rho * s1, rho * c1, 0.0],
+            [drho2 * c1, drho2 * s1, dup2],
+            [drho3 * c1, drho3 * s1, dup3],
+        ]
+    }
+
     fn branch_margin_m(&self, q: &Actuated) -> f64 {
         // The elbow branch (theta3 >= 0) is the workspace limit, a labelled `Limit`; what
         // is left is atan2's half-plane: the arm never leans behind the A1 axis.

@@ -9,6 +9,7 @@ mod joints;
 mod levelled;
 mod limit;
 mod model;
+mod projection;
 mod surface;
 
 pub use joints::{deg, Actuated, DriverAngles, Interval, JointAngles, JointBox};
@@ -17,4 +18,5 @@ pub use levelled::{
 };
 pub use limit::{Limit, Violations};
 pub use model::{Affine, ArmModel, IkSolution};
-pub use surface::{Side, Surface};
+pub use projection::project_to_limits;
+pub use surface::{Side, Surface, SurfaceSet};

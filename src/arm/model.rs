@@ -88,6 +88,10 @@ pub trait ArmModel: Sync {
     /// `q` in `within`.
     fn speed_bound(&self, dq: &[f64; 3], within: &JointBox) -> f64;
 
+    /// The Jacobian of [`forward`](ArmModel::forward): column `k` is d(position)/d(q_k),
+    /// metres per radian.
+    fn jacobian(&self, q: &Actuated) -> [[f64; 3]; 3];
+
     /// A box of joint space that holds every branch configuration whose command point is
     /// within `radius_m` of `forward(q)`. Intervals may be unbounded.
     fn preimage_box(&self, q: &Actuated, radius_m: f64) -> JointBox;

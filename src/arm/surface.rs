@@ -125,6 +125,53 @@ impl Surface {
     }
 }
 
+/// A set of surfaces, as a bit mask (no allocation).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Default, Hash)]
+pub struct SurfaceSet(u16);
+
+impl SurfaceSet {
+    /// The empty set.
+    pub const EMPTY: SurfaceSet = SurfaceSet(0);
+
+    /// Add `s`.
+    pub fn insert(&mut self, s: Surface) {
+        self.0 |= 1 << s.code();
+    }
+
+    /// Whether `s` is in the set.
+    pub fn contains(&self, s: Surface) -> bool {
+        self.0 & (1 << s.code()) != 0
+    }
+
+    /// Whether the set is empty.
+    pub fn is_empty(&self) -> bool {
+        self.0 == 0
+    }
+
+    /// Number of surfaces in the set.
+    pub fn len(&self) -> usize {
+        self.0.count_ones() as usize
+    }
+
+    /// The surfaces, in code order.
+    pub fn iter(&self) -> impl Iterator<Item = Surface> + '_ {
+        Surface::ALL.into_iter().filter(|s| self.contains(*s))
+    }
+
+    /// The bit mask (bit `code` set for each surface).
+    pub fn bits(&self) -> u16 {
+        self.0
+    }
+
+    /// `A1max+workspace`, or `-` when empty.
+    pub fn to_label(&self) -> String {
+        if self.is_empty() {
+            return "-".into();
+        }
+        self.iter().map(Surface::name).collect::<Vec<_>>().join("+")
+    }
+}
+
 impl fmt::Display for Surface {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
         f.write_str(self.name())

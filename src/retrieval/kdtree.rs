@@ -21,7 +21,12 @@ impl std::fmt::Debug for GlobalKdTree {
 impl GlobalKdTree {
     /// Build it (`None` for an empty cloud).
     pub fn build(cloud: &JointLimitCloud) -> Option<GlobalKdTree> {
-        ImmutableKdTree::new_from_slice(cloud.positions())
+        GlobalKdTree::build_from(cloud.positions())
+    }
+
+    /// Build it over other positions indexed like a cloud's (`None` when empty).
+    pub fn build_from(positions: &[[f64; 3]]) -> Option<GlobalKdTree> {
+        ImmutableKdTree::new_from_slice(positions)
             .ok()
             .map(|tree| GlobalKdTree { tree })
     }

@@ -131,6 +131,54 @@ impl<'a, A: ArmModel + ?Sized> LocalRetrieval<'a, A> {
         Ok(self.at_solution(&self.arm.inverse(command)?))
     }
 
+    /// The local cloud around a configuration on the branch (a haptic proxy's): every face
+    /// with samples within `radius_m` of `forward(q)`, each with the window of cells that
+    /// holds all of them. Nothing is clamped: the window covers the preimage box of the
+    /// ball itself, so it follows the configuration continuously. Constant time.
+    pub fn around(&self, q: &Actuated, radius_m: f64) -> LocalCloud {
+        let bounds = self.arm.preimage_box(q, radius_m);
+        let mut local = LocalCloud {
+            ik: IkSolution {
+                angles: self.arm.angles(q),
+                violations: crate::arm::Violations::NONE,
+                shoulder_distance_m: f64::NAN,
+            },
+            windows: [None; MAX_WINDOWS],
+            len: 0,
+        };
+        for (index, face) in self.cloud.faces().iter().enumerate() {
+            let limit = &face.grid.limit;
+            // The range of the limit's joint over the box, by interval arithmetic.
+            let a = self.arm.joint_affine(limit.joint);
+            let (mut lo, mut hi) = (a.offset_rad, a.offset_rad);
+            for (c, b) in a.coefficients.iter().zip(&bounds) {
+                let (x, y) = (c * b.lo, c * b.hi);
+                lo += x.min(y);
+                hi += x.max(y);
+            }
+            let reaches = match limit.side {
+                crate::arm::Side::Min => lo.is_nan() || lo <= limit.bound_rad,
+                crate::arm::Side::Max => hi.is_nan() || hi >= limit.bound_rad,
+            };
+            if !reaches || local.len == MAX_WINDOWS {
+                continue;
+            }
+            let grid = &face.grid;
+            let clamped = grid.clamp(q);
+            let (u, v) = grid.params_of(&clamped);
+            local.windows[local.len] = Some(Window {
+                surface: limit.surface,
+                face: index,
+                clamped,
+                clamped_point: self.arm.forward(&clamped),
+                center: [grid.cell_along(0, u), grid.cell_along(1, v)],
+                cells: grid.cells_within(bounds[grid.free[0]], bounds[grid.free[1]]),
+            });
+            local.len += 1;
+        }
+        local
+    }
+
     /// The local cloud for an IK answer.
     pub fn at_solution(&self, ik: &IkSolution) -> LocalCloud {
         let q = ik.angles.actuated();

@@ -1,0 +1,311 @@
+//! The exact renderer: no samples. The proxy is a configuration in joint space that moves
+//! towards the HIP by constrained Gauss-Newton steps and stops on the analytic boundary of
+//! the feasible set, which is the image of the faces of a polytope in joint space.
+//!
+//! Each step solves `min |J dq - e|` (e = HIP - proxy) with the limits that are active
+//! held as equalities (an active set: a limit is released when the step would leave it
+//! inwards), caps the Cartesian step, and stops at the first limit in the way (ratio
+//! test; the IK branch by bisection). When the HIP is reachable along a free straight
+//! path, the proxy goes straight to it. Its proxy is the locally closest point of the
+//! boundary, so it is the ground truth the sampled renderer is measured against.
+
+use nalgebra::{Matrix3, Point3, Vector3};
+
+use super::renderer::{Contact, ProxyState, Renderer};
+use crate::arm::{project_to_limits, Actuated, ArmModel, Side, Surface, SurfaceSet};
+
+/// Parameters of the exact renderer.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ExactParams {
+    /// Longest Cartesian step of one iteration, metres. Default 5 mm.
+    pub max_step_m: f64,
+    /// Iterations per tick at most. Default 16.
+    pub max_iterations: usize,
+    /// Spacing of the reachability checks along a free path, metres. Default 2 mm.
+    pub free_check_m: f64,
+}
+
+impl Default for ExactParams {
+    fn default() -> Self {
+        ExactParams {
+            max_step_m: 0.005,
+            max_iterations: 16,
+            free_check_m: 0.002,
+        }
+    }
+}
+
+/// Most limits an arm may have here.
+const MAX_LIMITS: usize = 16;
+/// Largest joint step of one iteration, radians.
+const MAX_JOINT_STEP_RAD: f64 = 0.05;
+/// A limit counts as active within this slack, radians.
+const ACTIVE_RAD: f64 = 1e-9;
+
+/// The exact, sample-free renderer.
+pub struct ExactRenderer<'a, A: ArmModel + ?Sized> {
+    arm: &'a A,
+    /// Each limit as `a . q <= b`, with its surface.
+    halves: [(Surface, [f64; 3], f64); MAX_LIMITS],
+    count: usize,
+    params: ExactParams,
+    q: Actuated,
+    proxy: Point3<f64>,
+}
+
+impl<'a, A: ArmModel + ?Sized> std::fmt::Debug for ExactRenderer<'a, A> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("ExactRenderer")
+            .field("params", &self.params)
+            .field("proxy", &self.proxy)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'a, A: ArmModel + ?Sized> ExactRenderer<'a, A> {
+    /// An exact renderer for `arm`.
+    pub fn new(arm: &'a A, params: ExactParams) -> Self {
+        let mut halves = [(Surface::Workspace, [0.0; 3], 0.0); MAX_LIMITS];
+        let mut count = 0;
+        for l in arm.limits().iter().take(MAX_LIMITS) {
+            let a = arm.joint_affine(l.joint);
+            halves[count] = match l.side {
+                Side::Min => (
+                    l.surface,
+                    a.coefficients.map(|c| -c),
+                    a.offset_rad - l.bound_rad,
+                ),
+                Side::Max => (l.surface, a.coefficients, l.bound_rad - a.offset_rad),
+            };
+            count += 1;
+        }
+        let q = project_to_limits(arm, &[0.0, 0.3, 1.0]);
+        ExactRenderer {
+            arm,
+            halves,
+            count,
+            params,
+            proxy: arm.forward(&q),
+            q,
+        }
+    }
+
+    fn slack(&self, k: usize, q: &Actuated) -> f64 {
+        let (_, a, b) = &self.halves[k];
+        b - (a[0] * q[0] + a[1] * q[1] + a[2] * q[2])
+    }
+
+    /// The closest point of the boundary to `target` that the proxy reaches from `start`
+    /// (robot frame): the ground truth for measurements. Returns the point and the
+    /// surfaces active there.
+    pub fn project_from(
+        &mut self,
+        start: &Point3<f64>,
+        target: &Point3<f64>,
+    ) -> (Point3<f64>, SurfaceSet) {
+        self.reset(start);
+        let mut contact = self.update(target);
+        for _ in 0..64 {
+            let before = contact.proxy_in_robot;
+            contact = self.update(target);
+            if (contact.proxy_in_robot - before).norm() < 1e-12 {
+                break;
+            }
+        }
+        (contact.proxy_in_robot, contact.active)
+    }
+
+    fn free_path_to(&self, hip: &Point3<f64>) -> Option<Actuated> {
+        let ik = self.arm.inverse(hip).ok()?;
+        if !ik.is_reachable() {
+            return None;
+        }
+        let length = (hip - self.proxy).norm();
+        let checks = (length / self.params.free_check_m).ceil();
+        if checks > 64.0 {
+            return None;
+        }
+        for k in 1..checks as usize {
+            let t = k as f64 / checks;
+            let p = self.proxy + (hip - self.proxy) * t;
+            if !self.arm.inverse(&p).is_ok_and(|ik| ik.is_reachable()) {
+                return None;
+            }
+        }
+        Some(ik.angles.actuated())
+    }
+
+    /// The least-squares step with the limits in `active` (bit k for half k) held.
+    fn step(&self, j: &Matrix3<f64>, e: &Vector3<f64>, active: u32) -> Vector3<f64> {
+        // Orthonormal basis of the active normals (Gram-Schmidt), then the projector.
+        let mut basis = [Vector3::zeros(); 3];
+        let mut rank = 0;
+        for k in 0..self.count {
+            if active & (1 << k) == 0 {
+                continue;
+            }
+            let mut a = Vector3::from(self.halves[k].1);
+            for b in basis.iter().take(rank) {
+                a -= b * b.dot(&a);
+            }
+            if let Some(a) = a.try_normalize(1e-9) {
+                if rank < 3 {
+                    basis[rank] = a;
+                    rank += 1;
+                }
+            }
+        }
+        if rank >= 3 {
+            return Vector3::zeros();
+        }
+        let mut p = Matrix3::identity();
+        for b in basis.iter().take(rank) {
+            p -= b * b.transpose();
+        }
+        let jp = j * p;
+        // Damped least squares: at the stretched singularity two columns of J are
+        // parallel, and an undamped step would swing the joints along the null direction.
+        let scale = (j.transpose() * j).trace().max(1e-12);
+        let normal = jp.transpose() * jp + Matrix3::identity() * (1e-6 * scale);
+        let rhs = jp.transpose() * e;
+        match normal.lu().solve(&rhs) {
+            Some(y) => p * y,
+            None => Vector3::zeros(),
+        }
+    }
+}
+
+impl<'a, A: ArmModel + ?Sized> Renderer for ExactRenderer<'a, A> {
+    fn name(&self) -> &'static str {
+        "exact"
+    }
+
+    fn reset(&mut self, proxy_in_robot: &Point3<f64>) {
+        let q = match self.arm.inverse(proxy_in_robot) {
+            Ok(ik) => ik.angles.actuated(),
+            Err(_) => [f64::NAN; 3],
+        };
+        self.q = project_to_limits(self.arm, &q);
+        self.proxy = self.arm.forward(&self.q);
+    }
+
+    fn update(&mut self, hip_in_robot: &Point3<f64>) -> Contact {
+        let hip = if hip_in_robot.coords.iter().all(|c| c.is_finite()) {
+            *hip_in_robot
+        } else {
+            self.proxy
+        };
+        let mut blocked_by_branch = false;
+        if let Some(q) = self.free_path_to(&hip) {
+            self.q = q;
+        } else {
+            for _ in 0..self.params.max_iterations {
+                let p = self.arm.forward(&self.q);
+                let e = hip - p;
+                if e.norm() < 1e-10 {
+                    break;
+                }
+                let jc = self.arm.jacobian(&self.q);
+                let j = Matrix3::from_columns(&[
+                    Vector3::from(jc[0]),
+                    Vector3::from(jc[1]),
+                    Vector3::from(jc[2]),
+                ]);
+                let mut active = 0u32;
+                for k in 0..self.count {
+                    if self.slack(k, &self.q) <= ACTIVE_RAD {
+                        active |= 1 << k;
+                    }
+                }
+                let mut dq = self.step(&j, &e, active);
+                // Release limits the step would leave inwards, one at a time.
+                for _ in 0..self.count {
+                    let mut released = false;
+                    for k in 0..self.count {
+                        if active & (1 << k) == 0 {
+                            continue;
+                        }
+                        let trial = self.step(&j, &e, active & !(1 << k));
+                        let a = Vector3::from(self.halves[k].1);
+                        if a.dot(&trial) < -1e-15 {
+                            active &= !(1 << k);
+                            dq = trial;
+                            released = true;
+                            break;
+                        }
+                    }
+                    if !released {
+                        break;
+                    }
+                }
+                let cartesian = (j * dq).norm();
+                if cartesian > self.params.max_step_m {
+                    dq *= self.params.max_step_m / cartesian;
+                }
+                let joint = dq.amax();
+                if joint > MAX_JOINT_STEP_RAD {
+                    dq *= MAX_JOINT_STEP_RAD / joint;
+                }
+                // Ratio test against the inactive limits.
+                let mut t = 1.0f64;
+                for k in 0..self.count {
+                    if active & (1 << k) != 0 {
+                        continue;
+                    }
+                    let a = self.halves[k].1;
+                    let rate = a[0] * dq[0] + a[1] * dq[1] + a[2] * dq[2];
+                    if rate > 0.0 {
+                        t = t.min(self.slack(k, &self.q).max(0.0) / rate);
+                    }
+                }
+                let at =
+                    |t: f64, q: &Actuated| [q[0] + t * dq[0], q[1] + t * dq[1], q[2] + t * dq[2]];
+                if self.arm.branch_margin_m(&at(t, &self.q)) < 0.0 {
+                    blocked_by_branch = true;
+                    let (mut lo, mut hi) = (0.0, t);
+                    for _ in 0..40 {
+                        let mid = 0.5 * (lo + hi);
+                        if self.arm.branch_margin_m(&at(mid, &self.q)) >= 0.0 {
+                            lo = mid;
+                        } else {
+                            hi = mid;
+                        }
+                    }
+                    t = lo;
+                }
+                let next = at(t, &self.q);
+                let moved = (t * dq).norm();
+                self.q = next;
+                if moved < 1e-13 {
+                    break;
+                }
+            }
+        }
+        self.proxy = self.arm.forward(&self.q);
+        let mut active = SurfaceSet::EMPTY;
+        for k in 0..self.count {
+            if self.slack(k, &self.q) <= ACTIVE_RAD {
+                active.insert(self.halves[k].0);
+            }
+        }
+        let gap = self.proxy - hip;
+        let touching = !active.is_empty() || blocked_by_branch;
+        let state = if touching {
+            ProxyState::Contact
+        } else {
+            ProxyState::Free
+        };
+        let normal = if touching {
+            gap.try_normalize(1e-12).unwrap_or_else(Vector3::zeros)
+        } else {
+            Vector3::zeros()
+        };
+        Contact {
+            proxy_in_robot: self.proxy,
+            proxy_angles: self.arm.angles(&self.q),
+            state,
+            normal_in_robot: normal,
+            active,
+        }
+    }
+}

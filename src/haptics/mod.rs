@@ -1,0 +1,22 @@
+//! Stage 3 of the paper: haptic rendering of the local joint-limit cloud, and the
+//! teleoperation tick around it.
+//!
+//! [`CloudRenderer`] is the paper's method, a Ryden-Chizeck proxy on the local cloud;
+//! [`ExactRenderer`] needs no samples and is the ground truth it is measured against
+//! ([`accuracy`]). [`Teleoperator`] turns either into a force for the device and a safe
+//! joint command for the robot, once per servo tick.
+
+pub mod accuracy;
+mod device;
+mod exact;
+mod offset;
+mod proxy;
+mod renderer;
+mod tick;
+
+pub use device::{DeviceMapping, DevicePreset};
+pub use exact::{ExactParams, ExactRenderer};
+pub use offset::{offset_positions, outward_normal_at, outward_normals};
+pub use proxy::{CloudRenderer, Neighbourhood, ProxyParams};
+pub use renderer::{Contact, ProxyState, Renderer};
+pub use tick::{command_violation, Teleoperator, TickConfig, TickOutput};

@@ -1,0 +1,124 @@
+//! Outward surface normals of the cloud's samples, and the cloud moved out along them.
+//!
+//! A proxy sphere of radius r resting on points keeps its centre r inside them, so a user
+//! would feel the limits one radius early. Moving every sample out of the feasible set by r
+//! along its surface normal puts the resting centre, the point that sets the force, on the
+//! joint-limit boundary itself.
+
+use nalgebra::Vector3;
+
+use crate::arm::{ArmModel, IkSolution, Surface};
+use crate::sampling::JointLimitCloud;
+
+/// Outward unit normal of every sample of `cloud`, from the tangents of its face
+/// (the model's Jacobian along the face's two free directions), oriented by the inverse
+/// kinematics: moving out along it takes the command across the sample's limit.
+pub fn outward_normals<A: ArmModel + ?Sized>(arm: &A, cloud: &JointLimitCloud) -> Vec<[f64; 3]> {
+    let mut normals = vec![[0.0; 3]; cloud.len()];
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    for face in cloud.faces() {
+        let range = face.points.clone();
+        let chunk = range.len().div_ceil(threads).max(1);
+        let out = &mut normals[range.clone()];
+        std::thread::scope(|scope| {
+            for (c, slice) in out.chunks_mut(chunk).enumerate() {
+                let start = range.start + c * chunk;
+                scope.spawn(move || {
+                    for (k, n) in slice.iter_mut().enumerate() {
+                        *n = normal_of(arm, cloud, face, start + k);
+                    }
+                });
+            }
+        });
+    }
+    normals
+}
+
+fn normal_of<A: ArmModel + ?Sized>(
+    arm: &A,
+    cloud: &JointLimitCloud,
+    face: &crate::sampling::Face,
+    i: usize,
+) -> [f64; 3] {
+    let a = cloud.angles()[i];
+    outward_normal_at(arm, face, &[a[0], a[1], a[2]])
+}
+
+/// Outward unit normal of `face`'s surface at configuration `q` on it (zero where the
+/// surface degenerates to a line, on the A1 axis).
+pub fn outward_normal_at<A: ArmModel + ?Sized>(
+    arm: &A,
+    face: &crate::sampling::Face,
+    q: &crate::arm::Actuated,
+) -> [f64; 3] {
+    let q = *q;
+    let grid = &face.grid;
+    let tangent_normal = |q: &[f64; 3]| {
+        let j = arm.jacobian(q);
+        let along = |d: [f64; 3]| {
+            Vector3::new(
+                j[0][0] * d[0] + j[1][0] * d[1] + j[2][0] * d[2],
+                j[0][1] * d[0] + j[1][1] * d[1] + j[2][1] * d[2],
+                j[0][2] * d[0] + j[1][2] * d[1] + j[2][2] * d[2],
+            )
+        };
+        along(grid.direction(0)).cross(&along(grid.direction(1)))
+    };
+    let mut n = tangent_normal(&q);
+    if n.norm() < 1e-12 {
+        // On the A1 axis the theta1 tangent vanishes: take the normal just beside it.
+        for dv in [1e-4, -1e-4] {
+            let mut q2 = q;
+            q2[grid.free[1]] += dv;
+            n = tangent_normal(&q2);
+            if n.norm() >= 1e-12 {
+                break;
+            }
+        }
+    }
+    if n.norm() < 1e-12 {
+        return [0.0; 3];
+    }
+    let n = n.normalize();
+    let p = arm.forward(&q);
+    let surface = face.surface();
+    let eps = 1e-5;
+    let slack = |ik: Option<IkSolution>| ik.map_or(0.0, |ik| surface_slack(arm, &ik, surface));
+    let outside = slack(arm.inverse(&(p + n * eps)).ok());
+    let inside = slack(arm.inverse(&(p - n * eps)).ok());
+    let n = if outside <= inside { n } else { -n };
+    [n.x, n.y, n.z]
+}
+
+/// How far inside `surface`'s limit an IK answer is (negative beyond it); for the
+/// workspace, minus the distance beyond reach.
+fn surface_slack<A: ArmModel + ?Sized>(arm: &A, ik: &IkSolution, surface: Surface) -> f64 {
+    if ik.violations.is_violated(surface) {
+        return -ik.violations.amount(surface);
+    }
+    let q = ik.angles.actuated();
+    arm.limits()
+        .iter()
+        .find(|l| l.surface == surface)
+        .map_or(0.0, |l| arm.slack(l, &q))
+}
+
+/// Every sample moved out along its normal by `distance_m`.
+pub fn offset_positions(
+    cloud: &JointLimitCloud,
+    normals: &[[f64; 3]],
+    distance_m: f64,
+) -> Vec<[f64; 3]> {
+    cloud
+        .positions()
+        .iter()
+        .zip(normals)
+        .map(|(p, n)| {
+            [
+                p[0] + distance_m * n[0],
+                p[1] + distance_m * n[1],
+                p[2] + distance_m * n[2],
+            ]
+        })
+        .collect()
+}

@@ -1,0 +1,58 @@
+//! What every renderer gives the teleoperation tick: where the proxy is and what it
+//! touches.
+
+use nalgebra::{Point3, Vector3};
+
+use crate::arm::{JointAngles, SurfaceSet};
+
+/// The proxy's relation to the boundary (Ryden and Chizeck's movement states).
+#[derive(Copy, Clone, Debug, PartialEq, Eq, Default)]
+pub enum ProxyState {
+    /// Away from every limit: the proxy follows the HIP.
+    #[default]
+    Free,
+    /// On the boundary: the proxy slides (or sticks, inside the friction cone).
+    Contact,
+    /// Closer to the samples than its radius: the proxy is being pushed back out.
+    Penetrating,
+}
+
+impl ProxyState {
+    /// `free`, `contact` or `penetrating`.
+    pub fn name(self) -> &'static str {
+        match self {
+            ProxyState::Free => "free",
+            ProxyState::Contact => "contact",
+            ProxyState::Penetrating => "penetrating",
+        }
+    }
+}
+
+/// A renderer's answer for one servo tick.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct Contact {
+    /// The proxy, robot frame, metres. Always inside (or on) the feasible set.
+    pub proxy_in_robot: Point3<f64>,
+    /// The proxy's configuration (inverse kinematics of the proxy), paper convention.
+    pub proxy_angles: JointAngles,
+    /// Movement state.
+    pub state: ProxyState,
+    /// Unit surface normal at the contact, pointing into the feasible set, robot frame;
+    /// zero when free.
+    pub normal_in_robot: Vector3<f64>,
+    /// The limit surfaces in contact.
+    pub active: SurfaceSet,
+}
+
+/// A haptic renderer: a proxy that follows the HIP but stays inside the feasible set.
+pub trait Renderer {
+    /// Short name (`cloud`, `exact`).
+    fn name(&self) -> &'static str;
+
+    /// Put the proxy at `proxy_in_robot` (moved into the feasible set if it is not) and
+    /// forget the past.
+    fn reset(&mut self, proxy_in_robot: &Point3<f64>);
+
+    /// Move the proxy towards `hip_in_robot` for one tick. Never allocates.
+    fn update(&mut self, hip_in_robot: &Point3<f64>) -> Contact;
+}

@@ -1,0 +1,324 @@
+//! The teleoperation tick: one call per servo period, from the stylus position to the
+//! force for the device and the joint command for the robot.
+//!
+//! Guarantees, whatever the input (tested with adversarial property tests): the joint
+//! command is finite and within every limit (the renderer keeps the proxy in the feasible
+//! set, and the command is projected onto the limits before it leaves); the force is
+//! finite and no larger than the device's maximum; forces switch on only after they have
+//! stayed small for a few ticks and then ramp in (as CHAI3D does), so the device never
+//! kicks on start-up or when input resumes; a tick never allocates.
+
+use nalgebra::{Point3, Vector3};
+
+use super::device::{DeviceMapping, DevicePreset};
+use super::renderer::{Contact, ProxyState, Renderer};
+use crate::arm::{project_to_limits, ArmModel, DriverAngles, JointAngles, LevelledArm, SurfaceSet};
+use crate::{Error, Result};
+
+/// How the tick turns the proxy into a force.
+#[derive(Clone, Debug, PartialEq)]
+pub struct TickConfig {
+    /// The device.
+    pub device: DevicePreset,
+    /// Device frame to robot frame.
+    pub mapping: DeviceMapping,
+    /// Spring between proxy and HIP, newtons per metre of stylus motion. Default: 0.5 x
+    /// the device's maximum stiffness (CHAI3D's examples use 0.2 to 0.5).
+    pub stiffness_n_per_m: f64,
+    /// Damping on the stylus velocity, newton seconds per metre, applied only in contact.
+    /// Default 0.
+    pub damping_n_s_per_m: f64,
+    /// Servo period, seconds. Default 0.001 (1 kHz).
+    pub period_s: f64,
+    /// Forces switch on once they have stayed below this for `settle_ticks`. Default 0.2 N.
+    pub settle_force_n: f64,
+    /// Default 3.
+    pub settle_ticks: u32,
+    /// Then they ramp from zero to full over this long, seconds. Default 0.25.
+    pub ramp_s: f64,
+}
+
+impl TickConfig {
+    /// Defaults for `device` with the default mapping.
+    pub fn for_device(device: DevicePreset) -> TickConfig {
+        TickConfig {
+            stiffness_n_per_m: 0.5 * device.max_stiffness_n_per_m,
+            device,
+            mapping: DeviceMapping::default(),
+            damping_n_s_per_m: 0.0,
+            period_s: 0.001,
+            settle_force_n: 0.2,
+            settle_ticks: 3,
+            ramp_s: 0.25,
+        }
+    }
+
+    /// Check the numbers against the device.
+    pub fn validate(&self) -> Result<()> {
+        let bad = |name, problem: String| Err(Error::InvalidParameter { name, problem });
+        let d = &self.device;
+        if !(self.stiffness_n_per_m.is_finite() && self.stiffness_n_per_m > 0.0) {
+            return bad(
+                "stiffness",
+                format!(
+                    "must be a positive number of N/m, got {}",
+                    self.stiffness_n_per_m
+                ),
+            );
+        }
+        if self.stiffness_n_per_m > d.max_stiffness_n_per_m {
+            return bad(
+                "stiffness",
+                format!(
+                    "{} N/m is more than the {}'s maximum of {} N/m; it would be unstable",
+                    self.stiffness_n_per_m, d.name, d.max_stiffness_n_per_m
+                ),
+            );
+        }
+        if !(self.damping_n_s_per_m.is_finite()
+            && self.damping_n_s_per_m >= 0.0
+            && self.damping_n_s_per_m <= d.max_damping_n_s_per_m)
+        {
+            return bad(
+                "damping",
+                format!(
+                    "must be between 0 and the {}'s {} N s/m, got {}",
+                    d.name, d.max_damping_n_s_per_m, self.damping_n_s_per_m
+                ),
+            );
+        }
+        if !(self.period_s.is_finite() && self.period_s > 0.0) {
+            return bad(
+                "period_s",
+                format!("must be positive, got {}", self.period_s),
+            );
+        }
+        if !(self.ramp_s.is_finite() && self.ramp_s >= 0.0) {
+            return bad("ramp_s", format!("must be >= 0, got {}", self.ramp_s));
+        }
+        if !(self.mapping.scale.is_finite() && self.mapping.scale > 0.0) {
+            return bad(
+                "scale",
+                format!("must be positive, got {}", self.mapping.scale),
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Everything one tick produced.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct TickOutput {
+    /// Tick number since start.
+    pub tick: u64,
+    /// Whether the input was usable (finite); when not, the command holds and the force is zero.
+    pub input_valid: bool,
+    /// The HIP as received, device frame, metres.
+    pub hip_in_device: Point3<f64>,
+    /// The HIP in the robot frame, metres.
+    pub hip_in_robot: Point3<f64>,
+    /// The proxy, robot frame, metres.
+    pub proxy_in_robot: Point3<f64>,
+    /// The force to apply, device frame, newtons.
+    pub force_in_device_n: Vector3<f64>,
+    /// 0 (off) to 1 (full): the start-up gate and ramp.
+    pub force_scale: f64,
+    /// The joint command, paper convention, radians: within every limit.
+    pub command: JointAngles,
+    /// The same in the youbot_driver convention.
+    pub command_driver: DriverAngles,
+    /// Limits the proxy is in contact with.
+    pub active: SurfaceSet,
+    /// Renderer state.
+    pub state: ProxyState,
+    /// How far the HIP is beyond the proxy along the contact normal, metres (0 when free).
+    pub penetration_m: f64,
+}
+
+/// The teleoperation loop's state: renderer, gate and last command.
+pub struct Teleoperator<'a, R: Renderer> {
+    arm: &'a LevelledArm,
+    renderer: R,
+    config: TickConfig,
+    tick: u64,
+    quiet_ticks: u32,
+    gate_open: bool,
+    ramp: f64,
+    last_hip_in_device: Option<Point3<f64>>,
+    last_command: JointAngles,
+    started: bool,
+}
+
+impl<'a, R: Renderer> std::fmt::Debug for Teleoperator<'a, R> {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("Teleoperator")
+            .field("renderer", &self.renderer.name())
+            .field("config", &self.config)
+            .field("tick", &self.tick)
+            .finish_non_exhaustive()
+    }
+}
+
+impl<'a, R: Renderer> Teleoperator<'a, R> {
+    /// A teleoperator for `arm` with `renderer`, after checking `config`.
+    pub fn new(arm: &'a LevelledArm, renderer: R, config: TickConfig) -> Result<Self> {
+        config.validate()?;
+        let start = arm.angles(&project_to_limits(arm, &[0.0, 0.3, 1.0]));
+        Ok(Teleoperator {
+            arm,
+            renderer,
+            config,
+            tick: 0,
+            quiet_ticks: 0,
+            gate_open: false,
+            ramp: 0.0,
+            last_hip_in_device: None,
+            last_command: start,
+            started: false,
+        })
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &TickConfig {
+        &self.config
+    }
+
+    /// The renderer.
+    pub fn renderer(&self) -> &R {
+        &self.renderer
+    }
+
+    /// Close the force gate: forces ramp in again once they have settled (after a fault
+    /// or a pause).
+    pub fn hold_forces(&mut self) {
+        self.gate_open = false;
+        self.ramp = 0.0;
+        self.quiet_ticks = 0;
+    }
+
+    /// One servo tick for a stylus position (device frame, metres).
+    pub fn tick(&mut self, hip_in_device: &Point3<f64>) -> TickOutput {
+        let tick = self.tick;
+        self.tick += 1;
+        let valid = hip_in_device.coords.iter().all(|c| c.is_finite());
+        let hip_in_robot = self.config.mapping.robot_from_device(hip_in_device);
+        let valid = valid && hip_in_robot.coords.iter().all(|c| c.is_finite());
+        if !valid {
+            self.hold_forces();
+            return self.held(tick, hip_in_device);
+        }
+        if !self.started {
+            // Start with the proxy at the HIP, or the nearest feasible point to it.
+            self.renderer.reset(&hip_in_robot);
+            self.started = true;
+        }
+        let contact: Contact = self.renderer.update(&hip_in_robot);
+        let m = self.config.mapping.clone(); // stack only: no allocation
+        let proxy_in_device = m.device_from_robot(&contact.proxy_in_robot);
+        let spring = (proxy_in_device - hip_in_device) * self.config.stiffness_n_per_m;
+        let velocity = match self.last_hip_in_device {
+            Some(last) => (hip_in_device - last) / self.config.period_s,
+            None => Vector3::zeros(),
+        };
+        self.last_hip_in_device = Some(*hip_in_device);
+        let damping = if contact.state == ProxyState::Free {
+            Vector3::zeros()
+        } else {
+            -velocity * self.config.damping_n_s_per_m
+        };
+        let mut force = spring + damping;
+        if !force.iter().all(|f| f.is_finite()) {
+            force = Vector3::zeros();
+        }
+        let magnitude = force.norm();
+        let max = self.config.device.max_force_n;
+        if magnitude > max {
+            force *= max / magnitude;
+        }
+        // Start-up gate and ramp.
+        if !self.gate_open {
+            if force.norm() < self.config.settle_force_n {
+                self.quiet_ticks += 1;
+            } else {
+                self.quiet_ticks = 0;
+            }
+            if self.quiet_ticks >= self.config.settle_ticks {
+                self.gate_open = true;
+            }
+        } else if self.ramp < 1.0 {
+            let rate = if self.config.ramp_s > 0.0 {
+                self.config.period_s / self.config.ramp_s
+            } else {
+                1.0
+            };
+            self.ramp = (self.ramp + rate).min(1.0);
+        }
+        let scale = if self.gate_open { self.ramp } else { 0.0 };
+        let force = force * scale;
+
+        let command = self.safe_command(&contact.proxy_angles);
+        let normal_in_device = m.device_direction(&contact.normal_in_robot);
+        let penetration_m = if contact.state == ProxyState::Free {
+            0.0
+        } else {
+            ((proxy_in_device - hip_in_device).dot(&normal_in_device) * m.scale).max(0.0)
+        };
+        TickOutput {
+            tick,
+            input_valid: true,
+            hip_in_device: *hip_in_device,
+            hip_in_robot,
+            proxy_in_robot: contact.proxy_in_robot,
+            force_in_device_n: force,
+            force_scale: scale,
+            command,
+            command_driver: self.arm.to_driver(&command),
+            active: contact.active,
+            state: contact.state,
+            penetration_m,
+        }
+    }
+
+    fn safe_command(&mut self, angles: &JointAngles) -> JointAngles {
+        let q = project_to_limits(self.arm, &angles.actuated());
+        let command = self.arm.angles(&q);
+        if command.theta_rad.iter().all(|a| a.is_finite()) {
+            self.last_command = command;
+        }
+        self.last_command
+    }
+
+    fn held(&self, tick: u64, hip_in_device: &Point3<f64>) -> TickOutput {
+        let proxy = self.arm.forward(&self.last_command.actuated());
+        TickOutput {
+            tick,
+            input_valid: false,
+            hip_in_device: *hip_in_device,
+            hip_in_robot: proxy,
+            proxy_in_robot: proxy,
+            force_in_device_n: Vector3::zeros(),
+            force_scale: 0.0,
+            command: self.last_command,
+            command_driver: self.arm.to_driver(&self.last_command),
+            active: SurfaceSet::EMPTY,
+            state: ProxyState::Free,
+            penetration_m: 0.0,
+        }
+    }
+}
+
+/// Check a command against every limit (for tests and logs): the largest violation, radians.
+pub fn command_violation(arm: &LevelledArm, command: &JointAngles) -> f64 {
+    let q = command.actuated();
+    arm.limits()
+        .iter()
+        .map(|l| -arm.slack(l, &q))
+        .fold(0.0, f64::max)
+}
+
+impl<'a, R: Renderer> Teleoperator<'a, R> {
+    /// The arm.
+    pub fn arm(&self) -> &'a LevelledArm {
+        self.arm
+    }
+}

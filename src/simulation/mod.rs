@@ -1,0 +1,10 @@
+//! Closed-loop simulation: a simulated operator's hand on the device, scripted sessions
+//! into every limit surface, and the tick log as CSV.
+
+mod log;
+mod operator;
+mod sessions;
+
+pub use log::{write_ticks_csv, TICK_COLUMNS};
+pub use operator::Hand;
+pub use sessions::{run, scripts, Phase, Script, SessionSummary};

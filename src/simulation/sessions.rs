@@ -1,0 +1,254 @@
+//! Scripted sessions: for every reachable limit surface, push into it, hold, slide along
+//! it, cross the edge onto the neighbouring surface, and back out; run closed loop with a
+//! simulated hand at 1 kHz.
+
+use nalgebra::{Point3, Vector3};
+
+use super::operator::Hand;
+use crate::arm::{ArmModel, LevelledArm, Surface};
+use crate::haptics::{
+    command_violation, outward_normals, ProxyState, Renderer, Teleoperator, TickOutput,
+};
+use crate::retrieval::GlobalKdTree;
+use crate::sampling::JointLimitCloud;
+
+/// One phase of a script: move the hand's target linearly to `to` (robot frame) over `duration_s`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Phase {
+    /// What the phase does (`push`, `hold`, `slide`, `cross edge`, `back out`).
+    pub name: &'static str,
+    /// Target at the end of the phase, robot frame, metres.
+    pub to_in_robot: Point3<f64>,
+    /// Seconds.
+    pub duration_s: f64,
+}
+
+/// A scripted session.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Script {
+    /// Session name, e.g. `A1max`.
+    pub name: String,
+    /// The surface it pushes into.
+    pub surface: Surface,
+    /// The surface across the edge it crosses.
+    pub neighbour: Surface,
+    /// Where the hand starts, robot frame.
+    pub start_in_robot: Point3<f64>,
+    /// The phases, in order.
+    pub phases: Vec<Phase>,
+}
+
+impl Script {
+    /// Total length, seconds.
+    pub fn duration_s(&self) -> f64 {
+        self.phases.iter().map(|p| p.duration_s).sum()
+    }
+
+    /// The target at time `t` (robot frame) and the phase name.
+    pub fn target_at(&self, t: f64) -> (Point3<f64>, &'static str) {
+        let mut from = self.start_in_robot;
+        let mut t0 = 0.0;
+        for p in &self.phases {
+            if t <= t0 + p.duration_s {
+                let s = if p.duration_s > 0.0 {
+                    (t - t0) / p.duration_s
+                } else {
+                    1.0
+                };
+                // Smooth start and stop (minimum jerk profile).
+                let s = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+                return (from + (p.to_in_robot - from) * s, p.name);
+            }
+            from = p.to_in_robot;
+            t0 += p.duration_s;
+        }
+        (from, self.phases.last().map_or("end", |p| p.name))
+    }
+}
+
+/// One script per reachable surface of `cloud`: a contact point well inside the surface,
+/// approached along its normal, held 8 mm deep, slid 25 mm, carried across the nearest
+/// edge and backed out.
+pub fn scripts(arm: &LevelledArm, cloud: &JointLimitCloud) -> Vec<Script> {
+    let normals = outward_normals(arm, cloud);
+    let Some(kd) = GlobalKdTree::build(cloud) else {
+        return Vec::new();
+    };
+    let mut out = Vec::new();
+    for face in cloud.faces() {
+        let surface = face.surface();
+        // The sample of this surface farthest from every other surface, among a spread of
+        // candidates, whose inside start is feasible.
+        let mut best: Option<(f64, usize)> = None;
+        let n = face.points.len();
+        for k in 0..64 {
+            let i = face.points.start + (k * 7919 + n / 3) % n;
+            let p = cloud.position(i);
+            let inward = -Vector3::from(normals[i]);
+            let start = p + inward * 0.03;
+            if !arm.inverse(&start).is_ok_and(|ik| ik.is_reachable()) {
+                continue;
+            }
+            let clearance = kd
+                .within(&p, 0.05)
+                .into_iter()
+                .filter(|&j| cloud.surfaces()[j] != surface)
+                .map(|j| (cloud.position(j) - p).norm())
+                .fold(0.05, f64::min);
+            if best.is_none_or(|(c, _)| clearance > c) {
+                best = Some((clearance, i));
+            }
+        }
+        let Some((_, i)) = best else { continue };
+        let p = cloud.position(i);
+        let n_out = Vector3::from(normals[i]);
+        let inward = -n_out;
+        let tangent = n_out
+            .cross(&Vector3::z())
+            .try_normalize(1e-6)
+            .unwrap_or_else(|| n_out.cross(&Vector3::x()).normalize());
+        // The nearest sample of another surface: the edge to cross.
+        let (edge, neighbour) = nearest_other(cloud, &kd, &p, surface);
+        let edge_normal = Vector3::from(normals[edge]);
+        let e = cloud.position(edge);
+        let start = p + inward * 0.03;
+        let deep = p + n_out * 0.008;
+        let slid = deep + tangent * 0.025;
+        let across =
+            e + edge_normal * 0.008 + (e - p).try_normalize(1e-9).unwrap_or(tangent) * 0.01;
+        out.push(Script {
+            name: surface.name().to_string(),
+            surface,
+            neighbour: cloud.surfaces()[edge],
+            start_in_robot: start,
+            phases: vec![
+                Phase {
+                    name: "push",
+                    to_in_robot: deep,
+                    duration_s: 1.0,
+                },
+                Phase {
+                    name: "hold",
+                    to_in_robot: deep,
+                    duration_s: 0.5,
+                },
+                Phase {
+                    name: "slide",
+                    to_in_robot: slid,
+                    duration_s: 1.0,
+                },
+                Phase {
+                    name: "cross edge",
+                    to_in_robot: across,
+                    duration_s: 1.5,
+                },
+                Phase {
+                    name: "back out",
+                    to_in_robot: start,
+                    duration_s: 1.0,
+                },
+            ],
+        });
+        let _ = neighbour;
+    }
+    out
+}
+
+fn nearest_other(
+    cloud: &JointLimitCloud,
+    kd: &GlobalKdTree,
+    p: &Point3<f64>,
+    surface: Surface,
+) -> (usize, Surface) {
+    for radius in [0.02, 0.05, 0.1, 0.2, 0.5, 1.0] {
+        let best = kd
+            .within(p, radius)
+            .into_iter()
+            .filter(|&j| cloud.surfaces()[j] != surface)
+            .min_by(|&a, &b| {
+                (cloud.position(a) - p)
+                    .norm()
+                    .total_cmp(&(cloud.position(b) - p).norm())
+            });
+        if let Some(j) = best {
+            return (j, cloud.surfaces()[j]);
+        }
+    }
+    (0, cloud.surfaces().first().copied().unwrap_or(surface))
+}
+
+/// A session's figures.
+#[derive(Clone, Debug, PartialEq)]
+pub struct SessionSummary {
+    /// Script name.
+    pub name: String,
+    /// Renderer name.
+    pub renderer: &'static str,
+    /// Deepest the HIP went beyond the proxy, metres (robot frame).
+    pub peak_penetration_m: f64,
+    /// Largest force, newtons.
+    pub peak_force_n: f64,
+    /// Time in contact with a limit, seconds.
+    pub time_at_limit_s: f64,
+    /// Largest violation of any limit by the joint command, radians (0: never left them).
+    pub worst_command_violation_rad: f64,
+    /// Times contact was lost and regained while the script pushed into the surface.
+    pub contact_losses: u32,
+    /// Standard deviation of the force magnitude over the hold phase, newtons.
+    pub hold_ripple_n: f64,
+    /// Whether the surface pushed into was felt.
+    pub felt_surface: bool,
+}
+
+/// Run `script` closed loop: the hand follows the script's target (mapped to the device
+/// frame), the teleoperator renders, and the force pushes back on the hand.
+pub fn run<R: Renderer>(
+    teleop: &mut Teleoperator<'_, R>,
+    script: &Script,
+) -> (Vec<TickOutput>, SessionSummary) {
+    let m = teleop.config().mapping.clone();
+    let dt = teleop.config().period_s;
+    let mut hand = Hand::at(m.device_from_robot(&script.start_in_robot));
+    let ticks = (script.duration_s() / dt).round() as usize;
+    let mut log = Vec::with_capacity(ticks);
+    let mut force = Vector3::zeros();
+    let (mut peak_pen, mut peak_force, mut at_limit, mut worst) = (0.0f64, 0.0f64, 0usize, 0.0f64);
+    let (mut losses, mut was_contact, mut felt) = (0u32, false, false);
+    let mut hold = Vec::new();
+    for k in 0..ticks {
+        let t = k as f64 * dt;
+        let (target, phase) = script.target_at(t);
+        hand.step(&m.device_from_robot(&target), &force, dt);
+        let out = teleop.tick(&hand.position());
+        force = out.force_in_device_n;
+        let contact = out.state != ProxyState::Free;
+        peak_pen = peak_pen.max(out.penetration_m);
+        peak_force = peak_force.max(force.norm());
+        at_limit += usize::from(contact);
+        worst = worst.max(command_violation(teleop.arm(), &out.command));
+        felt |= out.active.contains(script.surface);
+        if was_contact && !contact && (phase == "hold" || phase == "slide") {
+            losses += 1;
+        }
+        was_contact = contact;
+        if phase == "hold" {
+            hold.push(force.norm());
+        }
+        log.push(out);
+    }
+    let mean = hold.iter().sum::<f64>() / hold.len().max(1) as f64;
+    let ripple =
+        (hold.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / hold.len().max(1) as f64).sqrt();
+    let summary = SessionSummary {
+        name: script.name.clone(),
+        renderer: teleop.renderer().name(),
+        peak_penetration_m: peak_pen,
+        peak_force_n: peak_force,
+        time_at_limit_s: at_limit as f64 * dt,
+        worst_command_violation_rad: worst,
+        contact_losses: losses,
+        hold_ripple_n: ripple,
+        felt_surface: felt,
+    };
+    (log, summary)
+}
