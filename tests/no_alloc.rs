@@ -12,9 +12,16 @@ struct Counting;
 
 static ALLOCATIONS: AtomicUsize = AtomicUsize::new(0);
 
+thread_local! {
+    // Only the measuring thread counts: the tests of this file run in parallel.
+    static MEASURING: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
 unsafe impl GlobalAlloc for Counting {
     unsafe fn alloc(&self, layout: Layout) -> *mut u8 {
-        ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        if MEASURING.with(|m| m.get()) {
+            ALLOCATIONS.fetch_add(1, Ordering::SeqCst);
+        }
         unsafe { System.alloc(layout) }
     }
     unsafe fn dealloc(&self, ptr: *mut u8, layout: Layout) {
@@ -42,6 +49,7 @@ fn retrieval_allocates_nothing() {
     .iter()
     .map(|q| arm.forward(&[q[0] * d, q[1] * d, q[2] * d]))
     .collect();
+    MEASURING.with(|m| m.set(true));
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     let mut touched = 0.0;
     let mut windows = 0;
@@ -64,6 +72,63 @@ fn retrieval_allocates_nothing() {
     );
     assert!(windows >= 4 && touched.abs() < 1e-9, "{windows} {touched}");
     // The counter works.
+    MEASURING.with(|m| m.set(true));
     let v = std::hint::black_box(vec![1u8; 16]);
+    MEASURING.with(|m| m.set(false));
     assert!(ALLOCATIONS.load(Ordering::SeqCst) > after, "{v:?}");
+}
+
+/// A servo tick allocates nothing, with either renderer (the cloud one reading the table).
+#[test]
+fn a_tick_allocates_nothing() {
+    use limen::haptics::{
+        CloudRenderer, DevicePreset, ExactParams, ExactRenderer, ProxyParams, Teleoperator,
+        TickConfig,
+    };
+    let arm = LevelledArm::youbot();
+    let cloud = sample_boundary(&arm, 0.005).unwrap();
+    let config = TickConfig::for_device(DevicePreset::OMNI);
+    let m = config.mapping.clone();
+    let d = std::f64::consts::PI / 180.0;
+    // A path that starts free, pushes through A1max and the workspace, and jumps.
+    let mut path: Vec<nalgebra::Point3<f64>> = (0..1500)
+        .map(|k| {
+            let t = k as f64 / 1500.0;
+            m.device_from_robot(&arm.forward(&[
+                (150.0 + 40.0 * t) * d,
+                40.0 * d,
+                (60.0 - 70.0 * t) * d,
+            ]))
+        })
+        .collect();
+    path.push(nalgebra::Point3::new(f64::NAN, 0.0, 0.0));
+    path.push(nalgebra::Point3::new(1.0, -1.0, 1.0));
+    let cloud_renderer = CloudRenderer::new(&arm, &cloud, ProxyParams::for_spacing(0.005)).unwrap();
+    let mut a = Teleoperator::new(&arm, cloud_renderer, config.clone()).unwrap();
+    let mut b = Teleoperator::new(
+        &arm,
+        ExactRenderer::new(&arm, ExactParams::default()),
+        config,
+    )
+    .unwrap();
+    // Warm up: the first tick places the proxy.
+    a.tick(&path[0]);
+    b.tick(&path[0]);
+    MEASURING.with(|m| m.set(true));
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    let mut contact = 0;
+    for p in &path {
+        contact += usize::from(!a.tick(p).active.is_empty());
+        contact += usize::from(!b.tick(p).active.is_empty());
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    MEASURING.with(|m| m.set(false));
+    assert_eq!(
+        after - before,
+        0,
+        "{} allocations in {} ticks",
+        after - before,
+        2 * path.len()
+    );
+    assert!(contact > 100, "the path never touched a limit: {contact}");
 }

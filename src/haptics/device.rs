@@ -65,14 +65,15 @@ pub struct DeviceMapping {
 
 impl Default for DeviceMapping {
     /// The default mapping puts an Omni's usable workspace (160 W x 120 H x 70 D mm) over
-    /// the youBot's reachable region in front of it: scale 4 (0.64 x 0.48 x 0.28 m), device
-    /// right to robot -y, up to +z, towards the operator to -x (the operator stands behind
-    /// the robot, looking the way it looks), device origin at (0.12, 0, 0.14) m.
+    /// the youBot's reachable region in front of its A1 axis: scale 5 (0.80 x 0.60 x
+    /// 0.35 m), device right to robot -y, up to +z, towards the operator to -x (the
+    /// operator stands behind the robot, looking the way it looks), device origin at
+    /// (0.17, 0, 0.12) m.
     fn default() -> Self {
         DeviceMapping {
-            scale: 4.0,
+            scale: 5.0,
             rotation: Matrix3::new(0.0, 0.0, -1.0, -1.0, 0.0, 0.0, 0.0, 1.0, 0.0),
-            offset_in_robot_m: Vector3::new(0.12, 0.0, 0.14),
+            offset_in_robot_m: Vector3::new(0.17, 0.0, 0.12),
         }
     }
 }
@@ -125,16 +126,37 @@ mod tests {
         let p = Point3::new(0.03, -0.02, 0.01);
         let back = m.device_from_robot(&m.robot_from_device(&p));
         assert!((back - p).norm() < 1e-15);
-        // The Omni's box corners land within reach of the A2 pivot (0.29 m + offset).
-        let a2 = Point3::new(0.057, 0.0, 0.115);
-        for x in [-0.08, 0.08] {
-            for y in [-0.06, 0.06] {
-                for z in [-0.035, 0.035] {
-                    let r = m.robot_from_device(&Point3::new(x, y, z));
-                    assert!((r - a2).norm() < 0.45, "{r}");
+        // The Omni's usable box, mapped, holds the youBot's reachable region in front of
+        // its A1 axis: check a grid of feasible configurations.
+        use crate::arm::{ArmModel, LevelledArm};
+        let arm = LevelledArm::youbot();
+        let (mut inside, mut total) = (0, 0);
+        for a in (-80..=80).step_by(10) {
+            for b in (-60..=90).step_by(10) {
+                for c in (0..=150).step_by(10) {
+                    let q = [
+                        f64::from(a).to_radians(),
+                        f64::from(b).to_radians(),
+                        f64::from(c).to_radians(),
+                    ];
+                    let p = arm.forward(&q);
+                    let ik = arm.inverse(&p).unwrap();
+                    if !ik.is_reachable() || p.x < 0.024 {
+                        continue;
+                    }
+                    total += 1;
+                    let d = m.device_from_robot(&p);
+                    if d.x.abs() <= 0.08 && d.y.abs() <= 0.06 && d.z.abs() <= 0.035 {
+                        inside += 1;
+                    }
                 }
             }
         }
+        assert!(inside as f64 >= 0.9 * total as f64, "{inside} of {total}");
+        assert!(arm
+            .inverse(&m.robot_from_device(&Point3::origin()))
+            .unwrap()
+            .is_reachable());
         // Right on the device is the robot's right (-y), up is up.
         assert!(m.device_direction(&Vector3::new(0.0, -1.0, 0.0)).x > 0.99);
         assert!(m.device_direction(&Vector3::new(0.0, 0.0, 1.0)).y > 0.99);

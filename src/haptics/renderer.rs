@@ -56,3 +56,17 @@ pub trait Renderer {
     /// Move the proxy towards `hip_in_robot` for one tick. Never allocates.
     fn update(&mut self, hip_in_robot: &Point3<f64>) -> Contact;
 }
+
+impl<R: Renderer + ?Sized> Renderer for &mut R {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+
+    fn reset(&mut self, proxy_in_robot: &Point3<f64>) {
+        (**self).reset(proxy_in_robot)
+    }
+
+    fn update(&mut self, hip_in_robot: &Point3<f64>) -> Contact {
+        (**self).update(hip_in_robot)
+    }
+}
