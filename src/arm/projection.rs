@@ -36,6 +36,17 @@ pub fn project_to_limits<A: ArmModel + ?Sized>(arm: &A, q: &Actuated) -> Actuate
             Side::Max => (a.coefficients, l.bound_rad - a.offset_rad),
         }
     };
+    // Usually one limit is violated and its plane holds the answer: the projection onto
+    // a half-space the polytope lies in is the nearest point when it is feasible.
+    for l in limits {
+        if arm.slack(l, &q) < -TOLERANCE_RAD {
+            let (a, b) = half(l);
+            let candidate = onto_planes(&q, &[a], &[b]);
+            if candidate.iter().all(|x| x.is_finite()) && holds(arm, limits, &candidate) {
+                return candidate;
+            }
+        }
+    }
     let mut best: Option<(f64, Actuated)> = None;
     let mut consider = |candidate: Actuated| {
         if candidate.iter().all(|x| x.is_finite()) && holds(arm, limits, &candidate) {

@@ -1,5 +1,6 @@
 //! Command-line interface: argument definitions and dispatch.
 
+mod haptics;
 mod kinematics;
 mod progress;
 mod sample;
@@ -12,7 +13,7 @@ use clap::{Parser, Subcommand, ValueEnum};
 use limen::arm::LevelledArm;
 
 /// Feel a teleoperated arm's joint limits: sample its joint-limit surfaces, retrieve the
-/// local part for a command, and (in later versions) render it haptically.
+/// part near the current command, and render it as a force on a haptic device.
 ///
 /// Positions are metres in the arm's base frame (`arm_link_0` for the youBot); angles are
 /// radians in the paper's convention unless `--degrees` / `--convention driver` say
@@ -37,6 +38,16 @@ enum Command {
     /// Inverse kinematics: CSV of positions (x,y,z metres) in, CSV of joint angles out,
     /// with reachability and the violated limits.
     Ik(kinematics::KinematicsArgs),
+    /// Run a recorded or scripted stylus path through the teleoperation tick.
+    ///
+    /// Reads device-frame stylus samples (t,x,y,z), renders the joint limits with the
+    /// chosen renderer at 1 kHz, and writes every field of every tick as CSV.
+    Simulate(haptics::SimulateArgs),
+    /// The whole pipeline on the youBot: sample, render scripted sessions into every
+    /// limit with both renderers, print what happened, write the cloud and tick logs.
+    Demo(haptics::DemoArgs),
+    /// Tick latency of every renderer and retrieval, side by side, in one run.
+    Bench(haptics::BenchArgs),
     /// Print the arm model as TOML that `--arm FILE` loads.
     Info {
         /// Arm model file (TOML, as `limen info` prints); default: the built-in youBot.
@@ -69,6 +80,9 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Sample(args) => sample::run(args),
         Command::Fk(args) => kinematics::run_fk(args),
         Command::Ik(args) => kinematics::run_ik(args),
+        Command::Simulate(args) => haptics::run_simulate(args),
+        Command::Demo(args) => haptics::run_demo(args),
+        Command::Bench(args) => haptics::run_bench(args),
         Command::Info { arm } => {
             print!("{}", load_arm(arm.as_ref())?.to_toml());
             Ok(())

@@ -103,8 +103,16 @@ fn surface_slack<A: ArmModel + ?Sized>(arm: &A, ik: &IkSolution, surface: Surfac
         .map_or(0.0, |l| arm.slack(l, &q))
 }
 
-/// Every sample moved out along its normal by `distance_m`.
-pub fn offset_positions(
+/// Where an offset point that would land inside the feasible set is put instead: far
+/// away, so that no query ever finds it.
+pub const DROPPED: [f64; 3] = [1e9, 1e9, 1e9];
+
+/// Every sample moved out along its normal by `distance_m`. Where the feasible set is
+/// thinner than that (the 20 degree wedge behind the youBot, within ~9 mm of the A1 axis
+/// for a 3 mm offset) a moved point can land inside the feasible set on the far side,
+/// where it would be an obstacle in free space; such points are dropped ([`DROPPED`]).
+pub fn offset_positions<A: ArmModel + ?Sized>(
+    arm: &A,
     cloud: &JointLimitCloud,
     normals: &[[f64; 3]],
     distance_m: f64,
@@ -114,11 +122,19 @@ pub fn offset_positions(
         .iter()
         .zip(normals)
         .map(|(p, n)| {
-            [
+            let y = [
                 p[0] + distance_m * n[0],
                 p[1] + distance_m * n[1],
                 p[2] + distance_m * n[2],
-            ]
+            ];
+            let inside = arm
+                .inverse(&nalgebra::Point3::new(y[0], y[1], y[2]))
+                .is_ok_and(|ik| ik.is_reachable());
+            if inside {
+                DROPPED
+            } else {
+                y
+            }
         })
         .collect()
 }

@@ -61,14 +61,14 @@ pub struct ProxyParams {
     pub radius_m: f64,
     /// r2 - r1: how far from the points the proxy still counts as in contact. Default 0.25 r1.
     pub contact_band_m: f64,
-    /// r3: points within this distance of the centre shape the normal. Default 2 r1.
+    /// r3: points within this distance of the centre shape the normal. Default 1.5 r1.
     pub normal_radius_m: f64,
     /// Coulomb friction coefficient mu: the proxy sticks while the HIP pushes within
     /// atan(mu) of the normal. Default 0.1; 0 turns friction off.
     pub friction: f64,
     /// Longest step of one iteration. Default 0.5 r1.
     pub max_step_m: f64,
-    /// Iterations per tick at most. Default 24.
+    /// Iterations per tick at most; the proxy converges over ticks too. Default 8.
     pub max_iterations: usize,
     /// Where local points come from. Default: the constant-time table.
     pub neighbourhood: Neighbourhood,
@@ -81,10 +81,10 @@ impl ProxyParams {
         ProxyParams {
             radius_m: r,
             contact_band_m: 0.25 * r,
-            normal_radius_m: 2.0 * r,
+            normal_radius_m: 1.5 * r,
             friction: 0.1,
             max_step_m: 0.5 * r,
-            max_iterations: 24,
+            max_iterations: 8,
             neighbourhood: Neighbourhood::Table,
         }
     }
@@ -118,6 +118,10 @@ impl ProxyParams {
     }
 }
 
+/// A step shorter than this ends the tick's iterations, metres (0.1 um: 7 uN on an Omni
+/// at the default stiffness and scale).
+const SETTLED_M: f64 = 1e-7;
+
 /// A proxy this close to its radius from the nearest point is resting on it, metres.
 const RESTING_M: f64 = 1e-9;
 
@@ -135,8 +139,16 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     normals: Vec<[f64; 3]>,
     params: ProxyParams,
     proxy: Point3<f64>,
-    /// Local points: offset position, outward normal and surface code.
-    buffer: Vec<([f64; 3], [f64; 3], u8)>,
+    /// Local points, as columns so that the distance loop vectorises: offset position,
+    /// outward normal, surface code; and a scratch column of squared distances.
+    local_x: Vec<f64>,
+    local_y: Vec<f64>,
+    local_z: Vec<f64>,
+    local_normal: Vec<[f64; 3]>,
+    local_code: Vec<u8>,
+    scratch: Vec<f64>,
+    /// How far the proxy may move from where the points were gathered, metres.
+    travel_m: f64,
     gathered_at: Point3<f64>,
     gather_radius_m: f64,
     gathered: bool,
@@ -158,10 +170,14 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     pub fn new(arm: &'a A, cloud: &'a JointLimitCloud, params: ProxyParams) -> Result<Self> {
         params.validate(cloud.spacing_m())?;
         let normals = outward_normals(arm, cloud);
-        let offset = offset_positions(cloud, &normals, params.radius_m);
+        let offset = offset_positions(arm, cloud, &normals, params.radius_m);
         // Gather once per this much proxy motion, with room for the normal's radius.
-        let travel = 2.0 * params.radius_m;
-        let gather_radius_m = params.normal_radius_m + params.radius_m + travel;
+        let travel_m = params.radius_m;
+        let reach = params
+            .normal_radius_m
+            .max(params.radius_m + params.contact_band_m)
+            .max(params.radius_m + params.max_step_m);
+        let gather_radius_m = reach + travel_m;
         let retrieval = LocalRetrieval::new(arm, cloud, gather_radius_m)?;
         let tree = (params.neighbourhood == Neighbourhood::Tree).then(|| SampleTree::build(cloud));
         let kd = match params.neighbourhood {
@@ -186,7 +202,13 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             normals,
             params,
             proxy: start,
-            buffer: Vec::with_capacity(BUFFER),
+            local_x: Vec::with_capacity(BUFFER),
+            local_y: Vec::with_capacity(BUFFER),
+            local_z: Vec::with_capacity(BUFFER),
+            local_normal: Vec::with_capacity(BUFFER),
+            local_code: Vec::with_capacity(BUFFER),
+            scratch: vec![0.0; BUFFER],
+            travel_m,
             gathered_at: start,
             gather_radius_m,
             gathered: false,
@@ -210,55 +232,58 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     }
 
     fn gather(&mut self) {
-        self.buffer.clear();
+        self.local_x.clear();
+        self.local_y.clear();
+        self.local_z.clear();
+        self.local_normal.clear();
+        self.local_code.clear();
         let centre = self.proxy;
         let r2 = self.gather_radius_m * self.gather_radius_m;
-        let normals = &self.normals;
-        let keep = |buffer: &mut Vec<([f64; 3], [f64; 3], u8)>,
-                    i: usize,
-                    offset: &[[f64; 3]],
-                    cloud: &JointLimitCloud| {
-            let y = offset[i];
+        let mut overflow = false;
+        let mut keep = |this: &mut Self, i: usize| {
+            let y = this.offset[i];
             let d2 =
                 (y[0] - centre.x).powi(2) + (y[1] - centre.y).powi(2) + (y[2] - centre.z).powi(2);
             if d2 <= r2 {
-                if buffer.len() < BUFFER {
-                    buffer.push((y, normals[i], cloud.surfaces()[i].code()));
-                    false
+                if this.local_x.len() < BUFFER {
+                    this.local_x.push(y[0]);
+                    this.local_y.push(y[1]);
+                    this.local_z.push(y[2]);
+                    this.local_normal.push(this.normals[i]);
+                    this.local_code.push(this.cloud.surfaces()[i].code());
                 } else {
-                    true
+                    overflow = true;
                 }
-            } else {
-                false
             }
         };
-        let mut overflow = false;
         match self.params.neighbourhood {
             Neighbourhood::KdTree => {
-                if let Some(kd) = &self.kd {
-                    // The baseline allocates its result; it is not the real-time path.
-                    for i in kd.within(&centre, self.gather_radius_m) {
-                        overflow |= keep(&mut self.buffer, i, &self.offset, self.cloud);
-                    }
+                // The baseline allocates its result; it is not the real-time path.
+                let found = self
+                    .kd
+                    .as_ref()
+                    .map(|kd| kd.within(&centre, self.gather_radius_m));
+                for i in found.into_iter().flatten() {
+                    keep(self, i);
                 }
             }
             mode => {
-                let ik = self.arm.inverse(&centre);
-                if let Ok(ik) = ik {
+                if let Ok(ik) = self.arm.inverse(&centre) {
                     let q = ik.angles.actuated();
                     // The offset points are up to r1 further out than the samples.
                     let local = self
                         .retrieval
                         .around(&q, self.gather_radius_m + self.params.radius_m);
                     if mode == Neighbourhood::Tree {
-                        if let Some(tree) = &self.tree {
+                        if let Some(tree) = self.tree.take() {
                             for i in tree.points(&local) {
-                                overflow |= keep(&mut self.buffer, i, &self.offset, self.cloud);
+                                keep(self, i);
                             }
+                            self.tree = Some(tree);
                         }
                     } else {
                         for i in local.points(self.cloud) {
-                            overflow |= keep(&mut self.buffer, i, &self.offset, self.cloud);
+                            keep(self, i);
                         }
                     }
                 }
@@ -276,8 +301,12 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     fn sweep(&self, x: &Point3<f64>, direction: &Vector3<f64>, limit: f64) -> f64 {
         let r1 = self.params.radius_m;
         let mut t = limit.min(self.gather_radius_m - (x - self.gathered_at).norm() - r1);
-        for (y, _, _) in &self.buffer {
-            let rel = Vector3::new(x.x - y[0], x.y - y[1], x.z - y[2]);
+        for k in 0..self.local_x.len() {
+            let rel = Vector3::new(
+                x.x - self.local_x[k],
+                x.y - self.local_y[k],
+                x.z - self.local_z[k],
+            );
             let b = direction.dot(&rel);
             if b >= 0.0 {
                 continue; // moving away from this point
@@ -294,37 +323,53 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     }
 
     /// Nearest distance (bounded by what the gather guarantees), normal and contacts at `x`.
-    fn probe(&self, x: &Point3<f64>) -> (f64, Vector3<f64>, SurfaceSet) {
+    fn probe(&mut self, x: &Point3<f64>) -> (f64, Vector3<f64>, SurfaceSet) {
         let r3 = self.params.normal_radius_m;
         let contact = self.params.radius_m + self.params.contact_band_m;
-        let mut nearest = self.gather_radius_m - (x - self.gathered_at).norm();
+        let bound = (self.gather_radius_m - (x - self.gathered_at).norm()).max(0.0);
+        let n = self.local_x.len();
+        // Squared distances, in one branch-free pass the compiler vectorises.
+        let d2 = &mut self.scratch[..n];
+        for (((d, a), b), c) in d2
+            .iter_mut()
+            .zip(&self.local_x)
+            .zip(&self.local_y)
+            .zip(&self.local_z)
+        {
+            let (dx, dy, dz) = (x.x - a, x.y - b, x.z - c);
+            *d = dx * dx + dy * dy + dz * dz;
+        }
+        let mut nearest_sq = bound * bound;
         let mut sum = Vector3::zeros();
         let mut fallback = Vector3::zeros();
         let mut active = SurfaceSet::EMPTY;
-        for (y, normal, code) in &self.buffer {
-            let d = Vector3::new(x.x - y[0], x.y - y[1], x.z - y[2]);
-            let dist = d.norm();
-            if dist < nearest {
-                nearest = dist;
-            }
-            if dist < r3 {
+        let (r3_sq, contact_sq) = (r3 * r3, contact * contact);
+        for (k, &dist_sq) in d2.iter().enumerate() {
+            nearest_sq = nearest_sq.min(dist_sq);
+            if dist_sq < r3_sq {
+                let dist = dist_sq.sqrt();
                 // Inward normal: the samples' normals point out of the feasible set.
-                sum -= Vector3::from(*normal) * (r3 - dist);
+                sum -= Vector3::from(self.local_normal[k]) * (r3 - dist);
                 if dist > 1e-12 {
+                    let d = Vector3::new(
+                        x.x - self.local_x[k],
+                        x.y - self.local_y[k],
+                        x.z - self.local_z[k],
+                    );
                     fallback += d / dist;
                 }
-            }
-            if dist <= contact {
-                if let Some(s) = crate::arm::Surface::from_code(*code) {
-                    active.insert(s);
+                if dist_sq <= contact_sq {
+                    if let Some(s) = crate::arm::Surface::from_code(self.local_code[k]) {
+                        active.insert(s);
+                    }
                 }
             }
         }
-        let n = sum
+        let normal = sum
             .try_normalize(1e-12)
             .or_else(|| fallback.try_normalize(1e-12))
             .unwrap_or_else(Vector3::zeros);
-        (nearest, n, active)
+        (nearest_sq.sqrt(), normal, active)
     }
 }
 
@@ -346,7 +391,7 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
         let p = self.params.clone(); // no heap fields: a copy
         let (r1, r2) = (p.radius_m, p.radius_m + p.contact_band_m);
         let cos_cone = (1.0 / (1.0 + p.friction * p.friction)).sqrt(); // cos(atan(mu))
-        let travel = self.gather_radius_m - p.normal_radius_m - r1;
+        let travel = self.travel_m;
         let hip = if hip_in_robot.coords.iter().all(|c| c.is_finite()) {
             *hip_in_robot
         } else {
@@ -400,21 +445,21 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
                 };
                 along_normal + slide
             };
-            if step.norm() < 1e-10 {
+            x += step;
+            if step.norm() < SETTLED_M {
                 break;
             }
-            x += step;
         }
         // Leave no penetration behind.
-        for _ in 0..4 {
-            let (d, n, _) = self.probe(&x);
-            if d >= r1 || n == Vector3::zeros() {
+        let (mut d, mut n, mut active) = self.probe(&x);
+        for _ in 0..2 {
+            if d >= r1 - RESTING_M || n == Vector3::zeros() {
                 break;
             }
             x += n * (r1 - d);
+            (d, n, active) = self.probe(&x);
         }
         self.proxy = x;
-        let (d, n, active) = self.probe(&x);
         let state = if d < r1 - RESTING_M {
             ProxyState::Penetrating
         } else if (d <= r2 && !active.is_empty()) || state == ProxyState::Penetrating {

@@ -194,8 +194,9 @@ pub struct SessionSummary {
     pub worst_command_violation_rad: f64,
     /// Times contact was lost and regained while the script pushed into the surface.
     pub contact_losses: u32,
-    /// Standard deviation of the force magnitude over the hold phase, newtons.
-    pub hold_ripple_n: f64,
+    /// Oscillation after contact: how far the force overshot its settled value while
+    /// pushing in and holding, as a fraction of the settled force (end of the hold).
+    pub overshoot: f64,
     /// Whether the surface pushed into was felt.
     pub felt_surface: bool,
 }
@@ -215,6 +216,7 @@ pub fn run<R: Renderer>(
     let (mut peak_pen, mut peak_force, mut at_limit, mut worst) = (0.0f64, 0.0f64, 0usize, 0.0f64);
     let (mut losses, mut was_contact, mut felt) = (0u32, false, false);
     let mut hold = Vec::new();
+    let mut pushing_peak = 0.0f64;
     for k in 0..ticks {
         let t = k as f64 * dt;
         let (target, phase) = script.target_at(t);
@@ -234,11 +236,19 @@ pub fn run<R: Renderer>(
         if phase == "hold" {
             hold.push(force.norm());
         }
+        if phase == "hold" || phase == "push" {
+            pushing_peak = pushing_peak.max(force.norm());
+        }
         log.push(out);
     }
-    let mean = hold.iter().sum::<f64>() / hold.len().max(1) as f64;
-    let ripple =
-        (hold.iter().map(|f| (f - mean).powi(2)).sum::<f64>() / hold.len().max(1) as f64).sqrt();
+    // The settled force: the mean over the last fifth of the hold.
+    let tail = &hold[hold.len() - hold.len() / 5..];
+    let settled = tail.iter().sum::<f64>() / tail.len().max(1) as f64;
+    let overshoot = if settled > 1e-9 {
+        (pushing_peak - settled).max(0.0) / settled
+    } else {
+        0.0
+    };
     let summary = SessionSummary {
         name: script.name.clone(),
         renderer: teleop.renderer().name(),
@@ -247,7 +257,7 @@ pub fn run<R: Renderer>(
         time_at_limit_s: at_limit as f64 * dt,
         worst_command_violation_rad: worst,
         contact_losses: losses,
-        hold_ripple_n: ripple,
+        overshoot,
         felt_surface: felt,
     };
     (log, summary)

@@ -1,0 +1,432 @@
+//! `limen simulate`, `limen demo` and `limen bench`: the haptic side of the tool.
+
+use std::path::PathBuf;
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use limen::arm::LevelledArm;
+use limen::haptics::accuracy::{measure, AccuracyOptions};
+use limen::haptics::{
+    CloudRenderer, DeviceMapping, DevicePreset, ExactParams, ExactRenderer, Neighbourhood,
+    ProxyParams, Renderer, Teleoperator, TickConfig, TickOutput,
+};
+use limen::io::{write_atomically, write_cloud, Encoding};
+use limen::sampling::{sample_boundary_with, JointLimitCloud, SamplingOptions};
+use limen::simulation::{run, scripts, write_ticks_csv, SessionSummary};
+use nalgebra::Point3;
+
+use super::{load_arm, parse_length, progress::ProgressLine, table::read_rows};
+
+/// Which renderer.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum RendererKind {
+    /// The paper's method: a proxy on the local joint-limit cloud.
+    Cloud,
+    /// No samples: the proxy on the analytic boundary.
+    Exact,
+}
+
+/// Which device.
+#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
+pub enum DeviceKind {
+    /// Sensable PHANToM Omni (3.3 N, 700 N/m).
+    Omni,
+    /// Geomagic Touch (3.3 N, 400 N/m).
+    Touch,
+}
+
+impl DeviceKind {
+    fn preset(self) -> DevicePreset {
+        match self {
+            DeviceKind::Omni => DevicePreset::OMNI,
+            DeviceKind::Touch => DevicePreset::TOUCH,
+        }
+    }
+}
+
+/// Options shared by the haptic commands.
+#[derive(Args, Debug, Clone)]
+pub struct HapticArgs {
+    /// Arm model file (TOML, as `limen info` prints); default: the built-in youBot.
+    #[arg(long, value_name = "FILE")]
+    arm: Option<PathBuf>,
+    /// Cloud spacing w for the cloud renderer: metres or with a unit.
+    #[arg(long, value_parser = parse_length, default_value = "2mm", value_name = "W", allow_hyphen_values = true)]
+    spacing: f64,
+    /// Haptic device preset.
+    #[arg(long, value_enum, default_value_t = DeviceKind::Omni)]
+    device: DeviceKind,
+    /// Spring stiffness, N/m of stylus motion (default: half the device's maximum).
+    #[arg(long, value_name = "N_PER_M")]
+    stiffness: Option<f64>,
+    /// Robot metres per device metre (default 5, which puts the Omni's workspace over
+    /// the youBot's reachable region in front of it).
+    #[arg(long, value_name = "S")]
+    scale: Option<f64>,
+    /// Friction coefficient of the cloud proxy (default 0.1; 0 turns it off).
+    #[arg(long, value_name = "MU")]
+    friction: Option<f64>,
+}
+
+impl HapticArgs {
+    fn config(&self) -> Result<TickConfig> {
+        let mut c = TickConfig::for_device(self.device.preset());
+        if let Some(k) = self.stiffness {
+            c.stiffness_n_per_m = k;
+        }
+        if let Some(s) = self.scale {
+            c.mapping = DeviceMapping::with_scale(s)?;
+        }
+        c.validate()?;
+        Ok(c)
+    }
+
+    fn proxy_params(&self, spacing_m: f64, neighbourhood: Neighbourhood) -> ProxyParams {
+        let mut p = ProxyParams::for_spacing(spacing_m);
+        if let Some(mu) = self.friction {
+            p.friction = mu;
+        }
+        p.neighbourhood = neighbourhood;
+        p
+    }
+
+    fn sample(&self, arm: &LevelledArm) -> Result<JointLimitCloud> {
+        let mut bar = ProgressLine::new("sampling");
+        let cloud = sample_boundary_with(arm, &SamplingOptions::new(self.spacing), &mut |p| {
+            bar.update(p.done, p.total)
+        })?;
+        bar.finish();
+        Ok(cloud)
+    }
+}
+
+#[derive(Args, Debug)]
+pub struct SimulateArgs {
+    /// CSV of stylus samples `t,x,y,z`: seconds and metres in the device frame, one per
+    /// servo tick (a header row is optional).
+    #[arg(long, short, value_name = "FILE")]
+    input: PathBuf,
+    /// CSV to write, one row per tick (columns in docs/CLI.md).
+    #[arg(long, short, value_name = "FILE")]
+    output: PathBuf,
+    /// Renderer.
+    #[arg(long, value_enum, default_value_t = RendererKind::Cloud)]
+    renderer: RendererKind,
+    #[command(flatten)]
+    haptic: HapticArgs,
+}
+
+pub fn run_simulate(args: SimulateArgs) -> Result<()> {
+    let arm = load_arm(args.haptic.arm.as_ref())?;
+    let config = args.haptic.config()?;
+    let text = std::fs::read_to_string(&args.input)
+        .with_context(|| format!("cannot read {}", args.input.display()))?;
+    let rows = read_rows(&text, &[&["t", "t_s"], &["x"], &["y"], &["z"]])?;
+    if rows.is_empty() {
+        bail!(
+            "{}: no samples; expected rows of t,x,y,z (seconds, metres, device frame)",
+            args.input.display()
+        );
+    }
+    let hips: Vec<Point3<f64>> = rows
+        .iter()
+        .map(|(_, v)| Point3::new(v[1], v[2], v[3]))
+        .collect();
+    let period = config.period_s;
+    let ticks = match args.renderer {
+        RendererKind::Exact => {
+            let r = ExactRenderer::new(&arm, ExactParams::default());
+            replay(Teleoperator::new(&arm, r, config)?, &hips)
+        }
+        RendererKind::Cloud => {
+            let cloud = args.haptic.sample(&arm)?;
+            let r = CloudRenderer::new(
+                &arm,
+                &cloud,
+                args.haptic
+                    .proxy_params(cloud.spacing_m(), Neighbourhood::Table),
+            )?;
+            replay(Teleoperator::new(&arm, r, config)?, &hips)
+        }
+    };
+    write_atomically(&args.output, |out| write_ticks_csv(out, &ticks, period))?;
+    let contact = ticks.iter().filter(|t| !t.active.is_empty()).count();
+    let peak = ticks
+        .iter()
+        .map(|t| t.force_in_device_n.norm())
+        .fold(0.0, f64::max);
+    let invalid = ticks.iter().filter(|t| !t.input_valid).count();
+    println!(
+        "{} ticks ({:.3} s at {} Hz) with the {} renderer: {} in contact with a limit, peak force {:.2} N, {} invalid samples held",
+        ticks.len(),
+        ticks.len() as f64 * period,
+        (1.0 / period).round(),
+        match args.renderer {
+            RendererKind::Cloud => "cloud",
+            RendererKind::Exact => "exact",
+        },
+        contact,
+        peak,
+        invalid
+    );
+    println!("wrote {}", args.output.display());
+    Ok(())
+}
+
+fn replay<R: Renderer>(mut teleop: Teleoperator<'_, R>, hips: &[Point3<f64>]) -> Vec<TickOutput> {
+    hips.iter().map(|h| teleop.tick(h)).collect()
+}
+
+#[derive(Args, Debug)]
+pub struct DemoArgs {
+    /// Folder for the cloud and the tick logs (created if missing).
+    #[arg(long, short, default_value = "limen-demo", value_name = "DIR")]
+    out: PathBuf,
+    #[command(flatten)]
+    haptic: HapticArgs,
+}
+
+pub fn run_demo(args: DemoArgs) -> Result<()> {
+    let arm = load_arm(args.haptic.arm.as_ref())?;
+    let config = args.haptic.config()?;
+    std::fs::create_dir_all(&args.out)
+        .with_context(|| format!("cannot create {}", args.out.display()))?;
+    println!("limen demo: feel the youBot's joint limits through a haptic device.");
+    println!(
+        "  1. sample each joint-limit surface as a point cloud (w = {} mm)",
+        args.haptic.spacing * 1e3
+    );
+    println!("  2. fetch the part of the cloud near the arm's configuration, in joint space");
+    println!(
+        "  3. a proxy slides on it; the spring to the stylus is the force ({}, {} N/m)",
+        config.device.name, config.stiffness_n_per_m
+    );
+    println!("A simulated hand pushes into every limit surface, holds, slides, crosses an edge and backs out, at 1 kHz,");
+    println!("with the sampled renderer (cloud) and the exact one (no samples) for comparison.\n");
+    let started = Instant::now();
+    let cloud = args.haptic.sample(&arm)?;
+    let cloud_path = args.out.join("youbot-joint-limits.ply");
+    write_cloud(&cloud_path, &cloud, Encoding::Binary)?;
+    println!(
+        "sampled {} points in {:.0} ms; {}",
+        cloud.len(),
+        started.elapsed().as_secs_f64() * 1e3,
+        cloud
+            .unreachable()
+            .iter()
+            .map(|u| format!("{} never reached by the IK", u.surface))
+            .collect::<Vec<_>>()
+            .join(", ")
+    );
+    let sessions = scripts(&arm, &cloud);
+    let params = args
+        .haptic
+        .proxy_params(cloud.spacing_m(), Neighbourhood::Table);
+    let mut cloud_renderer = CloudRenderer::new(&arm, &cloud, params)?;
+    let mut exact = ExactRenderer::new(&arm, ExactParams::default());
+    println!();
+    println!(
+        "{:<10} {:<6} {:>9} {:>8} {:>9} {:>11} {:>8} {:>10}",
+        "session", "render", "depth mm", "peak N", "at limit", "cmd inside", "losses", "overshoot"
+    );
+    let mut all = Vec::new();
+    for script in &sessions {
+        for kind in [RendererKind::Cloud, RendererKind::Exact] {
+            let (log, summary) = match kind {
+                RendererKind::Cloud => run(
+                    &mut Teleoperator::new(&arm, &mut cloud_renderer, config.clone())?,
+                    script,
+                ),
+                RendererKind::Exact => run(
+                    &mut Teleoperator::new(&arm, &mut exact, config.clone())?,
+                    script,
+                ),
+            };
+            print_row(&summary);
+            let path = args
+                .out
+                .join(format!("ticks-{}-{}.csv", script.name, summary.renderer));
+            write_atomically(&path, |out| write_ticks_csv(out, &log, config.period_s))?;
+            all.push(summary);
+        }
+    }
+    let options = AccuracyOptions {
+        probes: 200,
+        paths: 10,
+        ..AccuracyOptions::default()
+    };
+    let acc = measure(&arm, &cloud, &options)?;
+    println!(
+        "depth: how far the stylus went beyond the felt surface (robot frame); losses: contact lost while pushing;\novershoot: peak force over the settled force while pushing in (oscillation after contact)"
+    );
+    println!();
+    println!(
+        "sampled vs exact, {} probes away from edges: felt surface within {:.3} mm of the boundary (p95 {:.3}), force within {:.2} deg of the normal",
+        acc.felt_surface_m.count,
+        acc.felt_surface_m.max * 1e3,
+        acc.felt_surface_m.p95 * 1e3,
+        acc.force_angle_deg.max
+    );
+    let inside = all.iter().all(|s| s.worst_command_violation_rad <= 1e-9);
+    println!(
+        "robot command within every limit in every session: {}",
+        if inside { "yes" } else { "NO" }
+    );
+    println!(
+        "\nwrote {} and {} tick logs to {}",
+        cloud_path.display(),
+        all.len(),
+        args.out.display()
+    );
+    if !inside {
+        bail!("a joint command left the limits");
+    }
+    Ok(())
+}
+
+fn print_row(s: &SessionSummary) {
+    println!(
+        "{:<10} {:<6} {:>9.2} {:>8.2} {:>8.2}s {:>11} {:>8} {:>9.1}%",
+        s.name,
+        s.renderer,
+        s.peak_penetration_m * 1e3,
+        s.peak_force_n,
+        s.time_at_limit_s,
+        if s.worst_command_violation_rad <= 1e-9 {
+            "yes"
+        } else {
+            "NO"
+        },
+        s.contact_losses,
+        s.overshoot * 100.0
+    );
+}
+
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// Ticks per renderer.
+    #[arg(long, default_value_t = 20_000)]
+    ticks: usize,
+    #[command(flatten)]
+    haptic: HapticArgs,
+}
+
+/// Latency figures of one renderer, microseconds.
+struct Latency {
+    name: String,
+    median: f64,
+    p99: f64,
+    p999: f64,
+    max: f64,
+    per_second: f64,
+}
+
+pub fn run_bench(args: BenchArgs) -> Result<()> {
+    let arm = load_arm(args.haptic.arm.as_ref())?;
+    let config = args.haptic.config()?;
+    let cloud = args.haptic.sample(&arm)?;
+    // The HIP stream: the demo's sessions, recorded once with the exact renderer.
+    let mut exact = ExactRenderer::new(&arm, ExactParams::default());
+    let mut stream = Vec::new();
+    for script in scripts(&arm, &cloud) {
+        let (log, _) = run(
+            &mut Teleoperator::new(&arm, &mut exact, config.clone())?,
+            &script,
+        );
+        stream.extend(log.iter().map(|t| t.hip_in_device));
+    }
+    if stream.is_empty() {
+        bail!("no sessions to replay");
+    }
+    let n = args.ticks.max(1);
+    println!(
+        "tick latency over {n} ticks of the demo's sessions (w = {} mm, {}); the 1 kHz loop allows 1000 us",
+        cloud.spacing_m() * 1e3,
+        config.device.name
+    );
+    let mut rows = Vec::new();
+    // Baseline measured in the same run: one inverse kinematics call per tick.
+    rows.push(time_ticks("baseline: IK only", n, &stream, |h| {
+        let p = config.mapping.robot_from_device(h);
+        std::hint::black_box(limen::arm::ArmModel::inverse(&arm, &p).is_ok());
+    }));
+    {
+        let mut t = Teleoperator::new(&arm, &mut exact, config.clone())?;
+        rows.push(time_ticks("exact", n, &stream, |h| {
+            std::hint::black_box(t.tick(h));
+        }));
+    }
+    for nb in [
+        Neighbourhood::Table,
+        Neighbourhood::Tree,
+        Neighbourhood::KdTree,
+    ] {
+        let r = CloudRenderer::new(
+            &arm,
+            &cloud,
+            args.haptic.proxy_params(cloud.spacing_m(), nb),
+        )?;
+        let mut t = Teleoperator::new(&arm, r, config.clone())?;
+        rows.push(time_ticks(
+            &format!("cloud, {}", nb.name()),
+            n,
+            &stream,
+            |h| {
+                std::hint::black_box(t.tick(h));
+            },
+        ));
+    }
+    let table = rows
+        .iter()
+        .find(|r| r.name == "cloud, table")
+        .map_or(1.0, |r| r.median);
+    println!(
+        "\n{:<20} {:>10} {:>10} {:>10} {:>10} {:>12} {:>14}",
+        "renderer", "median us", "p99 us", "p99.9 us", "max us", "ticks/s", "median / table"
+    );
+    for r in &rows {
+        println!(
+            "{:<20} {:>10.2} {:>10.2} {:>10.2} {:>10.1} {:>12.0} {:>14.2}",
+            r.name,
+            r.median,
+            r.p99,
+            r.p999,
+            r.max,
+            r.per_second,
+            r.median / table
+        );
+    }
+    Ok(())
+}
+
+fn time_ticks(
+    name: &str,
+    n: usize,
+    stream: &[Point3<f64>],
+    mut tick: impl FnMut(&Point3<f64>),
+) -> Latency {
+    let mut us = Vec::with_capacity(n);
+    // Warm up on the first hundred samples.
+    for h in stream.iter().take(100) {
+        tick(h);
+    }
+    let started = Instant::now();
+    for k in 0..n {
+        let h = &stream[k % stream.len()];
+        let t = Instant::now();
+        tick(h);
+        us.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    let total = started.elapsed().as_secs_f64();
+    us.sort_by(f64::total_cmp);
+    let at = |q: f64| us[((q * n as f64).ceil() as usize).clamp(1, n) - 1];
+    Latency {
+        name: name.to_string(),
+        median: at(0.5),
+        p99: at(0.99),
+        p999: at(0.999),
+        max: us[n - 1],
+        per_second: n as f64 / total,
+    }
+}
