@@ -203,3 +203,147 @@ fn help_explains_itself() {
     let run = limen(&["sample", "--help"], "");
     assert!(text(&run.stdout).contains("--spacing"));
 }
+
+#[test]
+fn demo_runs_the_whole_pipeline_and_writes_its_files() {
+    let dir = scratch("demo");
+    let run = limen(
+        &["demo", "--spacing", "5mm", "--out", dir.to_str().unwrap()],
+        "",
+    );
+    let out = text(&run.stdout);
+    assert!(run.status.success(), "{out}{}", text(&run.stderr));
+    for needle in [
+        "session",
+        "A1max",
+        "workspace",
+        "felt surface within",
+        "robot command within every limit in every session: yes",
+    ] {
+        assert!(out.contains(needle), "missing `{needle}`:\n{out}");
+    }
+    // Both renderers for every reachable surface.
+    let rows = out
+        .lines()
+        .filter(|l| {
+            let w: Vec<&str> = l.split_whitespace().collect();
+            w.len() > 2
+                && limen::arm::Surface::from_name(w[0]).is_some()
+                && (w[1] == "cloud" || w[1] == "exact")
+        })
+        .count();
+    assert_eq!(rows, 14, "{out}");
+    assert!(dir.join("youbot-joint-limits.ply").exists());
+    let logs = std::fs::read_dir(&dir)
+        .unwrap()
+        .filter(|e| {
+            e.as_ref()
+                .unwrap()
+                .file_name()
+                .to_string_lossy()
+                .starts_with("ticks-")
+        })
+        .count();
+    assert_eq!(logs, 14);
+    let log = std::fs::read_to_string(dir.join("ticks-A2max-cloud.csv")).unwrap();
+    assert!(log.starts_with(limen::simulation::TICK_COLUMNS));
+    assert!(log.lines().count() > 4000);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn simulate_replays_a_stylus_path() {
+    let dir = scratch("simulate");
+    let input = dir.join("hip.csv");
+    let output = dir.join("ticks.csv");
+    // Straight out of the device workspace along robot +x (device -z), 1 ms per sample.
+    let mut csv = String::from("t,x,y,z\n");
+    for k in 0..1500 {
+        csv.push_str(&format!(
+            "{},0,0,{}\n",
+            k as f64 * 1e-3,
+            -0.05 * k as f64 / 1500.0
+        ));
+    }
+    csv.push_str("1.5,nan,0,0\n");
+    std::fs::write(&input, csv).unwrap();
+    for renderer in ["cloud", "exact"] {
+        let run = limen(
+            &[
+                "simulate",
+                "--input",
+                input.to_str().unwrap(),
+                "--output",
+                output.to_str().unwrap(),
+                "--renderer",
+                renderer,
+                "--spacing",
+                "5mm",
+            ],
+            "",
+        );
+        assert!(run.status.success(), "{}", text(&run.stderr));
+        let log = std::fs::read_to_string(&output).unwrap();
+        let rows: Vec<&str> = log.lines().collect();
+        assert_eq!(rows.len(), 1502);
+        let header: Vec<&str> = rows[0].split(',').collect();
+        let col = |n: &str| header.iter().position(|h| *h == n).unwrap();
+        let last: Vec<&str> = rows[1500].split(',').collect();
+        // Straight out at shoulder height: the stretched arm, at the A2max edge.
+        assert!(
+            last[col("active")].contains("workspace"),
+            "{renderer}: {}",
+            rows[1500]
+        );
+        assert!(
+            last[col("force_z")].parse::<f64>().unwrap() > 0.1,
+            "pushed back towards the operator"
+        );
+        let bad: Vec<&str> = rows[1501].split(',').collect();
+        assert_eq!(bad[col("input_valid")], "0");
+    }
+    let run = limen(
+        &[
+            "simulate",
+            "--input",
+            input.to_str().unwrap(),
+            "--output",
+            output.to_str().unwrap(),
+            "--stiffness",
+            "5000",
+        ],
+        "",
+    );
+    assert!(!run.status.success());
+    assert!(text(&run.stderr).contains("700"), "{}", text(&run.stderr));
+    let run = limen(
+        &[
+            "simulate",
+            "--input",
+            "/nonexistent/hip.csv",
+            "--output",
+            output.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert!(!run.status.success());
+    assert!(text(&run.stderr).contains("cannot read"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn bench_prints_every_renderer_side_by_side() {
+    let run = limen(&["bench", "--ticks", "2000", "--spacing", "5mm"], "");
+    let out = text(&run.stdout);
+    assert!(run.status.success(), "{out}{}", text(&run.stderr));
+    for row in [
+        "baseline: IK only",
+        "exact",
+        "cloud, table",
+        "cloud, tree",
+        "cloud, kdtree",
+    ] {
+        assert!(out.contains(row), "missing {row}:\n{out}");
+    }
+    assert!(out.contains("p99.9 us"));
+}

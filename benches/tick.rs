@@ -1,0 +1,68 @@
+//! The teleoperation tick with each renderer and retrieval, on the HIP stream of the
+//! demo's scripted sessions (w = 2 mm, Omni). Baseline measured in the same run: one
+//! inverse kinematics call per tick. `limen bench` prints the latency distribution
+//! (median, p99, p99.9, max); this gives criterion's mean per tick.
+//!
+//! Results: docs/BENCHMARKS.md.
+
+use std::hint::black_box;
+use std::time::Duration;
+
+use criterion::{criterion_group, criterion_main, Criterion};
+use limen::arm::{ArmModel, LevelledArm};
+use limen::haptics::{
+    CloudRenderer, DevicePreset, ExactParams, ExactRenderer, Neighbourhood, ProxyParams,
+    Teleoperator, TickConfig,
+};
+use limen::sampling::sample_boundary;
+use limen::simulation::{run, scripts};
+
+fn tick(c: &mut Criterion) {
+    let arm = LevelledArm::youbot();
+    let cloud = sample_boundary(&arm, 0.002).unwrap();
+    let config = TickConfig::for_device(DevicePreset::OMNI);
+    let mut exact = ExactRenderer::new(&arm, ExactParams::default());
+    let mut stream = Vec::new();
+    for script in scripts(&arm, &cloud) {
+        let (log, _) = run(
+            &mut Teleoperator::new(&arm, &mut exact, config.clone()).unwrap(),
+            &script,
+        );
+        stream.extend(log.iter().map(|t| t.hip_in_device));
+    }
+    let mut g = c.benchmark_group("tick");
+    g.warm_up_time(Duration::from_millis(600))
+        .measurement_time(Duration::from_secs(3));
+    let mut k = 0usize;
+    let mut next = || {
+        k = (k + 1) % stream.len();
+        stream[k]
+    };
+    g.bench_function("baseline_ik_only", |b| {
+        b.iter(|| {
+            let p = config.mapping.robot_from_device(&next());
+            black_box(arm.inverse(&p).is_ok())
+        })
+    });
+    let mut t = Teleoperator::new(&arm, &mut exact, config.clone()).unwrap();
+    g.bench_function("exact", |b| b.iter(|| black_box(t.tick(&next()))));
+    for nb in [
+        Neighbourhood::Table,
+        Neighbourhood::Tree,
+        Neighbourhood::KdTree,
+    ] {
+        let params = ProxyParams {
+            neighbourhood: nb,
+            ..ProxyParams::for_spacing(0.002)
+        };
+        let r = CloudRenderer::new(&arm, &cloud, params).unwrap();
+        let mut t = Teleoperator::new(&arm, r, config.clone()).unwrap();
+        g.bench_function(format!("cloud_{}", nb.name()), |b| {
+            b.iter(|| black_box(t.tick(&next())))
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, tick);
+criterion_main!(benches);
