@@ -268,6 +268,10 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
         acc.felt_surface_m.p95 * 1e3,
         acc.force_angle_deg.max
     );
+    println!(
+        "force continuity at 50 mm/s, largest change from one tick to the next: sliding {:.3} N (exact {:.3} N), across an edge {:.3} N (exact {:.3} N)",
+        acc.slide_jump_n.0, acc.slide_jump_n.1, acc.edge_jump_n.0, acc.edge_jump_n.1
+    );
     let inside = all.iter().all(|s| s.worst_command_violation_rad <= 1e-9);
     println!(
         "robot command within every limit in every session: {}",
