@@ -18,5 +18,5 @@ pub use levelled::{
 };
 pub use limit::{Limit, Violations};
 pub use model::{Affine, ArmModel, IkSolution};
-pub use projection::project_to_limits;
+pub use projection::{feasible_configuration_near, home_configuration, project_to_limits};
 pub use surface::{Side, Surface, SurfaceSet};

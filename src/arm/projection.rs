@@ -71,6 +71,23 @@ pub fn project_to_limits<A: ArmModel + ?Sized>(arm: &A, q: &Actuated) -> Actuate
     best.map_or_else(|| middle(arm), |(_, c)| c)
 }
 
+/// The configuration within every limit nearest to the inverse kinematics of `position`
+/// (robot frame, metres); for a non-finite position, the middle of the ranges.
+pub fn feasible_configuration_near<A: ArmModel + ?Sized>(
+    arm: &A,
+    position: &nalgebra::Point3<f64>,
+) -> Actuated {
+    let q = arm
+        .inverse(position)
+        .map_or([f64::NAN; 3], |ik| ik.angles.actuated());
+    project_to_limits(arm, &q)
+}
+
+/// A configuration to start a proxy from: arm half raised, within the limits.
+pub fn home_configuration<A: ArmModel + ?Sized>(arm: &A) -> Actuated {
+    project_to_limits(arm, &[0.0, 0.3, 1.0])
+}
+
 fn holds<A: ArmModel + ?Sized>(arm: &A, limits: &[Limit], q: &Actuated) -> bool {
     limits.iter().all(|l| arm.slack(l, q) >= -TOLERANCE_RAD)
 }

@@ -12,7 +12,9 @@
 use nalgebra::{Matrix3, Point3, Vector3};
 
 use super::renderer::{Contact, ProxyState, Renderer};
-use crate::arm::{project_to_limits, Actuated, ArmModel, Side, Surface, SurfaceSet};
+use crate::arm::{
+    feasible_configuration_near, home_configuration, Actuated, ArmModel, Side, Surface, SurfaceSet,
+};
 
 /// Parameters of the exact renderer.
 #[derive(Clone, Debug, PartialEq)]
@@ -79,7 +81,7 @@ impl<'a, A: ArmModel + ?Sized> ExactRenderer<'a, A> {
             };
             count += 1;
         }
-        let q = project_to_limits(arm, &[0.0, 0.3, 1.0]);
+        let q = home_configuration(arm);
         ExactRenderer {
             arm,
             halves,
@@ -181,11 +183,7 @@ impl<'a, A: ArmModel + ?Sized> Renderer for ExactRenderer<'a, A> {
     }
 
     fn reset(&mut self, proxy_in_robot: &Point3<f64>) {
-        let q = match self.arm.inverse(proxy_in_robot) {
-            Ok(ik) => ik.angles.actuated(),
-            Err(_) => [f64::NAN; 3],
-        };
-        self.q = project_to_limits(self.arm, &q);
+        self.q = feasible_configuration_near(self.arm, proxy_in_robot);
         self.proxy = self.arm.forward(&self.q);
     }
 

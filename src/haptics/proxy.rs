@@ -24,7 +24,7 @@ use nalgebra::{Point3, Vector3};
 
 use super::offset::{offset_positions, outward_normals};
 use super::renderer::{Contact, ProxyState, Renderer};
-use crate::arm::{project_to_limits, ArmModel, SurfaceSet};
+use crate::arm::{feasible_configuration_near, home_configuration, ArmModel, SurfaceSet};
 use crate::retrieval::{GlobalKdTree, LocalRetrieval, SampleTree};
 use crate::sampling::JointLimitCloud;
 use crate::{Error, Result};
@@ -191,7 +191,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             }
             _ => None,
         };
-        let start = arm.forward(&project_to_limits(arm, &[0.0, 0.3, 1.0]));
+        let start = arm.forward(&home_configuration(arm));
         Ok(CloudRenderer {
             arm,
             cloud,
@@ -379,11 +379,9 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
     }
 
     fn reset(&mut self, proxy_in_robot: &Point3<f64>) {
-        let q = match self.arm.inverse(proxy_in_robot) {
-            Ok(ik) => project_to_limits(self.arm, &ik.angles.actuated()),
-            Err(_) => project_to_limits(self.arm, &[f64::NAN; 3]),
-        };
-        self.proxy = self.arm.forward(&q);
+        self.proxy = self
+            .arm
+            .forward(&feasible_configuration_near(self.arm, proxy_in_robot));
         self.gathered = false;
     }
 
@@ -467,14 +465,7 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
         } else {
             ProxyState::Free
         };
-        let proxy_angles = match self.arm.inverse(&x) {
-            Ok(ik) => self
-                .arm
-                .angles(&project_to_limits(self.arm, &ik.angles.actuated())),
-            Err(_) => self
-                .arm
-                .angles(&project_to_limits(self.arm, &[f64::NAN; 3])),
-        };
+        let proxy_angles = self.arm.angles(&feasible_configuration_near(self.arm, &x));
         Contact {
             proxy_in_robot: x,
             proxy_angles,

@@ -12,7 +12,10 @@ use nalgebra::{Point3, Vector3};
 
 use super::device::{DeviceMapping, DevicePreset};
 use super::renderer::{Contact, ProxyState, Renderer};
-use crate::arm::{project_to_limits, ArmModel, DriverAngles, JointAngles, LevelledArm, SurfaceSet};
+use crate::arm::{
+    home_configuration, project_to_limits, ArmModel, DriverAngles, JointAngles, LevelledArm,
+    SurfaceSet,
+};
 use crate::{Error, Result};
 
 /// How the tick turns the proxy into a force.
@@ -163,7 +166,7 @@ impl<'a, R: Renderer> Teleoperator<'a, R> {
     /// A teleoperator for `arm` with `renderer`, after checking `config`.
     pub fn new(arm: &'a LevelledArm, renderer: R, config: TickConfig) -> Result<Self> {
         config.validate()?;
-        let start = arm.angles(&project_to_limits(arm, &[0.0, 0.3, 1.0]));
+        let start = arm.angles(&home_configuration(arm));
         Ok(Teleoperator {
             arm,
             renderer,
