@@ -4,6 +4,8 @@
 
 pub mod arm;
 mod error;
+#[cfg(feature = "figures")]
+pub mod figures;
 pub mod haptics;
 pub mod io;
 pub mod retrieval;

@@ -231,6 +231,8 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
         "session", "render", "depth mm", "peak N", "at limit", "cmd inside", "losses", "overshoot"
     );
     let mut all = Vec::new();
+    #[allow(unused_mut)]
+    let mut plots: Vec<PathBuf> = Vec::new();
     for script in &sessions {
         for kind in [RendererKind::Cloud, RendererKind::Exact] {
             let (log, summary) = match kind {
@@ -248,6 +250,13 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
                 .out
                 .join(format!("ticks-{}-{}.csv", script.name, summary.renderer));
             write_atomically(&path, |out| write_ticks_csv(out, &log, config.period_s))?;
+            #[cfg(feature = "figures")]
+            plots.extend(session_figures(
+                &log,
+                &args.out,
+                &format!("{}-{}", script.name, summary.renderer),
+                config.period_s,
+            )?);
             all.push(summary);
         }
     }
@@ -277,8 +286,21 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
         "robot command within every limit in every session: {}",
         if inside { "yes" } else { "NO" }
     );
+    #[cfg(feature = "figures")]
+    {
+        let figures = args.out.join("figures");
+        std::fs::create_dir_all(&figures)?;
+        let set = limen::figures::paper_figures(&arm, &cloud, &figures)?;
+        println!(
+            "\nwrote the paper's Figs. 8 to 16 ({} files) to {} and {} session plots to {}",
+            set.files.len(),
+            figures.display(),
+            plots.len(),
+            args.out.join("plots").display()
+        );
+    }
     println!(
-        "\nwrote {} and {} tick logs to {}",
+        "wrote {} and {} tick logs to {}",
         cloud_path.display(),
         all.len(),
         args.out.display()
@@ -433,4 +455,29 @@ fn time_ticks(
         max: us[n - 1],
         per_second: n as f64 / total,
     }
+}
+
+/// Force and path plots of one session, into `out/plots`.
+#[cfg(feature = "figures")]
+fn session_figures(
+    log: &[TickOutput],
+    out: &std::path::Path,
+    stem: &str,
+    period_s: f64,
+) -> Result<Vec<PathBuf>> {
+    use limen::figures::{session_plots, TickRow};
+    let dir = out.join("plots");
+    std::fs::create_dir_all(&dir)?;
+    let rows: Vec<TickRow> = log
+        .iter()
+        .map(|t| TickRow {
+            t_s: t.tick as f64 * period_s,
+            force_n: t.force_in_device_n.norm(),
+            penetration_m: t.penetration_m,
+            active: t.active.iter().collect(),
+            hip_in_robot: [t.hip_in_robot.x, t.hip_in_robot.y, t.hip_in_robot.z],
+            proxy_in_robot: [t.proxy_in_robot.x, t.proxy_in_robot.y, t.proxy_in_robot.z],
+        })
+        .collect();
+    Ok(session_plots(&rows, &dir, stem)?)
 }

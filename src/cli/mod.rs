@@ -1,5 +1,6 @@
 //! Command-line interface: argument definitions and dispatch.
 
+mod figures;
 mod haptics;
 mod kinematics;
 mod progress;
@@ -48,6 +49,12 @@ enum Command {
     Demo(haptics::DemoArgs),
     /// Tick latency of every renderer and retrieval, side by side, in one run.
     Bench(haptics::BenchArgs),
+    /// The paper's Figs. 8 to 16 (limit surfaces, workspace, union, local retrievals) as
+    /// PNG and SVG.
+    Figures(figures::FiguresArgs),
+    /// Plots of a tick log: force, penetration and active limits against time, and the
+    /// HIP and proxy paths in 3D.
+    Plot(figures::PlotArgs),
     /// Print the arm model as TOML that `--arm FILE` loads.
     Info {
         /// Arm model file (TOML, as `limen info` prints); default: the built-in youBot.
@@ -83,6 +90,8 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Simulate(args) => haptics::run_simulate(args),
         Command::Demo(args) => haptics::run_demo(args),
         Command::Bench(args) => haptics::run_bench(args),
+        Command::Figures(args) => figures::run_figures(args),
+        Command::Plot(args) => figures::run_plot(args),
         Command::Info { arm } => {
             print!("{}", load_arm(arm.as_ref())?.to_toml());
             Ok(())

@@ -1,0 +1,132 @@
+//! The paper's figures: every PNG decodes at the expected size, shows the surfaces it is
+//! about in their colours (and not the others), and the set is the same bytes every time.
+#![cfg(feature = "figures")]
+
+use std::collections::HashMap;
+use std::path::Path;
+
+use limen::arm::{LevelledArm, Surface};
+use limen::figures::{paper_figures, surface_colour, FIGURE_SIZE};
+use limen::sampling::sample_boundary;
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("limen-figures-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+/// Pixel counts by colour.
+fn colours(path: &Path) -> (u32, u32, HashMap<[u8; 3], usize>) {
+    let decoder = png::Decoder::new(std::io::BufReader::new(std::fs::File::open(path).unwrap()));
+    let mut reader = decoder.read_info().unwrap();
+    let mut buf = vec![0; reader.output_buffer_size().unwrap()];
+    let info = reader.next_frame(&mut buf).unwrap();
+    assert_eq!(info.color_type, png::ColorType::Rgb);
+    let mut counts = HashMap::new();
+    for px in buf[..info.buffer_size()].chunks(3) {
+        *counts.entry([px[0], px[1], px[2]]).or_insert(0) += 1;
+    }
+    (info.width, info.height, counts)
+}
+
+fn count(counts: &HashMap<[u8; 3], usize>, s: Surface) -> usize {
+    let c = surface_colour(s);
+    counts.get(&[c.0, c.1, c.2]).copied().unwrap_or(0)
+}
+
+#[test]
+fn figures_show_their_surfaces_and_are_deterministic() {
+    let arm = LevelledArm::youbot();
+    let cloud = sample_boundary(&arm, 0.008).unwrap();
+    let (a, b) = (scratch("a"), scratch("b"));
+    let first = paper_figures(&arm, &cloud, &a).unwrap();
+    let second = paper_figures(&arm, &cloud, &b).unwrap();
+    assert_eq!(first.files.len(), 18);
+    for (x, y) in first.files.iter().zip(&second.files) {
+        assert_eq!(
+            std::fs::read(x).unwrap(),
+            std::fs::read(y).unwrap(),
+            "{} differs between runs",
+            x.display()
+        );
+    }
+    use Surface::*;
+    let expect: [(&str, &[Surface], &[Surface]); 9] = [
+        ("fig08-a1-limit", &[A1Min, A1Max], &[A2Max, Workspace]),
+        ("fig09-a2-limit", &[A2Min, A2Max], &[A1Min, Workspace]),
+        ("fig10-a3-limit", &[A3Max], &[A2Max, A1Min]),
+        ("fig11-a4-limit", &[A4Min], &[A2Max, Workspace]),
+        ("fig12-workspace-limit", &[Workspace], &[A2Max, A1Min]),
+        (
+            "fig13-union",
+            &[A1Min, A1Max, A2Min, A2Max, A3Max, A4Min, Workspace],
+            &[],
+        ),
+        ("fig14-local-a1-a2", &[A1Max, A2Min], &[Workspace, A4Min]),
+        ("fig15-local-a4", &[A4Min], &[A1Min, A1Max]),
+        ("fig16-local-a1-a2-a3", &[A1Min, A2Min, A3Max], &[Workspace]),
+    ];
+    for (stem, shown, absent) in expect {
+        let (w, h, counts) = colours(&a.join(format!("{stem}.png")));
+        assert_eq!((w, h), FIGURE_SIZE, "{stem}");
+        let white = counts.get(&[255, 255, 255]).copied().unwrap_or(0);
+        assert!(white < (w * h) as usize * 95 / 100, "{stem} is blank");
+        for s in shown {
+            // More than the legend's marker: the surface itself is drawn.
+            assert!(
+                count(&counts, *s) > 150,
+                "{stem}: {s} has {} pixels",
+                count(&counts, *s)
+            );
+        }
+        for s in absent {
+            assert_eq!(count(&counts, *s), 0, "{stem}: {s} should not be drawn");
+        }
+        let svg = std::fs::read_to_string(a.join(format!("{stem}.svg"))).unwrap();
+        assert!(
+            svg.starts_with("<svg") && svg.contains("</svg>"),
+            "{stem}.svg"
+        );
+    }
+    std::fs::remove_dir_all(&a).unwrap();
+    std::fs::remove_dir_all(&b).unwrap();
+}
+
+#[test]
+fn session_plots_are_drawn_from_a_tick_log() {
+    use limen::figures::{read_ticks_csv, session_plots};
+    let dir = scratch("session");
+    let log = dir.join("ticks.csv");
+    let mut csv = String::from(limen::simulation::TICK_COLUMNS);
+    csv.push('\n');
+    let columns = limen::simulation::TICK_COLUMNS.split(',').count();
+    for k in 0..500 {
+        let mut row = vec!["0".to_string(); columns];
+        row[0] = format!("{}", k as f64 * 1e-3);
+        row[12] = format!("{}", (k as f64 / 100.0).sin().abs()); // force_x
+        row[26] = if k > 200 { "A2max".into() } else { "-".into() };
+        row[27] = format!("{}", k as f64 * 1e-5);
+        row[6] = format!("{}", 0.1 + k as f64 * 1e-4);
+        row[9] = format!("{}", 0.1 + k as f64 * 5e-5);
+        csv.push_str(&row.join(","));
+        csv.push('\n');
+    }
+    std::fs::write(&log, csv).unwrap();
+    let rows = read_ticks_csv(&log).unwrap();
+    assert_eq!(rows.len(), 500);
+    assert!(rows[300].active.contains(&Surface::A2Max));
+    let files = session_plots(&rows, &dir, "s").unwrap();
+    assert_eq!(files.len(), 4);
+    let (_, _, counts) = colours(&dir.join("s-forces.png"));
+    assert!(
+        count(&counts, Surface::A2Max) > 500,
+        "the active-limit band is not drawn"
+    );
+    std::fs::write(&log, "a,b\n1,2\n").unwrap();
+    assert!(read_ticks_csv(&log)
+        .unwrap_err()
+        .to_string()
+        .contains("not a limen tick log"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
