@@ -231,7 +231,7 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
         "session", "render", "depth mm", "peak N", "at limit", "cmd inside", "losses", "overshoot"
     );
     let mut all = Vec::new();
-    #[allow(unused_mut)]
+    #[cfg(feature = "figures")]
     let mut plots: Vec<PathBuf> = Vec::new();
     for script in &sessions {
         for kind in [RendererKind::Cloud, RendererKind::Exact] {

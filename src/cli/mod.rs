@@ -1,11 +1,14 @@
 //! Command-line interface: argument definitions and dispatch.
 
+#[cfg(feature = "figures")]
 mod figures;
 mod haptics;
 mod kinematics;
 mod progress;
 mod sample;
 mod table;
+#[cfg(feature = "figures")]
+mod view;
 
 use std::path::PathBuf;
 
@@ -49,12 +52,17 @@ enum Command {
     Demo(haptics::DemoArgs),
     /// Tick latency of every renderer and retrieval, side by side, in one run.
     Bench(haptics::BenchArgs),
+    #[cfg(feature = "figures")]
     /// The paper's Figs. 8 to 16 (limit surfaces, workspace, union, local retrievals) as
     /// PNG and SVG.
     Figures(figures::FiguresArgs),
+    #[cfg(feature = "figures")]
     /// Plots of a tick log: force, penetration and active limits against time, and the
     /// HIP and proxy paths in 3D.
     Plot(figures::PlotArgs),
+    /// Serve a live 3D view of a running session on 127.0.0.1 (open it in a browser).
+    #[cfg(feature = "figures")]
+    View(view::ViewArgs),
     /// Print the arm model as TOML that `--arm FILE` loads.
     Info {
         /// Arm model file (TOML, as `limen info` prints); default: the built-in youBot.
@@ -90,8 +98,12 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Simulate(args) => haptics::run_simulate(args),
         Command::Demo(args) => haptics::run_demo(args),
         Command::Bench(args) => haptics::run_bench(args),
+        #[cfg(feature = "figures")]
         Command::Figures(args) => figures::run_figures(args),
+        #[cfg(feature = "figures")]
         Command::Plot(args) => figures::run_plot(args),
+        #[cfg(feature = "figures")]
+        Command::View(args) => view::run_view(args),
         Command::Info { arm } => {
             print!("{}", load_arm(arm.as_ref())?.to_toml());
             Ok(())

@@ -1,0 +1,404 @@
+//! `limen view`: a local web server with a live 3D view of a running session.
+//!
+//! A simulation thread runs the scripted sessions closed loop at real time and publishes
+//! the latest state; the page (web/, three.js from npm) loads the whole cloud once
+//! (`/cloud.bin`), then follows a server-sent-events stream (`/events`) at screen rate.
+//! Only `std`: a thread per connection, HTTP/1.1 GET only, bound to 127.0.0.1 by default.
+
+use std::io::{BufRead, BufReader, Write};
+use std::net::{SocketAddr, TcpListener, TcpStream};
+use std::path::{Component, Path, PathBuf};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::{bail, Context, Result};
+use clap::Args;
+use limen::arm::{ArmModel, LevelledArm, Surface};
+use limen::haptics::{
+    CloudRenderer, Neighbourhood, ProxyParams, Teleoperator, TickConfig, TickOutput,
+};
+use limen::retrieval::LocalRetrieval;
+use limen::sampling::{sample_boundary, JointLimitCloud};
+use limen::simulation::{scripts, Hand};
+
+use super::load_arm;
+
+#[derive(Args, Debug)]
+pub struct ViewArgs {
+    /// Address to serve on; port 0 picks a free one (printed on start).
+    #[arg(long, default_value = "127.0.0.1")]
+    bind: String,
+    /// Port.
+    #[arg(long, short, default_value_t = 8080)]
+    port: u16,
+    /// Cloud spacing w: metres or with a unit.
+    #[arg(long, value_parser = super::parse_length, default_value = "2mm", value_name = "W")]
+    spacing: f64,
+    /// Folder with the page (`index.html`, `main.js` and `node_modules` after `npm ci`).
+    #[arg(long, value_name = "DIR")]
+    web: Option<PathBuf>,
+    /// Stop after this many seconds (default: run until interrupted).
+    #[arg(long, value_name = "S")]
+    seconds: Option<f64>,
+    /// Arm model file (TOML, as `limen info` prints); default: the built-in youBot.
+    #[arg(long, value_name = "FILE")]
+    arm: Option<PathBuf>,
+}
+
+/// What the page needs once: the cloud as binary, and its description.
+struct Static {
+    cloud_bin: Vec<u8>,
+    meta_json: String,
+    web: PathBuf,
+}
+
+pub fn run_view(args: ViewArgs) -> Result<()> {
+    let arm: &'static LevelledArm = Box::leak(Box::new(load_arm(args.arm.as_ref())?));
+    let web = args
+        .web
+        .clone()
+        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("web"));
+    if !web.join("index.html").is_file() {
+        bail!(
+            "{}: no index.html; pass --web DIR (the repository's web/ folder)",
+            web.display()
+        );
+    }
+    if !web
+        .join("node_modules/three/build/three.module.js")
+        .is_file()
+    {
+        eprintln!(
+            "warning: {} has no node_modules/three: run `npm ci` in it, or the page cannot load three.js",
+            web.display()
+        );
+    }
+    let cloud: &'static JointLimitCloud = Box::leak(Box::new(sample_boundary(arm, args.spacing)?));
+    let statics = Arc::new(Static {
+        cloud_bin: cloud_bin(cloud),
+        meta_json: meta_json(arm, cloud),
+        web,
+    });
+    let frame = Arc::new(Mutex::new(String::from("{}")));
+    let listener = TcpListener::bind((args.bind.as_str(), args.port))
+        .with_context(|| format!("cannot listen on {}:{}", args.bind, args.port))?;
+    let addr: SocketAddr = listener.local_addr()?;
+    {
+        let frame = Arc::clone(&frame);
+        std::thread::Builder::new()
+            .name("simulation".into())
+            .spawn(move || simulate(arm, cloud, &frame))?;
+    }
+    println!(
+        "limen view: open http://{addr}/ in a browser ({} points, w = {} mm)",
+        cloud.len(),
+        cloud.spacing_m() * 1e3
+    );
+    std::io::stdout().flush()?;
+    let deadline = args
+        .seconds
+        .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+    listener.set_nonblocking(true)?;
+    loop {
+        if deadline.is_some_and(|d| Instant::now() >= d) {
+            return Ok(());
+        }
+        match listener.accept() {
+            Ok((stream, _)) => {
+                let (statics, frame) = (Arc::clone(&statics), Arc::clone(&frame));
+                let _ = std::thread::Builder::new()
+                    .name("http".into())
+                    .spawn(move || {
+                        let _ = serve(stream, &statics, &frame, deadline);
+                    });
+            }
+            Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
+                std::thread::sleep(Duration::from_millis(10))
+            }
+            Err(e) => return Err(e.into()),
+        }
+    }
+}
+
+/// The scripted sessions, closed loop with a simulated hand, at real time; the latest
+/// state as JSON in `frame`, about 60 times a second.
+fn simulate(arm: &'static LevelledArm, cloud: &'static JointLimitCloud, frame: &Mutex<String>) {
+    let config = TickConfig::for_device(limen::haptics::DevicePreset::OMNI);
+    let params = ProxyParams {
+        neighbourhood: Neighbourhood::Table,
+        ..ProxyParams::for_spacing(cloud.spacing_m())
+    };
+    let Ok(renderer) = CloudRenderer::new(arm, cloud, params) else {
+        return;
+    };
+    let Ok(mut teleop) = Teleoperator::new(arm, renderer, config.clone()) else {
+        return;
+    };
+    let Ok(retrieval) = LocalRetrieval::new(arm, cloud, 0.02) else {
+        return;
+    };
+    let sessions = scripts(arm, cloud);
+    let m = config.mapping.clone();
+    let dt = config.period_s;
+    let started = Instant::now();
+    let mut ticks = 0u64;
+    loop {
+        for script in &sessions {
+            let mut hand = Hand::at(m.device_from_robot(&script.start_in_robot));
+            let mut force = nalgebra::Vector3::zeros();
+            let steps = (script.duration_s() / dt) as usize;
+            for k in 0..steps {
+                let (target, _) = script.target_at(k as f64 * dt);
+                hand.step(&m.device_from_robot(&target), &force, dt);
+                let out = teleop.tick(&hand.position());
+                force = out.force_in_device_n;
+                ticks += 1;
+                if ticks % 16 == 0 {
+                    let json =
+                        frame_json(arm, cloud, &retrieval, &config, &out, &script.name, ticks);
+                    if let Ok(mut f) = frame.lock() {
+                        *f = json;
+                    }
+                    // Real time: wait until the wall clock catches up with the ticks.
+                    let due = started + Duration::from_secs_f64(ticks as f64 * dt);
+                    if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                        std::thread::sleep(wait);
+                    }
+                }
+            }
+        }
+    }
+}
+
+fn hex(s: Surface) -> String {
+    let c = limen::figures::surface_colour(s);
+    format!("#{:02x}{:02x}{:02x}", c.0, c.1, c.2)
+}
+
+fn meta_json(arm: &LevelledArm, cloud: &JointLimitCloud) -> String {
+    let surfaces: Vec<String> = Surface::ALL
+        .iter()
+        .map(|s| {
+            format!(
+                "{{\"code\":{},\"name\":\"{}\",\"colour\":\"{}\",\"count\":{}}}",
+                s.code(),
+                s.name(),
+                hex(*s),
+                cloud.count(*s)
+            )
+        })
+        .collect();
+    let limits: Vec<String> = arm
+        .joints()
+        .iter()
+        .map(|j| {
+            format!(
+                "[{:.3},{:.3}]",
+                j.min_rad.to_degrees(),
+                j.max_rad.to_degrees()
+            )
+        })
+        .collect();
+    format!(
+        "{{\"frame\":\"{}\",\"spacing_m\":{},\"points\":{},\"surfaces\":[{}],\"limits_deg\":[{}]}}",
+        cloud.frame(),
+        cloud.spacing_m(),
+        cloud.len(),
+        surfaces.join(","),
+        limits.join(",")
+    )
+}
+
+/// `u32 n`, `n x 3 f32` positions (metres, arm frame), `n u8` surface codes; little-endian.
+fn cloud_bin(cloud: &JointLimitCloud) -> Vec<u8> {
+    let n = cloud.len();
+    let mut out = Vec::with_capacity(4 + 13 * n);
+    out.extend_from_slice(&(n as u32).to_le_bytes());
+    for p in cloud.positions() {
+        for c in p {
+            out.extend_from_slice(&(*c as f32).to_le_bytes());
+        }
+    }
+    out.extend(cloud.surfaces().iter().map(|s| s.code()));
+    out
+}
+
+/// The arm as a chain of points: base, A2 pivot height, A2, A3, A4, A5 (metres).
+fn arm_points(arm: &LevelledArm, theta: &[f64; 4]) -> [[f64; 3]; 6] {
+    let g = arm.geometry();
+    let (s1, c1) = theta[0].sin_cos();
+    let base = [g.a1_axis_x_m, g.a1_axis_y_m, 0.0];
+    let top = [g.a1_axis_x_m, g.a1_axis_y_m, g.shoulder_height_m];
+    let out = |r: f64, z: f64| {
+        [
+            g.a1_axis_x_m + r * c1,
+            g.a1_axis_y_m + r * s1,
+            g.shoulder_height_m + z,
+        ]
+    };
+    let a2 = out(g.shoulder_offset_m, 0.0);
+    let r3 = g.shoulder_offset_m + g.link1_m * theta[1].sin();
+    let a3 = out(r3, g.link1_m * theta[1].cos());
+    let p4 = arm.forward(&[theta[0], theta[1], theta[2]]);
+    let a4 = [p4.x, p4.y, p4.z];
+    let a5 = [p4.x + 0.13 * c1, p4.y + 0.13 * s1, p4.z];
+    [base, top, a2, a3, a4, a5]
+}
+
+fn v3(p: &[f64; 3]) -> String {
+    format!("[{:.5},{:.5},{:.5}]", p[0], p[1], p[2])
+}
+
+fn frame_json(
+    arm: &LevelledArm,
+    cloud: &JointLimitCloud,
+    retrieval: &LocalRetrieval<'_, LevelledArm>,
+    config: &TickConfig,
+    out: &TickOutput,
+    session: &str,
+    ticks: u64,
+) -> String {
+    let proxy = out.proxy_in_robot;
+    let q = out.command.actuated();
+    let mut local = Vec::new();
+    for i in retrieval
+        .around(&limen::arm::feasible_configuration_near(arm, &proxy), 0.02)
+        .points(cloud)
+    {
+        if (cloud.position(i) - proxy).norm() <= 0.02 && local.len() < 3000 {
+            let p = cloud.positions()[i];
+            local.push(format!("{:.4},{:.4},{:.4}", p[0], p[1], p[2]));
+        }
+    }
+    let force_robot = config.mapping.rotation * out.force_in_device_n;
+    let joints: Vec<String> = arm_points(arm, &out.command.theta_rad)
+        .iter()
+        .map(v3)
+        .collect();
+    let active: Vec<String> = out.active.iter().map(|s| format!("\"{s}\"")).collect();
+    let _ = q;
+    format!(
+        "{{\"tick\":{ticks},\"session\":\"{session}\",\"state\":\"{}\",\"hip\":{},\"proxy\":{},\"force_n\":{:.4},\"force_robot\":{},\"theta_deg\":[{:.2},{:.2},{:.2},{:.2}],\"active\":[{}],\"joints\":[{}],\"local\":[{}]}}",
+        out.state.name(),
+        v3(&[out.hip_in_robot.x, out.hip_in_robot.y, out.hip_in_robot.z]),
+        v3(&[proxy.x, proxy.y, proxy.z]),
+        out.force_in_device_n.norm(),
+        v3(&[force_robot.x, force_robot.y, force_robot.z]),
+        out.command.theta_rad[0].to_degrees(),
+        out.command.theta_rad[1].to_degrees(),
+        out.command.theta_rad[2].to_degrees(),
+        out.command.theta_rad[3].to_degrees(),
+        active.join(","),
+        joints.join(","),
+        local.join(",")
+    )
+}
+
+fn serve(
+    stream: TcpStream,
+    statics: &Static,
+    frame: &Mutex<String>,
+    deadline: Option<Instant>,
+) -> std::io::Result<()> {
+    stream.set_nonblocking(false)?;
+    stream.set_read_timeout(Some(Duration::from_secs(5)))?;
+    let mut reader = BufReader::new(stream.try_clone()?);
+    let mut request = String::new();
+    reader.read_line(&mut request)?;
+    // Skip the headers.
+    let mut line = String::new();
+    while reader.read_line(&mut line)? > 2 {
+        line.clear();
+    }
+    let mut words = request.split_whitespace();
+    let (method, target) = (words.next().unwrap_or(""), words.next().unwrap_or("/"));
+    let mut stream = stream;
+    if method != "GET" {
+        return respond(
+            &mut stream,
+            "405 Method Not Allowed",
+            "text/plain",
+            b"GET only\n",
+        );
+    }
+    let path = target.split('?').next().unwrap_or("/");
+    match path {
+        "/events" => events(&mut stream, frame, deadline),
+        "/cloud.bin" => respond(
+            &mut stream,
+            "200 OK",
+            "application/octet-stream",
+            &statics.cloud_bin,
+        ),
+        "/meta.json" => respond(
+            &mut stream,
+            "200 OK",
+            "application/json",
+            statics.meta_json.as_bytes(),
+        ),
+        "/frame.json" => {
+            let f = frame.lock().map(|f| f.clone()).unwrap_or_default();
+            respond(&mut stream, "200 OK", "application/json", f.as_bytes())
+        }
+        _ => {
+            let relative = if path == "/" {
+                "index.html"
+            } else {
+                path.trim_start_matches('/')
+            };
+            let rel = Path::new(relative);
+            if rel.components().any(|c| !matches!(c, Component::Normal(_))) {
+                return respond(&mut stream, "400 Bad Request", "text/plain", b"bad path\n");
+            }
+            match std::fs::read(statics.web.join(rel)) {
+                Ok(body) => respond(&mut stream, "200 OK", content_type(rel), &body),
+                Err(_) => respond(&mut stream, "404 Not Found", "text/plain", b"not found\n"),
+            }
+        }
+    }
+}
+
+fn content_type(path: &Path) -> &'static str {
+    match path.extension().and_then(|e| e.to_str()) {
+        Some("html") => "text/html; charset=utf-8",
+        Some("js") | Some("mjs") => "text/javascript; charset=utf-8",
+        Some("css") => "text/css",
+        Some("json") => "application/json",
+        _ => "application/octet-stream",
+    }
+}
+
+fn respond(stream: &mut TcpStream, status: &str, kind: &str, body: &[u8]) -> std::io::Result<()> {
+    write!(
+        stream,
+        "HTTP/1.1 {status}\r\nContent-Type: {kind}\r\nContent-Length: {}\r\nCache-Control: no-cache\r\nConnection: close\r\n\r\n",
+        body.len()
+    )?;
+    stream.write_all(body)?;
+    stream.flush()
+}
+
+/// Server-sent events: the latest frame about 60 times a second, until the page goes.
+fn events(
+    stream: &mut TcpStream,
+    frame: &Mutex<String>,
+    deadline: Option<Instant>,
+) -> std::io::Result<()> {
+    write!(
+        stream,
+        "HTTP/1.1 200 OK\r\nContent-Type: text/event-stream\r\nCache-Control: no-cache\r\nConnection: keep-alive\r\n\r\n"
+    )?;
+    let mut last = String::new();
+    loop {
+        if deadline.is_some_and(|d| Instant::now() >= d) {
+            return Ok(());
+        }
+        let f = frame.lock().map(|f| f.clone()).unwrap_or_default();
+        if f != last {
+            write!(stream, "data: {f}\n\n")?;
+            stream.flush()?;
+            last = f;
+        }
+        std::thread::sleep(Duration::from_millis(16));
+    }
+}

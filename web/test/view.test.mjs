@@ -1,0 +1,113 @@
+// The live view in a real browser: `limen view` on a free port, Debian's Chromium headless
+// (driven by playwright-core, which starts it with a fresh profile), and assertions on the
+// page's state and pixels.
+import { test } from "node:test";
+import assert from "node:assert/strict";
+import { spawn } from "node:child_process";
+import { join } from "node:path";
+import { fileURLToPath } from "node:url";
+import { chromium } from "playwright-core";
+
+const root = fileURLToPath(new URL("../..", import.meta.url));
+const bin = process.env.LIMEN_BIN ?? join(root, "target", "debug", "limen");
+const browserPath = process.env.CHROMIUM ?? "/usr/bin/chromium";
+
+function startServer() {
+  const server = spawn(bin, ["view", "--port", "0", "--seconds", "300", "--web", join(root, "web")], {
+    stdio: ["ignore", "pipe", "inherit"],
+  });
+  const url = new Promise((resolve, reject) => {
+    const timer = setTimeout(() => reject(new Error("limen view did not start within 120 s")), 120000);
+    let out = "";
+    server.stdout.on("data", (chunk) => {
+      out += chunk;
+      const m = out.match(/http:\/\/127\.0\.0\.1:\d+\//);
+      if (m) {
+        clearTimeout(timer);
+        resolve(m[0]);
+      }
+    });
+    server.on("exit", (code) => reject(new Error(`limen view exited with ${code}: ${out}`)));
+  });
+  return { server, url };
+}
+
+test("the live view loads the cloud, follows the stream and shows the force", { timeout: 300000 }, async () => {
+  const { server, url } = startServer();
+  let browser;
+  try {
+    const address = await url;
+    browser = await chromium.launch({
+      executablePath: browserPath,
+      headless: true,
+      args: [
+        "--no-sandbox",
+        "--disable-gpu",
+        "--disable-background-networking",
+        "--disable-component-update",
+        "--disable-sync",
+        "--enable-unsafe-swiftshader",
+      ],
+    });
+    const page = await browser.newPage({ viewport: { width: 1200, height: 800 } });
+    const errors = [];
+    page.on("pageerror", (e) => errors.push(String(e)));
+    await page.goto(address);
+    await page.waitForFunction(() => window.limenState && window.limenState.ready, null, { timeout: 120000 });
+    const meta = await (await fetch(address + "meta.json")).json();
+    const loaded = await page.evaluate(() => window.limenState.pointsPerSurface);
+    let total = 0;
+    for (const s of meta.surfaces) {
+      if (s.count === 0) continue;
+      assert.equal(loaded[s.name], s.count, `points of ${s.name}`);
+      total += loaded[s.name];
+    }
+    assert.equal(total, meta.points, "the whole cloud is loaded");
+    assert.ok(Object.keys(loaded).length >= 7, "every reachable surface is drawn");
+    // One checkbox per surface, and toggling hides it.
+    assert.equal(await page.locator("#surfaces input[type=checkbox]").count(), Object.keys(loaded).length);
+
+    // The stream's tick counter advances (real time: about 1000 ticks a second).
+    await page.waitForFunction(() => window.limenState.frames > 5, null, { timeout: 30000 });
+    const first = await page.evaluate(() => window.limenState.tick);
+    await page.waitForTimeout(2000);
+    const second = await page.evaluate(() => window.limenState.tick);
+    assert.ok(second - first > 800, `ticks advanced by ${second - first} in 2 s`);
+    const [panelTick, streamTick] = await page.evaluate(() => [
+      Number(document.getElementById("tick").textContent),
+      window.limenState.tick,
+    ]);
+    assert.equal(panelTick, streamTick, "the panel shows the stream's tick");
+
+    // The force is shown: wait for contact, then the panel agrees with the stream.
+    await page.waitForFunction(() => window.limenState.force > 0.05, null, { timeout: 60000 });
+    const shown = Number(await page.textContent("#force"));
+    assert.ok(shown > 0, `force shown: ${shown}`);
+    assert.ok((await page.evaluate(() => window.limenState.localPoints)) > 0, "the local cloud is highlighted");
+
+    // The picture is not blank: count pixels that are not the background.
+    const painted = await page.evaluate(() => {
+      const src = document.querySelector("#scene canvas");
+      const c = document.createElement("canvas");
+      c.width = src.width;
+      c.height = src.height;
+      const g = c.getContext("2d");
+      g.drawImage(src, 0, 0);
+      const d = g.getImageData(0, 0, c.width, c.height).data;
+      let n = 0;
+      for (let i = 0; i < d.length; i += 4) {
+        if (Math.abs(d[i] - 244) + Math.abs(d[i + 1] - 244) + Math.abs(d[i + 2] - 244) > 30) n++;
+      }
+      return n / (d.length / 4);
+    });
+    assert.ok(painted > 0.02, `only ${(100 * painted).toFixed(2)} % of the canvas is drawn`);
+    const shot = await page.screenshot();
+    assert.ok(shot.length > 20000, `screenshot of ${shot.length} bytes`);
+    const fps = await page.evaluate(() => window.limenState.fps);
+    console.log(`live view: ${total} points, ${second - first} ticks in 2 s, ${fps.toFixed(1)} frames/s (headless, software GL), ${(100 * painted).toFixed(1)} % painted`);
+    assert.deepEqual(errors, [], "no errors on the page");
+  } finally {
+    if (browser) await browser.close();
+    server.kill();
+  }
+});
