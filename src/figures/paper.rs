@@ -145,7 +145,12 @@ pub fn paper_figures<A: ArmModel + ?Sized>(
             label: "whole cloud".to_string(),
             colour: RGBColor(215, 215, 215),
             radius: 0,
-            points: cloud.positions().iter().step_by(3).copied().collect(),
+            points: cloud
+                .positions()
+                .iter()
+                .step_by(cloud.len().div_ceil(25_000).max(1))
+                .copied()
+                .collect(),
         }];
         for w in found.windows() {
             let face = &cloud.faces()[w.face];

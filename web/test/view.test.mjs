@@ -80,10 +80,19 @@ test("the live view loads the cloud, follows the stream and shows the force", { 
     assert.equal(panelTick, streamTick, "the panel shows the stream's tick");
 
     // The force is shown: wait for contact, then the panel agrees with the stream.
-    await page.waitForFunction(() => window.limenState.force > 0.05, null, { timeout: 60000 });
-    const shown = Number(await page.textContent("#force"));
-    assert.ok(shown > 0, `force shown: ${shown}`);
-    assert.ok((await page.evaluate(() => window.limenState.localPoints)) > 0, "the local cloud is highlighted");
+    // (read in one go: the next frame may already have left the contact)
+    const seen = await page.waitForFunction(
+      () => {
+        const s = window.limenState;
+        const shown = Number(document.getElementById("force").textContent);
+        return s.force > 0.05 && s.localPoints > 0 && Math.abs(shown - s.force) < 0.006 ? shown : false;
+      },
+      null,
+      { timeout: 60000 },
+    );
+    const shown = await seen.jsonValue();
+    assert.ok(shown > 0.05, `force shown: ${shown}`);
+    // (and the local cloud was highlighted in that same frame)
 
     // The picture is not blank: count pixels that are not the background.
     const painted = await page.evaluate(() => {
