@@ -3,6 +3,7 @@
 #![deny(unsafe_code)]
 
 pub mod arm;
+pub mod bridge;
 mod error;
 #[cfg(feature = "figures")]
 pub mod figures;

@@ -50,7 +50,7 @@ impl DeviceKind {
 pub struct HapticArgs {
     /// Arm model file (TOML, as `limen info` prints); default: the built-in youBot.
     #[arg(long, value_name = "FILE")]
-    arm: Option<PathBuf>,
+    pub arm: Option<PathBuf>,
     /// Cloud spacing w for the cloud renderer: metres or with a unit.
     #[arg(long, value_parser = parse_length, default_value = "2mm", value_name = "W", allow_hyphen_values = true)]
     spacing: f64,
@@ -70,7 +70,7 @@ pub struct HapticArgs {
 }
 
 impl HapticArgs {
-    fn config(&self) -> Result<TickConfig> {
+    pub fn config(&self) -> Result<TickConfig> {
         let mut c = TickConfig::for_device(self.device.preset());
         if let Some(k) = self.stiffness {
             c.stiffness_n_per_m = k;
@@ -82,7 +82,7 @@ impl HapticArgs {
         Ok(c)
     }
 
-    fn proxy_params(&self, spacing_m: f64, neighbourhood: Neighbourhood) -> ProxyParams {
+    pub fn proxy_params(&self, spacing_m: f64, neighbourhood: Neighbourhood) -> ProxyParams {
         let mut p = ProxyParams::for_spacing(spacing_m);
         if let Some(mu) = self.friction {
             p.friction = mu;
@@ -91,7 +91,7 @@ impl HapticArgs {
         p
     }
 
-    fn sample(&self, arm: &LevelledArm) -> Result<JointLimitCloud> {
+    pub fn sample(&self, arm: &LevelledArm) -> Result<JointLimitCloud> {
         let mut bar = ProgressLine::new("sampling");
         let cloud = sample_boundary_with(arm, &SamplingOptions::new(self.spacing), &mut |p| {
             bar.update(p.done, p.total)
@@ -334,6 +334,13 @@ pub struct BenchArgs {
     /// Ticks per renderer.
     #[arg(long, default_value_t = 20_000)]
     ticks: usize,
+    /// Instead: the bridge load test, 1 kHz device packets from this process to
+    /// `limen serve` in another, on loopback.
+    #[arg(long)]
+    bridge: bool,
+    /// Length of the bridge load test, seconds.
+    #[arg(long, default_value_t = 60.0, value_name = "S")]
+    seconds: f64,
     #[command(flatten)]
     haptic: HapticArgs,
 }
@@ -349,6 +356,9 @@ struct Latency {
 }
 
 pub fn run_bench(args: BenchArgs) -> Result<()> {
+    if args.bridge {
+        return super::serve::run_bridge_bench(args.seconds);
+    }
     let arm = load_arm(args.haptic.arm.as_ref())?;
     let config = args.haptic.config()?;
     let cloud = args.haptic.sample(&arm)?;

@@ -6,6 +6,7 @@ mod haptics;
 mod kinematics;
 mod progress;
 mod sample;
+mod serve;
 mod table;
 #[cfg(feature = "figures")]
 mod view;
@@ -63,6 +64,10 @@ enum Command {
     /// Serve a live 3D view of a running session on 127.0.0.1 (open it in a browser).
     #[cfg(feature = "figures")]
     View(view::ViewArgs),
+    /// The haptic bridge: device driver in, force and joint command out, over UDP at 1 kHz.
+    ///
+    /// The protocol is specified in docs/protocol.md (C header: include/limen_protocol.h).
+    Serve(serve::ServeArgs),
     /// Print the arm model as TOML that `--arm FILE` loads.
     Info {
         /// Arm model file (TOML, as `limen info` prints); default: the built-in youBot.
@@ -96,6 +101,7 @@ pub fn run(cli: Cli) -> Result<()> {
         Command::Fk(args) => kinematics::run_fk(args),
         Command::Ik(args) => kinematics::run_ik(args),
         Command::Simulate(args) => haptics::run_simulate(args),
+        Command::Serve(args) => serve::run_serve(args),
         Command::Demo(args) => haptics::run_demo(args),
         Command::Bench(args) => haptics::run_bench(args),
         #[cfg(feature = "figures")]

@@ -70,3 +70,17 @@ impl<R: Renderer + ?Sized> Renderer for &mut R {
         (**self).update(hip_in_robot)
     }
 }
+
+impl<R: Renderer + ?Sized> Renderer for Box<R> {
+    fn name(&self) -> &'static str {
+        (**self).name()
+    }
+
+    fn reset(&mut self, proxy_in_robot: &Point3<f64>) {
+        (**self).reset(proxy_in_robot)
+    }
+
+    fn update(&mut self, hip_in_robot: &Point3<f64>) -> Contact {
+        (**self).update(hip_in_robot)
+    }
+}

@@ -199,6 +199,15 @@ impl<'a, R: Renderer> Teleoperator<'a, R> {
         self.quiet_ticks = 0;
     }
 
+    /// Open the force gate with the ramp at zero: forces ramp in from nothing over
+    /// `ramp_s`, whatever they are (used when a device resumes after a fault, while the
+    /// operator may still be pushing into a limit).
+    pub fn ramp_in(&mut self) {
+        self.gate_open = true;
+        self.ramp = 0.0;
+        self.quiet_ticks = 0;
+    }
+
     /// One servo tick for a stylus position (device frame, metres).
     pub fn tick(&mut self, hip_in_device: &Point3<f64>) -> TickOutput {
         let tick = self.tick;

@@ -1,0 +1,382 @@
+//! The wire protocol between a haptic device driver, limen and the robot: fixed-size,
+//! versioned, little-endian datagrams. docs/protocol.md is the specification; this file
+//! is the reference implementation (decoding never panics and never allocates).
+
+/// `"LIMN"` read as a little-endian u32: the first four bytes of every datagram.
+pub const MAGIC: u32 = u32::from_le_bytes(*b"LIMN");
+/// The protocol version this implementation speaks.
+pub const VERSION: u8 = 1;
+/// Size of the common header: magic u32, version u8, kind u8, flags u16, seq u32.
+pub const HEADER_LEN: usize = 12;
+
+/// Datagram kinds.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+#[repr(u8)]
+pub enum Kind {
+    /// Driver to limen: the stylus position.
+    DeviceState = 1,
+    /// limen to driver: the force, the joint command and the limit state.
+    Reply = 2,
+    /// limen to robot: the joint command in the youbot_driver convention.
+    RobotCommand = 3,
+    /// Anyone to limen: ask for the statistics.
+    StatsRequest = 4,
+    /// limen to the asker: the statistics.
+    StatsReply = 5,
+}
+
+/// Lengths of each kind, header included.
+pub const DEVICE_STATE_LEN: usize = 44;
+/// Length of a [`Reply`].
+pub const REPLY_LEN: usize = 132;
+/// Length of a [`RobotCommand`].
+pub const ROBOT_COMMAND_LEN: usize = 68;
+/// Length of a statistics request.
+pub const STATS_REQUEST_LEN: usize = 12;
+/// Number of u64 counters in a statistics reply.
+pub const STATS_FIELDS: usize = 18;
+/// Length of a statistics reply.
+pub const STATS_REPLY_LEN: usize = HEADER_LEN + 8 * STATS_FIELDS;
+
+/// Reply flag: the watchdog has tripped (no valid device packet for too long).
+pub const FLAG_WATCHDOG: u8 = 1;
+/// Reply flag: forces are gated or ramping in (scale below 1).
+pub const FLAG_RAMPING: u8 = 2;
+/// Reply flag: the server is shutting down; this is its last datagram.
+pub const FLAG_SHUTDOWN: u8 = 4;
+/// Robot command flag: hold the current position (watchdog or shutdown).
+pub const FLAG_HOLD: u8 = 1;
+
+/// Why a datagram was refused.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum DecodeError {
+    /// Shorter than its kind's length (or than the header).
+    Short,
+    /// Longer than its kind's length.
+    Long,
+    /// The first four bytes are not [`MAGIC`].
+    BadMagic,
+    /// A version this implementation does not speak.
+    BadVersion,
+    /// A kind limen does not accept.
+    BadKind,
+    /// A coordinate is NaN or infinite.
+    NonFinite,
+}
+
+/// A decoded datagram header.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub struct Header {
+    /// Kind.
+    pub kind: Kind,
+    /// Flags (zero in version 1 device states).
+    pub flags: u16,
+    /// Sender's sequence number.
+    pub seq: u32,
+}
+
+/// The stylus position from the device driver.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct DeviceState {
+    /// Sequence number: increases by one per packet (wrapping), per sender.
+    pub seq: u32,
+    /// Sender's timestamp, microseconds (echoed in the reply).
+    pub t_us: u64,
+    /// Stylus position, device frame, metres.
+    pub hip_in_device: [f64; 3],
+}
+
+/// limen's answer to one device state.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct Reply {
+    /// The device packet's sequence number, echoed.
+    pub seq: u32,
+    /// The device packet's timestamp, echoed.
+    pub t_us: u64,
+    /// Server time, microseconds since the server started.
+    pub server_time_us: u64,
+    /// Force to apply, device frame, newtons.
+    pub force_n: [f64; 3],
+    /// Joint command, paper convention, radians.
+    pub theta_rad: [f64; 4],
+    /// Joint command, youbot_driver convention, radians.
+    pub q_rad: [f64; 5],
+    /// Surfaces in contact: bit `code` for each (see the surface table).
+    pub active: u16,
+    /// 0 free, 1 contact, 2 penetrating, 3 holding (no valid input).
+    pub state: u8,
+    /// [`FLAG_WATCHDOG`], [`FLAG_RAMPING`], [`FLAG_SHUTDOWN`].
+    pub flags: u8,
+    /// Start-up gate and ramp, 0 to 1.
+    pub force_scale: f32,
+}
+
+/// The joint command for the robot.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct RobotCommand {
+    /// The server's own command counter.
+    pub seq: u32,
+    /// Server time, microseconds since start.
+    pub server_time_us: u64,
+    /// youbot_driver convention, radians (A5 at its fixed value).
+    pub q_rad: [f64; 5],
+    /// [`FLAG_HOLD`].
+    pub flags: u8,
+}
+
+fn u32_at(b: &[u8], at: usize) -> u32 {
+    u32::from_le_bytes([b[at], b[at + 1], b[at + 2], b[at + 3]])
+}
+
+fn u64_at(b: &[u8], at: usize) -> u64 {
+    let mut x = [0u8; 8];
+    x.copy_from_slice(&b[at..at + 8]);
+    u64::from_le_bytes(x)
+}
+
+fn f64_at(b: &[u8], at: usize) -> f64 {
+    f64::from_bits(u64_at(b, at))
+}
+
+/// Check magic, version and kind, and the length the kind requires.
+pub fn decode_header(b: &[u8]) -> Result<Header, DecodeError> {
+    if b.len() < HEADER_LEN {
+        return Err(DecodeError::Short);
+    }
+    if u32_at(b, 0) != MAGIC {
+        return Err(DecodeError::BadMagic);
+    }
+    if b[4] != VERSION {
+        return Err(DecodeError::BadVersion);
+    }
+    let kind = match b[5] {
+        1 => Kind::DeviceState,
+        2 => Kind::Reply,
+        3 => Kind::RobotCommand,
+        4 => Kind::StatsRequest,
+        5 => Kind::StatsReply,
+        _ => return Err(DecodeError::BadKind),
+    };
+    let want = match kind {
+        Kind::DeviceState => DEVICE_STATE_LEN,
+        Kind::Reply => REPLY_LEN,
+        Kind::RobotCommand => ROBOT_COMMAND_LEN,
+        Kind::StatsRequest => STATS_REQUEST_LEN,
+        Kind::StatsReply => STATS_REPLY_LEN,
+    };
+    if b.len() < want {
+        return Err(DecodeError::Short);
+    }
+    if b.len() > want {
+        return Err(DecodeError::Long);
+    }
+    Ok(Header {
+        kind,
+        flags: u16::from_le_bytes([b[6], b[7]]),
+        seq: u32_at(b, 8),
+    })
+}
+
+/// Decode a device state (any other kind is [`DecodeError::BadKind`]).
+pub fn decode_device_state(b: &[u8]) -> Result<DeviceState, DecodeError> {
+    let h = decode_header(b)?;
+    if h.kind != Kind::DeviceState {
+        return Err(DecodeError::BadKind);
+    }
+    let hip = [f64_at(b, 20), f64_at(b, 28), f64_at(b, 36)];
+    if !hip.iter().all(|x| x.is_finite()) {
+        return Err(DecodeError::NonFinite);
+    }
+    Ok(DeviceState {
+        seq: h.seq,
+        t_us: u64_at(b, 12),
+        hip_in_device: hip,
+    })
+}
+
+fn header(out: &mut [u8], kind: Kind, seq: u32) {
+    out[0..4].copy_from_slice(&MAGIC.to_le_bytes());
+    out[4] = VERSION;
+    out[5] = kind as u8;
+    out[6..8].copy_from_slice(&0u16.to_le_bytes());
+    out[8..12].copy_from_slice(&seq.to_le_bytes());
+}
+
+fn put_f64s(out: &mut [u8], at: usize, xs: &[f64]) {
+    for (k, x) in xs.iter().enumerate() {
+        out[at + 8 * k..at + 8 * k + 8].copy_from_slice(&x.to_le_bytes());
+    }
+}
+
+/// Encode a device state (for clients and tests).
+pub fn encode_device_state(s: &DeviceState) -> [u8; DEVICE_STATE_LEN] {
+    let mut out = [0u8; DEVICE_STATE_LEN];
+    header(&mut out, Kind::DeviceState, s.seq);
+    out[12..20].copy_from_slice(&s.t_us.to_le_bytes());
+    put_f64s(&mut out, 20, &s.hip_in_device);
+    out
+}
+
+/// Encode a reply.
+pub fn encode_reply(r: &Reply) -> [u8; REPLY_LEN] {
+    let mut out = [0u8; REPLY_LEN];
+    header(&mut out, Kind::Reply, r.seq);
+    out[12..20].copy_from_slice(&r.t_us.to_le_bytes());
+    out[20..28].copy_from_slice(&r.server_time_us.to_le_bytes());
+    put_f64s(&mut out, 28, &r.force_n);
+    put_f64s(&mut out, 52, &r.theta_rad);
+    put_f64s(&mut out, 84, &r.q_rad);
+    out[124..126].copy_from_slice(&r.active.to_le_bytes());
+    out[126] = r.state;
+    out[127] = r.flags;
+    out[128..132].copy_from_slice(&r.force_scale.to_le_bytes());
+    out
+}
+
+/// Decode a reply (for clients and tests).
+pub fn decode_reply(b: &[u8]) -> Result<Reply, DecodeError> {
+    let h = decode_header(b)?;
+    if h.kind != Kind::Reply {
+        return Err(DecodeError::BadKind);
+    }
+    let f = |at: usize, n: usize, out: &mut [f64]| {
+        for (k, o) in out.iter_mut().enumerate().take(n) {
+            *o = f64_at(b, at + 8 * k);
+        }
+    };
+    let (mut force_n, mut theta_rad, mut q_rad) = ([0.0; 3], [0.0; 4], [0.0; 5]);
+    f(28, 3, &mut force_n);
+    f(52, 4, &mut theta_rad);
+    f(84, 5, &mut q_rad);
+    Ok(Reply {
+        seq: h.seq,
+        t_us: u64_at(b, 12),
+        server_time_us: u64_at(b, 20),
+        force_n,
+        theta_rad,
+        q_rad,
+        active: u16::from_le_bytes([b[124], b[125]]),
+        state: b[126],
+        flags: b[127],
+        force_scale: f32::from_le_bytes([b[128], b[129], b[130], b[131]]),
+    })
+}
+
+/// Encode a robot command.
+pub fn encode_robot_command(c: &RobotCommand) -> [u8; ROBOT_COMMAND_LEN] {
+    let mut out = [0u8; ROBOT_COMMAND_LEN];
+    header(&mut out, Kind::RobotCommand, c.seq);
+    out[12..20].copy_from_slice(&c.server_time_us.to_le_bytes());
+    put_f64s(&mut out, 20, &c.q_rad);
+    out[60] = c.flags;
+    out
+}
+
+/// Decode a robot command (for robot-side clients and tests).
+pub fn decode_robot_command(b: &[u8]) -> Result<RobotCommand, DecodeError> {
+    let h = decode_header(b)?;
+    if h.kind != Kind::RobotCommand {
+        return Err(DecodeError::BadKind);
+    }
+    let mut q_rad = [0.0; 5];
+    for (k, q) in q_rad.iter_mut().enumerate() {
+        *q = f64_at(b, 20 + 8 * k);
+    }
+    Ok(RobotCommand {
+        seq: h.seq,
+        server_time_us: u64_at(b, 12),
+        q_rad,
+        flags: b[60],
+    })
+}
+
+/// Encode a statistics request.
+pub fn encode_stats_request(seq: u32) -> [u8; STATS_REQUEST_LEN] {
+    let mut out = [0u8; STATS_REQUEST_LEN];
+    header(&mut out, Kind::StatsRequest, seq);
+    out
+}
+
+/// Encode a statistics reply from its counters (order: docs/protocol.md).
+pub fn encode_stats_reply(seq: u32, fields: &[u64; STATS_FIELDS]) -> [u8; STATS_REPLY_LEN] {
+    let mut out = [0u8; STATS_REPLY_LEN];
+    header(&mut out, Kind::StatsReply, seq);
+    for (k, x) in fields.iter().enumerate() {
+        out[HEADER_LEN + 8 * k..HEADER_LEN + 8 * k + 8].copy_from_slice(&x.to_le_bytes());
+    }
+    out
+}
+
+/// Decode a statistics reply into its counters.
+pub fn decode_stats_reply(b: &[u8]) -> Result<[u64; STATS_FIELDS], DecodeError> {
+    let h = decode_header(b)?;
+    if h.kind != Kind::StatsReply {
+        return Err(DecodeError::BadKind);
+    }
+    let mut out = [0u64; STATS_FIELDS];
+    for (k, x) in out.iter_mut().enumerate() {
+        *x = u64_at(b, HEADER_LEN + 8 * k);
+    }
+    Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn round_trips_and_refusals() {
+        let s = DeviceState {
+            seq: 7,
+            t_us: 123_456,
+            hip_in_device: [0.01, -0.02, 0.03],
+        };
+        let b = encode_device_state(&s);
+        assert_eq!(&b[0..4], b"LIMN");
+        assert_eq!(decode_device_state(&b), Ok(s));
+        assert_eq!(decode_device_state(&b[..43]), Err(DecodeError::Short));
+        let mut long = b.to_vec();
+        long.push(0);
+        assert_eq!(decode_device_state(&long), Err(DecodeError::Long));
+        let mut bad = b;
+        bad[0] = b'X';
+        assert_eq!(decode_device_state(&bad), Err(DecodeError::BadMagic));
+        let mut bad = b;
+        bad[4] = 2;
+        assert_eq!(decode_device_state(&bad), Err(DecodeError::BadVersion));
+        let mut bad = b;
+        bad[5] = 9;
+        assert_eq!(decode_device_state(&bad), Err(DecodeError::BadKind));
+        let mut nan = s;
+        nan.hip_in_device[1] = f64::NAN;
+        assert_eq!(
+            decode_device_state(&encode_device_state(&nan)),
+            Err(DecodeError::NonFinite)
+        );
+        let r = Reply {
+            seq: 9,
+            t_us: 5,
+            server_time_us: 6,
+            force_n: [1.0, 2.0, 3.0],
+            theta_rad: [0.1, 0.2, 0.3, 0.4],
+            q_rad: [1.0, 1.1, 1.2, 1.3, 1.4],
+            active: 0b1000,
+            state: 1,
+            flags: FLAG_RAMPING,
+            force_scale: 0.5,
+        };
+        assert_eq!(decode_reply(&encode_reply(&r)), Ok(r));
+        let c = RobotCommand {
+            seq: 3,
+            server_time_us: 8,
+            q_rad: [0.5; 5],
+            flags: FLAG_HOLD,
+        };
+        assert_eq!(decode_robot_command(&encode_robot_command(&c)), Ok(c));
+        let fields = [42u64; STATS_FIELDS];
+        assert_eq!(
+            decode_stats_reply(&encode_stats_reply(1, &fields)),
+            Ok(fields)
+        );
+    }
+}

@@ -1,0 +1,440 @@
+//! The real-time bridge: one thread, one UDP socket, a steady 1 kHz tick of its own.
+//!
+//! Every valid device state is ticked through the [`Teleoperator`] and answered at once
+//! with a reply to the device and a joint command to the robot. Everything else is dropped
+//! and counted by kind. When no valid state has arrived for the watchdog period the force
+//! sent to the device ramps to zero and the robot is told to hold; when states resume the
+//! force ramps in again through the teleoperator's gate. Per packet nothing allocates.
+
+use std::net::{SocketAddr, UdpSocket};
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::time::{Duration, Instant};
+
+use super::protocol::*;
+use crate::haptics::{ProxyState, Renderer, Teleoperator, TickOutput};
+
+/// How the bridge behaves.
+#[derive(Clone, Debug, PartialEq)]
+pub struct BridgeConfig {
+    /// Where joint commands go (youbot_driver convention); none: not sent.
+    pub robot_out: Option<SocketAddr>,
+    /// No valid device state for this long trips the watchdog. Default 10 ms.
+    pub watchdog: Duration,
+    /// After the watchdog trips, the force ramps to zero over this long. Default 50 ms.
+    pub ramp_down: Duration,
+    /// A silent device is detached after this long, so that another may attach. Default 1 s.
+    pub release_after: Duration,
+    /// The bridge's own tick (the watchdog's clock). Default 1 ms.
+    pub period: Duration,
+}
+
+impl Default for BridgeConfig {
+    fn default() -> Self {
+        BridgeConfig {
+            robot_out: None,
+            watchdog: Duration::from_millis(10),
+            ramp_down: Duration::from_millis(50),
+            release_after: Duration::from_secs(1),
+            period: Duration::from_millis(1),
+        }
+    }
+}
+
+/// Names of the statistics counters, in wire order (docs/protocol.md).
+pub const STATS_NAMES: [&str; STATS_FIELDS] = [
+    "packets",
+    "accepted",
+    "replies",
+    "robot_commands",
+    "drop_short",
+    "drop_long",
+    "drop_bad_magic",
+    "drop_bad_version",
+    "drop_bad_kind",
+    "drop_non_finite",
+    "drop_out_of_order",
+    "drop_duplicate",
+    "drop_other_sender",
+    "late_ticks",
+    "watchdog_trips",
+    "latency_median_ns",
+    "latency_p99_ns",
+    "latency_max_ns",
+];
+
+const BINS: usize = 20_000; // 1 us bins up to 20 ms, then one overflow bin
+
+/// Counters and the reply-latency histogram.
+#[derive(Clone, Debug)]
+pub struct Stats {
+    counters: [u64; STATS_FIELDS],
+    histogram: Vec<u32>,
+    max_ns: u64,
+}
+
+impl Default for Stats {
+    fn default() -> Self {
+        Stats {
+            counters: [0; STATS_FIELDS],
+            histogram: vec![0; BINS + 1],
+            max_ns: 0,
+        }
+    }
+}
+
+impl Stats {
+    fn bump(&mut self, field: usize) {
+        self.counters[field] += 1;
+    }
+
+    fn record_latency(&mut self, d: Duration) {
+        let ns = d.as_nanos().min(u128::from(u64::MAX)) as u64;
+        self.max_ns = self.max_ns.max(ns);
+        let bin = ((ns / 1000) as usize).min(BINS);
+        self.histogram[bin] += 1;
+    }
+
+    fn percentile_ns(&self, q: f64) -> u64 {
+        let total: u64 = self.histogram.iter().map(|&c| u64::from(c)).sum();
+        if total == 0 {
+            return 0;
+        }
+        let want = ((q * total as f64).ceil() as u64).max(1);
+        let mut seen = 0u64;
+        for (bin, &c) in self.histogram.iter().enumerate() {
+            seen += u64::from(c);
+            if seen >= want {
+                // The upper edge of the bin, never more than the largest seen.
+                return ((bin as u64 + 1) * 1000).min(self.max_ns);
+            }
+        }
+        self.max_ns
+    }
+
+    /// Every counter, latency percentiles filled in, in wire order.
+    pub fn fields(&self) -> [u64; STATS_FIELDS] {
+        let mut f = self.counters;
+        f[15] = self.percentile_ns(0.5);
+        f[16] = self.percentile_ns(0.99);
+        f[17] = self.max_ns;
+        f
+    }
+
+    /// Counter by name (see [`STATS_NAMES`]).
+    pub fn get(&self, name: &str) -> u64 {
+        STATS_NAMES
+            .iter()
+            .position(|n| *n == name)
+            .map_or(0, |k| self.fields()[k])
+    }
+
+    /// A table for people.
+    pub fn report(&self) -> String {
+        STATS_NAMES
+            .iter()
+            .zip(self.fields())
+            .map(|(n, v)| format!("  {n:<20} {v}"))
+            .collect::<Vec<_>>()
+            .join("\n")
+    }
+}
+
+/// The device currently attached.
+struct Device {
+    addr: SocketAddr,
+    last_seq: u32,
+    last_t_us: u64,
+    last_valid: Instant,
+}
+
+/// Run the bridge on `socket` until `stop` is set; returns the statistics. The last
+/// datagram to the device is a zero-force reply flagged [`FLAG_SHUTDOWN`], and the robot's
+/// last command says hold.
+pub fn run<R: Renderer>(
+    socket: &UdpSocket,
+    teleop: &mut Teleoperator<'_, R>,
+    config: &BridgeConfig,
+    stop: &AtomicBool,
+) -> std::io::Result<Stats> {
+    let started = Instant::now();
+    let mut stats = Stats::default();
+    let mut device: Option<Device> = None;
+    let mut last: Option<TickOutput> = None;
+    let mut watchdog_since: Option<Instant> = None;
+    let mut command_seq = 0u32;
+    let mut buf = [0u8; 2048];
+    let micros = |t: Instant| t.duration_since(started).as_micros() as u64;
+    // The bridge's own 1 kHz tick: a clock thread sends a one-byte datagram to the socket
+    // every period, so the loop blocks on one receive for both (socket time-outs are too
+    // coarse on Linux, a few milliseconds).
+    let clock = UdpSocket::bind((std::net::Ipv4Addr::LOCALHOST, 0))?;
+    let clock_addr = clock.local_addr()?;
+    let mut target = socket.local_addr()?;
+    if target.ip().is_unspecified() {
+        target.set_ip(std::net::Ipv4Addr::LOCALHOST.into());
+    }
+    socket.set_read_timeout(None)?;
+    std::thread::scope(|scope| -> std::io::Result<Stats> {
+        scope.spawn(|| {
+            let mut due = Instant::now() + config.period;
+            while !stop.load(Ordering::Relaxed) {
+                if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(wait);
+                }
+                due += config.period;
+                let _ = clock.send_to(&[0], target);
+            }
+            // One more, so that the loop sees the stop.
+            let _ = clock.send_to(&[0], target);
+        });
+        let mut last_clock = Instant::now();
+        while !stop.load(Ordering::Relaxed) {
+            let (n, from) = match socket.recv_from(&mut buf) {
+                Ok(x) => x,
+                Err(e)
+                    if matches!(
+                        e.kind(),
+                        std::io::ErrorKind::WouldBlock
+                            | std::io::ErrorKind::TimedOut
+                            | std::io::ErrorKind::Interrupted
+                    ) =>
+                {
+                    continue
+                }
+                Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => continue,
+                Err(e) => return Err(e),
+            };
+            if from == clock_addr {
+                let now = Instant::now();
+                if now.duration_since(last_clock) > 2 * config.period {
+                    stats.bump(13); // late tick
+                }
+                last_clock = now;
+                // The watchdog.
+                if let (Some(d), Some(out)) = (&device, &last) {
+                    let silent = now.duration_since(d.last_valid);
+                    if silent > config.release_after {
+                        device = None;
+                    } else if silent > config.watchdog {
+                        let since = *watchdog_since.get_or_insert_with(|| {
+                            stats.bump(14);
+                            teleop.hold_forces();
+                            now
+                        });
+                        let fade = 1.0
+                            - now.duration_since(since).as_secs_f64()
+                                / config.ramp_down.as_secs_f64().max(1e-9);
+                        let reply = reply_of(
+                            out,
+                            d.last_seq,
+                            d.last_t_us,
+                            micros(now),
+                            fade.max(0.0),
+                            FLAG_WATCHDOG,
+                            3,
+                        );
+                        if socket.send_to(&encode_reply(&reply), d.addr).is_ok() {
+                            stats.bump(2);
+                        }
+                        command_seq = command_seq.wrapping_add(1);
+                        send_robot(
+                            socket,
+                            config,
+                            &mut stats,
+                            out,
+                            command_seq,
+                            micros(now),
+                            FLAG_HOLD,
+                        );
+                    }
+                }
+                continue;
+            }
+            let received = Instant::now();
+            stats.bump(0);
+            let packet = &buf[..n];
+            let header = match decode_header(packet) {
+                Ok(h) => h,
+                Err(e) => {
+                    count_drop(&mut stats, e);
+                    continue;
+                }
+            };
+            match header.kind {
+                Kind::StatsRequest => {
+                    let _ = socket.send_to(&encode_stats_reply(header.seq, &stats.fields()), from);
+                    continue;
+                }
+                Kind::DeviceState => {}
+                _ => {
+                    stats.bump(8);
+                    continue;
+                }
+            }
+            let state = match decode_device_state(packet) {
+                Ok(s) => s,
+                Err(e) => {
+                    count_drop(&mut stats, e);
+                    continue;
+                }
+            };
+            match &mut device {
+                Some(d) if d.addr != from => {
+                    stats.bump(12);
+                    continue;
+                }
+                Some(d) => {
+                    let ahead = state.seq.wrapping_sub(d.last_seq) as i32;
+                    if ahead == 0 {
+                        stats.bump(11);
+                        continue;
+                    }
+                    if ahead < 0 {
+                        stats.bump(10);
+                        continue;
+                    }
+                    d.last_seq = state.seq;
+                    d.last_t_us = state.t_us;
+                    d.last_valid = received;
+                }
+                None => {
+                    device = Some(Device {
+                        addr: from,
+                        last_seq: state.seq,
+                        last_t_us: state.t_us,
+                        last_valid: received,
+                    });
+                }
+            }
+            stats.bump(1);
+            if watchdog_since.take().is_some() {
+                // Resuming after the watchdog: ramp in from zero, never a jump.
+                teleop.ramp_in();
+            }
+            let [x, y, z] = state.hip_in_device;
+            let out = teleop.tick(&nalgebra::Point3::new(x, y, z));
+            let flags = if out.force_scale < 1.0 {
+                FLAG_RAMPING
+            } else {
+                0
+            };
+            let reply = reply_of(
+                &out,
+                state.seq,
+                state.t_us,
+                micros(received),
+                1.0,
+                flags,
+                state_code(out.state),
+            );
+            if socket.send_to(&encode_reply(&reply), from).is_ok() {
+                stats.bump(2);
+            }
+            command_seq = command_seq.wrapping_add(1);
+            send_robot(
+                socket,
+                config,
+                &mut stats,
+                &out,
+                command_seq,
+                micros(received),
+                0,
+            );
+            stats.record_latency(received.elapsed());
+            last = Some(out);
+        }
+        // Shutdown: zero force to the device, hold to the robot.
+        if let (Some(d), Some(out)) = (&device, &last) {
+            let reply = reply_of(
+                out,
+                d.last_seq,
+                d.last_t_us,
+                micros(Instant::now()),
+                0.0,
+                FLAG_SHUTDOWN | FLAG_WATCHDOG,
+                3,
+            );
+            if socket.send_to(&encode_reply(&reply), d.addr).is_ok() {
+                stats.bump(2);
+            }
+        }
+        if let Some(out) = &last {
+            command_seq = command_seq.wrapping_add(1);
+            send_robot(
+                socket,
+                config,
+                &mut stats,
+                out,
+                command_seq,
+                micros(Instant::now()),
+                FLAG_HOLD,
+            );
+        }
+        Ok(stats)
+    })
+}
+
+fn count_drop(stats: &mut Stats, e: DecodeError) {
+    stats.bump(match e {
+        DecodeError::Short => 4,
+        DecodeError::Long => 5,
+        DecodeError::BadMagic => 6,
+        DecodeError::BadVersion => 7,
+        DecodeError::BadKind => 8,
+        DecodeError::NonFinite => 9,
+    });
+}
+
+fn state_code(s: ProxyState) -> u8 {
+    match s {
+        ProxyState::Free => 0,
+        ProxyState::Contact => 1,
+        ProxyState::Penetrating => 2,
+    }
+}
+
+fn reply_of(
+    out: &TickOutput,
+    seq: u32,
+    t_us: u64,
+    server_time_us: u64,
+    force_factor: f64,
+    flags: u8,
+    state: u8,
+) -> Reply {
+    let f = out.force_in_device_n * force_factor;
+    Reply {
+        seq,
+        t_us,
+        server_time_us,
+        force_n: [f.x, f.y, f.z],
+        theta_rad: out.command.theta_rad,
+        q_rad: out.command_driver.q_rad,
+        active: out.active.bits(),
+        state,
+        flags,
+        force_scale: (out.force_scale * force_factor) as f32,
+    }
+}
+
+fn send_robot(
+    socket: &UdpSocket,
+    config: &BridgeConfig,
+    stats: &mut Stats,
+    out: &TickOutput,
+    seq: u32,
+    t: u64,
+    flags: u8,
+) {
+    if let Some(robot) = config.robot_out {
+        let c = RobotCommand {
+            seq,
+            server_time_us: t,
+            q_rad: out.command_driver.q_rad,
+            flags,
+        };
+        if socket.send_to(&encode_robot_command(&c), robot).is_ok() {
+            stats.bump(3);
+        }
+    }
+}

@@ -1,0 +1,360 @@
+//! The bridge under faults: `limen serve` in its own process, and from this process
+//! 100,000 mixed datagrams (valid, short, long, garbled, wrong magic or version, NaN and
+//! infinite coordinates, out of order, duplicate, replayed, a second sender), then the
+//! watchdog, then a clean shutdown. Every counter is checked against what was sent, and
+//! every reply and robot command against the limits.
+
+use std::io::{BufRead, BufReader};
+use std::net::{SocketAddr, UdpSocket};
+use std::process::{Child, Command, Stdio};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use limen::arm::{DriverAngles, LevelledArm};
+use limen::bridge::protocol::*;
+use limen::bridge::STATS_NAMES;
+use limen::haptics::command_violation;
+use limen::sampling::gap::SplitMix64;
+
+struct Server {
+    child: Child,
+    addr: SocketAddr,
+    out: BufReader<std::process::ChildStdout>,
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        // A failed test must not leave the server running.
+        let _ = self.child.kill();
+    }
+}
+
+fn start(robot: SocketAddr) -> Server {
+    let mut child = Command::new(env!("CARGO_BIN_EXE_limen"))
+        .args([
+            "serve",
+            "--bind",
+            "127.0.0.1:0",
+            "--renderer",
+            "exact",
+            "--robot-out",
+            &robot.to_string(),
+        ])
+        .stdout(Stdio::piped())
+        .stderr(Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let mut out = BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    out.read_line(&mut line).unwrap();
+    let addr = line
+        .split("udp://")
+        .nth(1)
+        .and_then(|s| s.split(',').next())
+        .unwrap()
+        .parse()
+        .unwrap();
+    Server { child, addr, out }
+}
+
+fn state(seq: u32, hip: [f64; 3]) -> [u8; DEVICE_STATE_LEN] {
+    encode_device_state(&DeviceState {
+        seq,
+        t_us: u64::from(seq) * 1000,
+        hip_in_device: hip,
+    })
+}
+
+/// Wait for the reply to `seq` (skipping watchdog replies); `None` on time-out.
+fn reply_to(socket: &UdpSocket, seq: u32) -> Option<Reply> {
+    let mut buf = [0u8; 512];
+    let deadline = Instant::now() + Duration::from_millis(500);
+    while Instant::now() < deadline {
+        if let Ok((n, _)) = socket.recv_from(&mut buf) {
+            let r = decode_reply(&buf[..n]).expect("every datagram limen sends decodes");
+            check_reply(&r);
+            if r.seq == seq && r.flags & FLAG_WATCHDOG == 0 {
+                return Some(r);
+            }
+        }
+    }
+    None
+}
+
+fn arm() -> LevelledArm {
+    LevelledArm::youbot()
+}
+
+fn check_reply(r: &Reply) {
+    let f = (r.force_n[0].powi(2) + r.force_n[1].powi(2) + r.force_n[2].powi(2)).sqrt();
+    assert!(f.is_finite() && f <= 3.3 + 1e-9, "force {f}");
+    let angles = limen::arm::JointAngles {
+        theta_rad: r.theta_rad,
+    };
+    assert!(
+        command_violation(&arm(), &angles) <= 1e-9,
+        "command beyond the limits: {:?}",
+        r.theta_rad
+    );
+    assert!(r.q_rad.iter().all(|q| q.is_finite()));
+}
+
+fn stats(socket: &UdpSocket, server: SocketAddr) -> [u64; STATS_FIELDS] {
+    let mut buf = [0u8; 512];
+    socket.send_to(&encode_stats_request(99), server).unwrap();
+    loop {
+        let (n, _) = socket.recv_from(&mut buf).unwrap();
+        if let Ok(f) = decode_stats_reply(&buf[..n]) {
+            return f;
+        }
+    }
+}
+
+fn field(f: &[u64; STATS_FIELDS], name: &str) -> u64 {
+    f[STATS_NAMES.iter().position(|n| *n == name).unwrap()]
+}
+
+#[test]
+fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
+    // The robot side: collect every command.
+    let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
+    robot
+        .set_read_timeout(Some(Duration::from_millis(50)))
+        .unwrap();
+    let robot_addr = robot.local_addr().unwrap();
+    let commands: Arc<Mutex<Vec<RobotCommand>>> = Arc::default();
+    let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
+    let collector = {
+        let (commands, done) = (Arc::clone(&commands), Arc::clone(&done));
+        std::thread::spawn(move || {
+            let mut buf = [0u8; 256];
+            while !done.load(std::sync::atomic::Ordering::Relaxed) {
+                if let Ok((n, _)) = robot.recv_from(&mut buf) {
+                    commands
+                        .lock()
+                        .unwrap()
+                        .push(decode_robot_command(&buf[..n]).expect("robot commands decode"));
+                }
+            }
+        })
+    };
+    let mut server = start(robot_addr);
+    let device = UdpSocket::bind("127.0.0.1:0").unwrap();
+    device
+        .set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let intruder = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut rng = SplitMix64::new(42);
+    let mut expect = std::collections::HashMap::<&str, u64>::new();
+    let mut sent = 0u64;
+    let mut seq = 1000u32;
+    let bump = |k: &'static str, expect: &mut std::collections::HashMap<&str, u64>| {
+        *expect.entry(k).or_default() += 1
+    };
+    while sent < 100_000 {
+        // A valid state along a path that goes in and out of the limits.
+        seq = seq.wrapping_add(1);
+        let t = f64::from(seq) * 1e-3;
+        let hip = [
+            0.03 * (0.9 * t).sin(),
+            0.02 * (0.4 * t).cos(),
+            -0.04 * (0.3 * t).sin().abs() - 0.01,
+        ];
+        device.send_to(&state(seq, hip), server.addr).unwrap();
+        sent += 1;
+        bump("accepted", &mut expect);
+        assert!(reply_to(&device, seq).is_some(), "no reply to {seq}");
+        // Then one bad datagram of a random kind.
+        let good = state(seq, hip);
+        let kind = rng.next_u64() % 10;
+        let (bytes, from_intruder, name): (Vec<u8>, bool, &str) = match kind {
+            0 => (
+                good[..(rng.next_u64() % 44) as usize].to_vec(),
+                false,
+                "drop_short",
+            ),
+            1 => ([&good[..], &[0u8; 7][..]].concat(), false, "drop_long"),
+            2 => {
+                let mut b = good;
+                b[1] ^= 0x55;
+                (b.to_vec(), false, "drop_bad_magic")
+            }
+            3 => {
+                let mut b = good;
+                b[4] = 2;
+                (b.to_vec(), false, "drop_bad_version")
+            }
+            4 => {
+                let bad =
+                    [f64::NAN, f64::INFINITY, f64::NEG_INFINITY][(rng.next_u64() % 3) as usize];
+                (
+                    state(seq.wrapping_add(1), [hip[0], bad, hip[2]]).to_vec(),
+                    false,
+                    "drop_non_finite",
+                )
+            }
+            5 => (
+                state(seq.wrapping_sub(1 + (rng.next_u64() % 100) as u32), hip).to_vec(),
+                false,
+                "drop_out_of_order",
+            ),
+            6 => (good.to_vec(), false, "drop_duplicate"),
+            7 => (
+                state(seq.wrapping_add(1), hip).to_vec(),
+                true,
+                "drop_other_sender",
+            ),
+            8 => {
+                let mut b = good;
+                b[5] = 77;
+                (b.to_vec(), false, "drop_bad_kind")
+            }
+            _ => {
+                // Garbage: random bytes that are not a header, or a header of a kind limen
+                // does not accept from a device.
+                let mut b = vec![0u8; HEADER_LEN + (rng.next_u64() % 120) as usize];
+                for x in b.iter_mut() {
+                    *x = rng.next_u64() as u8;
+                }
+                b[0] = b'X';
+                (b, false, "drop_bad_magic")
+            }
+        };
+        let socket = if from_intruder { &intruder } else { &device };
+        socket.send_to(&bytes, server.addr).unwrap();
+        sent += 1;
+        bump(name, &mut expect);
+    }
+    let f = stats(&device, server.addr);
+    // (and the statistics request itself)
+    assert_eq!(field(&f, "packets"), sent + 1, "every datagram was read");
+    for (name, n) in &expect {
+        assert_eq!(field(&f, name), *n, "{name}");
+    }
+    assert!(field(&f, "replies") >= expect["accepted"]);
+    println!(
+        "server latency: median {} ns, p99 {} ns, max {} ns",
+        field(&f, "latency_median_ns"),
+        field(&f, "latency_p99_ns"),
+        field(&f, "latency_max_ns")
+    );
+
+    // Push hard into the workspace limit, so that there is a force to fade.
+    for _ in 0..400 {
+        seq = seq.wrapping_add(1);
+        device
+            .send_to(&state(seq, [0.0, 0.0, -0.07]), server.addr)
+            .unwrap();
+        reply_to(&device, seq).unwrap();
+        std::thread::sleep(Duration::from_micros(700));
+    }
+    // The watchdog: 100 ms of silence. Replies keep coming, flagged, with the force fading
+    // to zero; the robot is told to hold.
+    let before = commands.lock().unwrap().len();
+    let mut faded = Vec::new();
+    let mut buf = [0u8; 512];
+    let silence = Instant::now();
+    while silence.elapsed() < Duration::from_millis(100) {
+        if let Ok((n, _)) = device.recv_from(&mut buf) {
+            let r = decode_reply(&buf[..n]).unwrap();
+            check_reply(&r);
+            if r.flags & FLAG_WATCHDOG != 0 {
+                faded.push(
+                    (r.force_n[0].powi(2) + r.force_n[1].powi(2) + r.force_n[2].powi(2)).sqrt(),
+                );
+            }
+        }
+    }
+    assert!(
+        faded.len() > 60,
+        "watchdog replies at 1 kHz: {}",
+        faded.len()
+    );
+    assert!(
+        faded.windows(2).all(|w| w[1] <= w[0] + 1e-12),
+        "the force must fade, not jump: {faded:?}"
+    );
+    assert!(faded[0] > 1.0, "a real force to fade: {}", faded[0]);
+    assert_eq!(*faded.last().unwrap(), 0.0);
+    {
+        let c = commands.lock().unwrap();
+        let held: Vec<_> = c[before..]
+            .iter()
+            .filter(|c| c.flags & FLAG_HOLD != 0)
+            .collect();
+        assert!(held.len() > 20, "the robot is told to hold");
+        assert!(
+            held.windows(2).all(|w| w[0].q_rad == w[1].q_rad),
+            "a held command does not move"
+        );
+    }
+    assert_eq!(field(&stats(&device, server.addr), "watchdog_trips"), 1);
+    // Resuming: the force ramps in from zero, never jumps.
+    let mut last = 0.0f64;
+    for k in 0..400 {
+        seq = seq.wrapping_add(1);
+        device
+            .send_to(&state(seq, [0.0, 0.0, -0.06]), server.addr)
+            .unwrap();
+        let r = reply_to(&device, seq).unwrap();
+        let f = (r.force_n[0].powi(2) + r.force_n[1].powi(2) + r.force_n[2].powi(2)).sqrt();
+        if k == 0 {
+            assert!(f <= 3.3 * 0.001 / 0.25 + 1e-9, "a kick on resume: {f} N");
+        }
+        assert!(
+            f - last <= 3.3 * 0.001 / 0.25 + 0.05,
+            "force jumped from {last} to {f}"
+        );
+        last = f;
+        std::thread::sleep(Duration::from_micros(500));
+    }
+    assert!(last > 0.5, "forces came back: {last}");
+
+    // Every robot command was within the limits.
+    let arm = arm();
+    for c in commands.lock().unwrap().iter() {
+        let angles = arm.from_driver(&DriverAngles { q_rad: c.q_rad });
+        assert!(
+            command_violation(&arm, &angles) <= 1e-9,
+            "robot command beyond the limits: {:?}",
+            c.q_rad
+        );
+    }
+
+    // Clean shutdown: SIGTERM; the last datagram to the device is zero force, the robot holds.
+    let status = Command::new("kill")
+        .args(["-TERM", &server.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    let mut final_reply = None;
+    let deadline = Instant::now() + Duration::from_secs(5);
+    while Instant::now() < deadline {
+        if let Ok((n, _)) = device.recv_from(&mut buf) {
+            let r = decode_reply(&buf[..n]).unwrap();
+            if r.flags & FLAG_SHUTDOWN != 0 {
+                final_reply = Some(r);
+                break;
+            }
+        }
+    }
+    let r = final_reply.expect("a last, zero-force datagram on shutdown");
+    assert_eq!(r.force_n, [0.0; 3]);
+    assert!(server.child.wait().unwrap().success());
+    let mut rest = String::new();
+    use std::io::Read;
+    server.out.read_to_string(&mut rest).unwrap();
+    assert!(
+        rest.contains("Statistics") && rest.contains("drop_duplicate"),
+        "{rest}"
+    );
+    std::thread::sleep(Duration::from_millis(100));
+    done.store(true, std::sync::atomic::Ordering::Relaxed);
+    collector.join().unwrap();
+    let c = commands.lock().unwrap();
+    assert_eq!(
+        c.last().unwrap().flags & FLAG_HOLD,
+        FLAG_HOLD,
+        "the robot's last command is hold"
+    );
+}
