@@ -380,3 +380,41 @@ mod tests {
         );
     }
 }
+
+#[cfg(test)]
+mod robustness {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(4000))]
+
+        /// Arbitrary bytes never panic a decoder, and whatever decodes re-encodes alike.
+        #[test]
+        fn decoders_take_any_bytes(data in prop::collection::vec(any::<u8>(), 0..200)) {
+            let _ = decode_header(&data);
+            if let Ok(s) = decode_device_state(&data) {
+                prop_assert!(s.hip_in_device.iter().all(|x| x.is_finite()));
+                prop_assert_eq!(&encode_device_state(&s)[8..], &data[8..]);
+            }
+            let _ = decode_reply(&data);
+            let _ = decode_robot_command(&data);
+            let _ = decode_stats_reply(&data);
+        }
+
+        /// Valid device states with one byte changed: refused for the right reason or
+        /// decoded to exactly what the bytes say.
+        #[test]
+        fn one_flipped_byte(seq in any::<u32>(), x in -1.0f64..1.0, at in 0usize..DEVICE_STATE_LEN, bit in 0u8..8) {
+            let mut b = encode_device_state(&DeviceState { seq, t_us: 1, hip_in_device: [x, -x, 0.5 * x] });
+            b[at] ^= 1 << bit;
+            match decode_device_state(&b) {
+                Ok(s) => prop_assert!(at >= 6, "a corrupted magic/version/kind was accepted: {s:?}"),
+                Err(DecodeError::BadMagic) => prop_assert!(at < 4),
+                Err(DecodeError::BadVersion) => prop_assert_eq!(at, 4),
+                Err(DecodeError::BadKind) | Err(DecodeError::Short) | Err(DecodeError::Long) => prop_assert_eq!(at, 5),
+                Err(DecodeError::NonFinite) => prop_assert!(at >= 20),
+            }
+        }
+    }
+}

@@ -1,0 +1,85 @@
+/*
+ * limen bridge protocol, version 1: the datagrams between a haptic device driver, limen
+ * and the robot. Specification: docs/protocol.md. Little-endian, fixed sizes, no padding.
+ *
+ * Use the structs with memcpy on a little-endian host (x86, ARM); on a big-endian host,
+ * swap every field.
+ */
+#ifndef LIMEN_PROTOCOL_H
+#define LIMEN_PROTOCOL_H
+
+#include <stdint.h>
+
+#define LIMEN_MAGIC 0x4E4D494Cu /* "LIMN" */
+#define LIMEN_VERSION 1u
+
+enum limen_kind {
+    LIMEN_DEVICE_STATE = 1,  /* driver -> limen */
+    LIMEN_REPLY = 2,         /* limen -> driver */
+    LIMEN_ROBOT_COMMAND = 3, /* limen -> robot */
+    LIMEN_STATS_REQUEST = 4, /* anyone -> limen */
+    LIMEN_STATS_REPLY = 5    /* limen -> asker */
+};
+
+#define LIMEN_REPLY_WATCHDOG 0x01u /* no valid device state for the watchdog period */
+#define LIMEN_REPLY_RAMPING 0x02u  /* force ramping in (force_scale < 1) */
+#define LIMEN_REPLY_SHUTDOWN 0x04u /* limen is stopping: last datagram, zero force */
+#define LIMEN_ROBOT_HOLD 0x01u     /* hold the current position */
+
+#pragma pack(push, 1)
+
+struct limen_header {
+    uint32_t magic;   /* LIMEN_MAGIC */
+    uint8_t version;  /* LIMEN_VERSION */
+    uint8_t kind;     /* enum limen_kind */
+    uint16_t flags;   /* 0 */
+    uint32_t seq;     /* +1 per datagram, wrapping; replies echo the state's */
+};
+
+struct limen_device_state {    /* 44 bytes */
+    struct limen_header header;
+    uint64_t t_us;             /* driver's timestamp, echoed in the reply */
+    double hip[3];             /* stylus, device frame (x right, y up, z towards the operator), m */
+};
+
+struct limen_reply {           /* 132 bytes */
+    struct limen_header header;
+    uint64_t t_us;             /* echo of the device state's t_us */
+    uint64_t server_time_us;   /* limen's clock */
+    double force[3];           /* N, device frame: apply as is */
+    double theta[4];           /* joint command, paper convention, rad */
+    double q[5];               /* joint command, youbot_driver convention, rad */
+    uint16_t active;           /* bit per limit surface in contact (0 A1min ... 8 workspace) */
+    uint8_t state;             /* 0 free, 1 contact, 2 penetrating, 3 holding */
+    uint8_t flags;             /* LIMEN_REPLY_* */
+    float force_scale;         /* ramp, 0..1, already applied */
+};
+
+struct limen_robot_command {   /* 68 bytes */
+    struct limen_header header;
+    uint64_t server_time_us;
+    double q[5];               /* youbot_driver convention, rad */
+    uint8_t flags;             /* LIMEN_ROBOT_HOLD */
+    uint8_t reserved[7];
+};
+
+struct limen_stats_reply {     /* 156 bytes */
+    struct limen_header header;
+    uint64_t packets, accepted, replies, robot_commands;
+    uint64_t drop_short, drop_long, drop_bad_magic, drop_bad_version, drop_bad_kind;
+    uint64_t drop_non_finite, drop_out_of_order, drop_duplicate, drop_other_sender;
+    uint64_t late_ticks, watchdog_trips;
+    uint64_t latency_median_ns, latency_p99_ns, latency_max_ns;
+};
+
+#pragma pack(pop)
+
+#if defined(__STDC_VERSION__) && __STDC_VERSION__ >= 201112L
+_Static_assert(sizeof(struct limen_header) == 12, "header is 12 bytes");
+_Static_assert(sizeof(struct limen_device_state) == 44, "device state is 44 bytes");
+_Static_assert(sizeof(struct limen_reply) == 132, "reply is 132 bytes");
+_Static_assert(sizeof(struct limen_robot_command) == 68, "robot command is 68 bytes");
+_Static_assert(sizeof(struct limen_stats_reply) == 156, "stats reply is 156 bytes");
+#endif
+
+#endif /* LIMEN_PROTOCOL_H */

@@ -1,0 +1,148 @@
+//! The reference clients and the C header against a running `limen serve`.
+
+use std::io::{BufRead, BufReader};
+use std::process::{Command, Stdio};
+
+fn scratch(name: &str) -> std::path::PathBuf {
+    let dir = std::env::temp_dir().join(format!("limen-clients-{}-{name}", std::process::id()));
+    let _ = std::fs::remove_dir_all(&dir);
+    std::fs::create_dir_all(&dir).unwrap();
+    dir
+}
+
+struct Server(std::process::Child);
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+    }
+}
+
+#[test]
+fn the_python_client_replays_a_csv_at_1khz() {
+    let dir = scratch("python");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_limen"))
+        .args(["serve", "--bind", "127.0.0.1:0", "--renderer", "exact"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let _server = Server(child);
+    let addr = line
+        .split("udp://")
+        .nth(1)
+        .and_then(|s| s.split(',').next())
+        .unwrap()
+        .to_string();
+    let input = dir.join("hip.csv");
+    let mut csv = String::from("t,x,y,z\n");
+    for k in 0..600 {
+        csv.push_str(&format!(
+            "{},0,0,{}\n",
+            k as f64 * 1e-3,
+            -0.07 * k as f64 / 600.0
+        ));
+    }
+    std::fs::write(&input, csv).unwrap();
+    let output = dir.join("replies.csv");
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/clients/replay.py");
+    let run = Command::new("python3")
+        .args([
+            script,
+            "--server",
+            &addr,
+            "--input",
+            input.to_str().unwrap(),
+            "--output",
+            output.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let text = std::fs::read_to_string(&output).unwrap();
+    let rows: Vec<&str> = text.lines().collect();
+    assert_eq!(rows.len(), 601);
+    assert!(rows[0].starts_with("seq,rtt_us,force_x"));
+    let answered = rows[1..]
+        .iter()
+        .filter(|r| r.split(',').nth(1).is_some_and(|c| !c.is_empty()))
+        .count();
+    assert!(answered >= 590, "only {answered} of 600 answered");
+    // At the end the stylus is far beyond the workspace limit: a force pushes it back (+z).
+    let last: Vec<&str> = rows[600].split(',').collect();
+    assert!(last[4].parse::<f64>().unwrap() > 0.1, "{}", rows[600]);
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn the_c_header_matches_the_wire_format() {
+    let dir = scratch("c");
+    let source = dir.join("check.c");
+    std::fs::write(
+        &source,
+        r#"
+#include <stddef.h>
+#include <stdio.h>
+#include <string.h>
+#include "limen_protocol.h"
+int main(void) {
+    struct limen_device_state s;
+    memset(&s, 0, sizeof s);
+    s.header.magic = LIMEN_MAGIC; s.header.version = LIMEN_VERSION; s.header.kind = LIMEN_DEVICE_STATE;
+    s.header.seq = 7; s.t_us = 123456; s.hip[0] = 0.01; s.hip[1] = -0.02; s.hip[2] = 0.03;
+    const unsigned char *b = (const unsigned char *)&s;
+    for (size_t i = 0; i < sizeof s; i++) printf("%02x", b[i]);
+    printf("\n%zu %zu %zu %zu %zu %zu\n", sizeof(struct limen_reply), offsetof(struct limen_reply, force),
+           offsetof(struct limen_reply, active), offsetof(struct limen_reply, force_scale),
+           offsetof(struct limen_robot_command, flags), sizeof(struct limen_stats_reply));
+    return 0;
+}
+"#,
+    )
+    .unwrap();
+    let exe = dir.join("check");
+    let include = concat!(env!("CARGO_MANIFEST_DIR"), "/include");
+    let cc = Command::new("cc")
+        .args([
+            "-std=c11",
+            "-Wall",
+            "-Werror",
+            "-I",
+            include,
+            source.to_str().unwrap(),
+            "-o",
+            exe.to_str().unwrap(),
+        ])
+        .output()
+        .unwrap();
+    assert!(
+        cc.status.success(),
+        "{}",
+        String::from_utf8_lossy(&cc.stderr)
+    );
+    let out = String::from_utf8(Command::new(&exe).output().unwrap().stdout).unwrap();
+    let mut lines = out.lines();
+    let hex: String =
+        limen::bridge::protocol::encode_device_state(&limen::bridge::protocol::DeviceState {
+            seq: 7,
+            t_us: 123456,
+            hip_in_device: [0.01, -0.02, 0.03],
+        })
+        .iter()
+        .map(|b| format!("{b:02x}"))
+        .collect();
+    assert_eq!(
+        lines.next().unwrap(),
+        hex,
+        "C and Rust encode a device state alike"
+    );
+    assert_eq!(lines.next().unwrap(), "132 28 124 128 60 156");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
