@@ -82,6 +82,60 @@ fn the_python_client_replays_a_csv_at_1khz() {
 }
 
 #[test]
+fn the_rust_example_replays_a_csv_too() {
+    // `cargo test` builds the examples beside the test binaries.
+    let exe = std::env::current_exe().unwrap();
+    let example = exe
+        .parent()
+        .unwrap()
+        .parent()
+        .unwrap()
+        .join("examples")
+        .join("replay");
+    assert!(
+        example.exists(),
+        "examples/replay.rs is not built at {}: run the whole suite (cargo test builds the examples)",
+        example.display()
+    );
+    let dir = scratch("rust");
+    let mut child = Command::new(env!("CARGO_BIN_EXE_limen"))
+        .args(["serve", "--bind", "127.0.0.1:0", "--renderer", "exact"])
+        .stdout(Stdio::piped())
+        .spawn()
+        .unwrap();
+    let mut line = String::new();
+    BufReader::new(child.stdout.take().unwrap())
+        .read_line(&mut line)
+        .unwrap();
+    let _server = Server(child);
+    let addr = line
+        .split("udp://")
+        .nth(1)
+        .and_then(|s| s.split(',').next())
+        .unwrap()
+        .to_string();
+    let input = dir.join("hip.csv");
+    let csv: String = (0..300)
+        .map(|k| format!("{},0.01,0,-0.02\n", k as f64 * 1e-3))
+        .collect();
+    std::fs::write(&input, csv).unwrap();
+    let output = dir.join("replies.csv");
+    let run = Command::new(&example)
+        .args([&addr, input.to_str().unwrap(), output.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        run.status.success(),
+        "{}",
+        String::from_utf8_lossy(&run.stderr)
+    );
+    let text = std::fs::read_to_string(&output).unwrap();
+    assert_eq!(text.lines().count(), 301);
+    assert!(String::from_utf8_lossy(&run.stdout).contains("300 states sent"));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn the_c_header_matches_the_wire_format() {
     let dir = scratch("c");
     let source = dir.join("check.c");

@@ -132,3 +132,88 @@ fn a_tick_allocates_nothing() {
     );
     assert!(contact > 100, "the path never touched a limit: {contact}");
 }
+
+/// The bridge's real-time loop allocates nothing per packet: measured on its own thread
+/// between two points of a running session (start-up may allocate).
+#[test]
+fn the_bridge_allocates_nothing_per_packet() {
+    use limen::bridge::protocol::{
+        decode_reply, encode_device_state, encode_stats_request, DeviceState,
+    };
+    use limen::bridge::{run, BridgeConfig};
+    use limen::haptics::{DevicePreset, ExactParams, ExactRenderer, Teleoperator, TickConfig};
+    use std::net::UdpSocket;
+    use std::sync::atomic::AtomicBool;
+    use std::sync::Arc;
+    use std::time::Duration;
+
+    static ARM: std::sync::OnceLock<LevelledArm> = std::sync::OnceLock::new();
+    let arm = ARM.get_or_init(LevelledArm::youbot);
+    let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let server = socket.local_addr().unwrap();
+    let stop = Arc::new(AtomicBool::new(false));
+    let rt = {
+        let stop = Arc::clone(&stop);
+        std::thread::spawn(move || {
+            MEASURING.with(|m| m.set(true));
+            let mut teleop = Teleoperator::new(
+                arm,
+                ExactRenderer::new(arm, ExactParams::default()),
+                TickConfig::for_device(DevicePreset::OMNI),
+            )
+            .unwrap();
+            let stats = run(&socket, &mut teleop, &BridgeConfig::default(), &stop).unwrap();
+            MEASURING.with(|m| m.set(false));
+            stats
+        })
+    };
+    let device = UdpSocket::bind("127.0.0.1:0").unwrap();
+    device
+        .set_read_timeout(Some(Duration::from_millis(500)))
+        .unwrap();
+    let mut buf = [0u8; 512];
+    let mut exchange = |seq: u32, z: f64| {
+        let s = DeviceState {
+            seq,
+            t_us: u64::from(seq),
+            hip_in_device: [0.01, 0.0, z],
+        };
+        device.send_to(&encode_device_state(&s), server).unwrap();
+        loop {
+            let (n, _) = device.recv_from(&mut buf).unwrap();
+            if decode_reply(&buf[..n]).is_ok_and(|r| r.seq == seq) {
+                break;
+            }
+        }
+    };
+    for seq in 0..200 {
+        exchange(seq, -0.08 * f64::from(seq) / 200.0);
+    }
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    assert!(
+        before > 0,
+        "the counter sees the real-time thread's start-up allocations"
+    );
+    for seq in 200..5200 {
+        // In and out of the workspace limit, with garbage and a stats request in between.
+        exchange(seq, -0.08 * ((f64::from(seq) * 0.01).sin()).abs());
+        if seq % 7 == 0 {
+            device.send_to(b"garbage!", server).unwrap();
+        }
+        if seq % 997 == 0 {
+            // The stats reply is skipped by the next exchange's wait for its own reply.
+            device.send_to(&encode_stats_request(seq), server).unwrap();
+        }
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    stop.store(true, Ordering::Relaxed);
+    let stats = rt.join().unwrap();
+    assert_eq!(
+        after - before,
+        0,
+        "the real-time loop allocated {} times in 5000 packets",
+        after - before
+    );
+    assert!(stats.get("accepted") >= 5200);
+    assert!(stats.get("drop_short") > 500);
+}
