@@ -12,15 +12,8 @@ fn scratch(name: &str) -> std::path::PathBuf {
 
 struct Server(std::process::Child);
 
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-    }
-}
-
-#[test]
-fn the_python_client_replays_a_csv_at_1khz() {
-    let dir = scratch("python");
+/// `limen serve` with the exact renderer on a free port; its address.
+fn start_server() -> (Server, String) {
     let mut child = Command::new(env!("CARGO_BIN_EXE_limen"))
         .args(["serve", "--bind", "127.0.0.1:0", "--renderer", "exact"])
         .stdout(Stdio::piped())
@@ -30,13 +23,25 @@ fn the_python_client_replays_a_csv_at_1khz() {
     BufReader::new(child.stdout.take().unwrap())
         .read_line(&mut line)
         .unwrap();
-    let _server = Server(child);
     let addr = line
         .split("udp://")
         .nth(1)
         .and_then(|s| s.split(',').next())
         .unwrap()
         .to_string();
+    (Server(child), addr)
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.0.kill();
+    }
+}
+
+#[test]
+fn the_python_client_replays_a_csv_at_1khz() {
+    let dir = scratch("python");
+    let (_server, addr) = start_server();
     let input = dir.join("hip.csv");
     let mut csv = String::from("t,x,y,z\n");
     for k in 0..600 {
@@ -98,22 +103,7 @@ fn the_rust_example_replays_a_csv_too() {
         example.display()
     );
     let dir = scratch("rust");
-    let mut child = Command::new(env!("CARGO_BIN_EXE_limen"))
-        .args(["serve", "--bind", "127.0.0.1:0", "--renderer", "exact"])
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let _server = Server(child);
-    let addr = line
-        .split("udp://")
-        .nth(1)
-        .and_then(|s| s.split(',').next())
-        .unwrap()
-        .to_string();
+    let (_server, addr) = start_server();
     let input = dir.join("hip.csv");
     let csv: String = (0..300)
         .map(|k| format!("{},0.01,0,-0.02\n", k as f64 * 1e-3))

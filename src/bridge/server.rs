@@ -233,17 +233,14 @@ pub fn run<R: Renderer>(
                             FLAG_WATCHDOG,
                             3,
                         );
-                        if socket.send_to(&encode_reply(&reply), d.addr).is_ok() {
-                            stats.bump(2);
-                        }
-                        command_seq = command_seq.wrapping_add(1);
-                        send_robot(
+                        answer(
                             socket,
                             config,
                             &mut stats,
                             out,
-                            command_seq,
-                            micros(now),
+                            Some(d.addr),
+                            &reply,
+                            &mut command_seq,
                             FLAG_HOLD,
                         );
                     }
@@ -327,46 +324,35 @@ pub fn run<R: Renderer>(
                 flags,
                 state_code(out.state),
             );
-            if socket.send_to(&encode_reply(&reply), from).is_ok() {
-                stats.bump(2);
-            }
-            command_seq = command_seq.wrapping_add(1);
-            send_robot(
+            answer(
                 socket,
                 config,
                 &mut stats,
                 &out,
-                command_seq,
-                micros(received),
+                Some(from),
+                &reply,
+                &mut command_seq,
                 0,
             );
             stats.record_latency(received.elapsed());
             last = Some(out);
         }
         // Shutdown: zero force to the device, hold to the robot.
-        if let (Some(d), Some(out)) = (&device, &last) {
-            let reply = reply_of(
-                out,
-                d.last_seq,
-                d.last_t_us,
-                micros(Instant::now()),
-                0.0,
-                FLAG_SHUTDOWN | FLAG_WATCHDOG,
-                3,
-            );
-            if socket.send_to(&encode_reply(&reply), d.addr).is_ok() {
-                stats.bump(2);
-            }
-        }
         if let Some(out) = &last {
-            command_seq = command_seq.wrapping_add(1);
-            send_robot(
+            let (seq, t_us) = device
+                .as_ref()
+                .map_or((0, 0), |d| (d.last_seq, d.last_t_us));
+            let flags = FLAG_SHUTDOWN | FLAG_WATCHDOG;
+            let reply = reply_of(out, seq, t_us, micros(Instant::now()), 0.0, flags, 3);
+            let to = device.as_ref().map(|d| d.addr);
+            answer(
                 socket,
                 config,
                 &mut stats,
                 out,
-                command_seq,
-                micros(Instant::now()),
+                to,
+                &reply,
+                &mut command_seq,
                 FLAG_HOLD,
             );
         }
@@ -415,6 +401,35 @@ fn reply_of(
         flags,
         force_scale: (out.force_scale * force_factor) as f32,
     }
+}
+
+/// Send `reply` to the device at `to` (when there is one) and the matching robot command.
+#[allow(clippy::too_many_arguments)]
+fn answer(
+    socket: &UdpSocket,
+    config: &BridgeConfig,
+    stats: &mut Stats,
+    out: &TickOutput,
+    to: Option<SocketAddr>,
+    reply: &Reply,
+    command_seq: &mut u32,
+    robot_flags: u8,
+) {
+    if let Some(to) = to {
+        if socket.send_to(&encode_reply(reply), to).is_ok() {
+            stats.bump(2);
+        }
+    }
+    *command_seq = command_seq.wrapping_add(1);
+    send_robot(
+        socket,
+        config,
+        stats,
+        out,
+        *command_seq,
+        reply.server_time_us,
+        robot_flags,
+    );
 }
 
 fn send_robot(
