@@ -31,6 +31,27 @@ pub fn surface_colour(surface: Surface) -> RGBColor {
     }
 }
 
+/// Millimetre ranges covering `points` (metres), padded, with one span for all three
+/// axes so that 3D shapes are not distorted.
+pub fn cube_ranges_mm(points: impl Iterator<Item = [f64; 3]>) -> [std::ops::Range<f64>; 3] {
+    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
+    for p in points {
+        for k in 0..3 {
+            lo[k] = lo[k].min(p[k] * 1e3);
+            hi[k] = hi[k].max(p[k] * 1e3);
+        }
+    }
+    let span = (0..3).map(|k| hi[k] - lo[k]).fold(1.0, f64::max) * 1.05;
+    [0, 1, 2].map(|k| {
+        let mid = if lo[k] <= hi[k] {
+            0.5 * (lo[k] + hi[k])
+        } else {
+            0.0
+        };
+        (mid - span / 2.0)..(mid + span / 2.0)
+    })
+}
+
 fn register_font() {
     static DONE: OnceLock<()> = OnceLock::new();
     DONE.get_or_init(|| {

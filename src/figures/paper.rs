@@ -8,7 +8,7 @@ use nalgebra::Point3;
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::canvas::{surface_colour, write_figure};
+use super::canvas::{cube_ranges_mm, surface_colour, write_figure};
 use crate::arm::{ArmModel, Surface};
 use crate::retrieval::LocalRetrieval;
 use crate::sampling::JointLimitCloud;
@@ -189,27 +189,6 @@ pub fn paper_figures<A: ArmModel + ?Sized>(
     Ok(FigureSet { files })
 }
 
-/// Millimetre ranges covering every layer, padded, with one span for all three axes so
-/// that the shapes are not distorted.
-fn ranges(layers: &[Layer]) -> [std::ops::Range<f64>; 3] {
-    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for p in layers.iter().flat_map(|l| &l.points) {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k] * 1e3);
-            hi[k] = hi[k].max(p[k] * 1e3);
-        }
-    }
-    let span = (0..3).map(|k| hi[k] - lo[k]).fold(1.0, f64::max) * 1.05;
-    [0, 1, 2].map(|k| {
-        let mid = if lo[k] <= hi[k] {
-            0.5 * (lo[k] + hi[k])
-        } else {
-            0.0
-        };
-        (mid - span / 2.0)..(mid + span / 2.0)
-    })
-}
-
 fn draw<DB: DrawingBackend>(
     root: &DrawingArea<DB, Shift>,
     s: &Scatter,
@@ -218,7 +197,8 @@ fn draw<DB: DrawingBackend>(
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     root.fill(&WHITE).map_err(e)?;
     // Plotters' 3D frame has y up: draw (x, z, y) of the arm's frame.
-    let [xr, yr_arm, zr_arm] = ranges(&s.layers);
+    let [xr, yr_arm, zr_arm] =
+        cube_ranges_mm(s.layers.iter().flat_map(|l| l.points.iter().copied()));
     let (yr, zr) = (zr_arm, yr_arm);
     let mut chart = ChartBuilder::on(root)
         .caption(&s.title, ("sans-serif", 22))

@@ -6,7 +6,7 @@ use std::path::{Path, PathBuf};
 use plotters::coord::Shift;
 use plotters::prelude::*;
 
-use super::canvas::{surface_colour, write_figure};
+use super::canvas::{cube_ranges_mm, surface_colour, write_figure};
 use crate::arm::Surface;
 use crate::{Error, Result};
 
@@ -194,29 +194,14 @@ fn paths<DB: DrawingBackend>(
 ) -> std::result::Result<(), String> {
     let e = |x: DrawingAreaErrorKind<DB::ErrorType>| x.to_string();
     root.fill(&WHITE).map_err(e)?;
-    let all = rows.iter().flat_map(|r| [r.hip_in_robot, r.proxy_in_robot]);
-    let (mut lo, mut hi) = ([f64::INFINITY; 3], [f64::NEG_INFINITY; 3]);
-    for p in all {
-        for k in 0..3 {
-            lo[k] = lo[k].min(p[k] * 1e3);
-            hi[k] = hi[k].max(p[k] * 1e3);
-        }
-    }
-    let r = |k: usize| {
-        if lo[k] < hi[k] {
-            let pad = 0.1 * (hi[k] - lo[k]) + 1.0;
-            (lo[k] - pad)..(hi[k] + pad)
-        } else {
-            -1.0..1.0
-        }
-    };
+    let [xr, yr, zr] = cube_ranges_mm(rows.iter().flat_map(|r| [r.hip_in_robot, r.proxy_in_robot]));
     let mut chart = ChartBuilder::on(root)
         .caption(
             format!("{stem}: HIP and proxy paths (mm, arm_link_0, z up)"),
             ("sans-serif", 22),
         )
         .margin(12)
-        .build_cartesian_3d(r(0), r(2), r(1))
+        .build_cartesian_3d(xr, zr, yr)
         .map_err(e)?;
     chart.with_projection(|mut pb| {
         pb.yaw = 0.7;
