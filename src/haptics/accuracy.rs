@@ -15,7 +15,6 @@
 use nalgebra::{Point3, Vector3};
 
 use super::exact::{ExactParams, ExactRenderer};
-use super::offset::outward_normals;
 use super::proxy::{CloudRenderer, ProxyParams};
 use super::renderer::Renderer;
 use crate::arm::ArmModel;
@@ -109,7 +108,8 @@ pub fn measure<A: ArmModel + ?Sized>(
     params.friction = 0.0;
     let mut sampled = CloudRenderer::new(arm, cloud, params)?;
     let mut exact = ExactRenderer::new(arm, ExactParams::default());
-    let normals = outward_normals(arm, cloud);
+    // The renderer has computed the normals already; a copy, since it is used mutably below.
+    let normals = sampled.normals().to_vec();
     let kd = GlobalKdTree::build(cloud);
     let mut rng = SplitMix64::new(options.seed);
     let k = options.stiffness_n_per_m;

@@ -226,6 +226,11 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         self.overflows
     }
 
+    /// The outward unit normal of every sample (same order as the cloud).
+    pub fn normals(&self) -> &[[f64; 3]] {
+        &self.normals
+    }
+
     /// The offset cloud the proxy runs against (same order as the cloud).
     pub fn offset_positions(&self) -> &[[f64; 3]] {
         &self.offset

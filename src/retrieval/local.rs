@@ -163,18 +163,10 @@ impl<'a, A: ArmModel + ?Sized> LocalRetrieval<'a, A> {
             if !reaches || local.len == MAX_WINDOWS {
                 continue;
             }
-            let grid = &face.grid;
-            let clamped = grid.clamp(q);
-            let (u, v) = grid.params_of(&clamped);
-            local.windows[local.len] = Some(Window {
-                surface: limit.surface,
-                face: index,
-                clamped,
-                clamped_point: self.arm.forward(&clamped),
-                center: [grid.cell_along(0, u), grid.cell_along(1, v)],
-                cells: grid.cells_within(bounds[grid.free[0]], bounds[grid.free[1]]),
-            });
-            local.len += 1;
+            let clamped = face.grid.clamp(q);
+            let (u, v) = face.grid.params_of(&clamped);
+            let center = [face.grid.cell_along(0, u), face.grid.cell_along(1, v)];
+            self.push_window(&mut local, index, clamped, center, &bounds);
         }
         local
     }
@@ -207,16 +199,30 @@ impl<'a, A: ArmModel + ?Sized> LocalRetrieval<'a, A> {
                 clamped = [a[0], a[1], a[2]];
             }
             let bounds = self.arm.preimage_box(&clamped, self.contact_radius_m);
-            local.windows[local.len] = Some(Window {
-                surface: limit.surface,
-                face: index,
-                clamped,
-                clamped_point: self.arm.forward(&clamped),
-                center,
-                cells: grid.cells_within(bounds[grid.free[0]], bounds[grid.free[1]]),
-            });
-            local.len += 1;
+            self.push_window(&mut local, index, clamped, center, &bounds);
         }
         local
+    }
+
+    /// Add the window of face `index` around `clamped` (in cell `center`) covering the
+    /// free joints' intervals of `bounds`.
+    fn push_window(
+        &self,
+        local: &mut LocalCloud,
+        index: usize,
+        clamped: Actuated,
+        center: [usize; 2],
+        bounds: &crate::arm::JointBox,
+    ) {
+        let grid = &self.cloud.faces()[index].grid;
+        local.windows[local.len] = Some(Window {
+            surface: grid.limit.surface,
+            face: index,
+            clamped,
+            clamped_point: self.arm.forward(&clamped),
+            center,
+            cells: grid.cells_within(bounds[grid.free[0]], bounds[grid.free[1]]),
+        });
+        local.len += 1;
     }
 }
