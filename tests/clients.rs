@@ -1,14 +1,10 @@
 //! The reference clients and the C header against a running `limen serve`.
 
+mod common;
+use common::scratch;
+
 use std::io::{BufRead, BufReader};
 use std::process::{Command, Stdio};
-
-fn scratch(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("limen-clients-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 struct Server(std::process::Child);
 

@@ -2,19 +2,15 @@
 //! about in their colours (and not the others), and the set is the same bytes every time.
 #![cfg(feature = "figures")]
 
+mod common;
+use common::scratch;
+
 use std::collections::HashMap;
 use std::path::Path;
 
 use limen::arm::{LevelledArm, Surface};
 use limen::figures::{paper_figures, surface_colour, FIGURE_SIZE};
 use limen::sampling::sample_boundary;
-
-fn scratch(name: &str) -> std::path::PathBuf {
-    let dir = std::env::temp_dir().join(format!("limen-figures-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 /// Pixel counts by colour.
 fn colours(path: &Path) -> (u32, u32, HashMap<[u8; 3], usize>) {

@@ -1,17 +1,11 @@
 //! The cloud's files: written, read back, and refused cleanly when something is wrong.
 
-use std::path::PathBuf;
+mod common;
+use common::scratch;
 
 use limen::arm::LevelledArm;
 use limen::io::{read_samples, write_cloud, Encoding};
 use limen::sampling::{sample_boundary, JointLimitCloud};
-
-fn scratch(name: &str) -> PathBuf {
-    let dir = std::env::temp_dir().join(format!("limen-files-{}-{name}", std::process::id()));
-    let _ = std::fs::remove_dir_all(&dir);
-    std::fs::create_dir_all(&dir).unwrap();
-    dir
-}
 
 fn cloud() -> JointLimitCloud {
     sample_boundary(&LevelledArm::youbot(), 0.02).unwrap()
