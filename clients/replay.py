@@ -17,7 +17,7 @@ import sys
 import time
 
 MAGIC = 0x4E4D494C
-VERSION = 1
+VERSION = 2
 HEADER = struct.Struct("<IBBHI")            # magic, version, kind, flags, seq
 DEVICE_STATE = struct.Struct("<IBBHIQ3d")   # header + t_us + x, y, z: 44 bytes
 REPLY = struct.Struct("<IBBHIQQ3d4d5dHBBf")  # 132 bytes

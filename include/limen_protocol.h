@@ -1,5 +1,5 @@
 /*
- * limen bridge protocol, version 1: the datagrams between a haptic device driver, limen
+ * limen bridge protocol, version 2: the datagrams between a haptic device driver, limen
  * and the robot. Specification: docs/protocol.md. Little-endian, fixed sizes, no padding.
  *
  * Use the structs with memcpy on a little-endian host (x86, ARM); on a big-endian host,
@@ -11,7 +11,7 @@
 #include <stdint.h>
 
 #define LIMEN_MAGIC 0x4E4D494Cu /* "LIMN" */
-#define LIMEN_VERSION 1u
+#define LIMEN_VERSION 2u
 
 enum limen_kind {
     LIMEN_DEVICE_STATE = 1,  /* driver -> limen */
@@ -55,10 +55,11 @@ struct limen_reply {           /* 132 bytes */
     float force_scale;         /* ramp, 0..1, already applied */
 };
 
-struct limen_robot_command {   /* 68 bytes */
+struct limen_robot_command {   /* 108 bytes */
     struct limen_header header;
     uint64_t server_time_us;
     double q[5];               /* youbot_driver convention, rad */
+    double qd[5];              /* the command's velocity, youbot_driver convention, rad/s */
     uint8_t flags;             /* LIMEN_ROBOT_HOLD */
     uint8_t reserved[7];
 };
@@ -78,7 +79,7 @@ struct limen_stats_reply {     /* 156 bytes */
 _Static_assert(sizeof(struct limen_header) == 12, "header is 12 bytes");
 _Static_assert(sizeof(struct limen_device_state) == 44, "device state is 44 bytes");
 _Static_assert(sizeof(struct limen_reply) == 132, "reply is 132 bytes");
-_Static_assert(sizeof(struct limen_robot_command) == 68, "robot command is 68 bytes");
+_Static_assert(sizeof(struct limen_robot_command) == 108, "robot command is 108 bytes");
 _Static_assert(sizeof(struct limen_stats_reply) == 156, "stats reply is 156 bytes");
 #endif
 

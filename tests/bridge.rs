@@ -181,7 +181,7 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
             }
             3 => {
                 let mut b = good;
-                b[4] = 2;
+                b[4] = VERSION.wrapping_add(1);
                 (b.to_vec(), false, "drop_bad_version")
             }
             4 => {
@@ -248,13 +248,14 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
         reply_to(&device, seq).unwrap();
         std::thread::sleep(Duration::from_micros(700));
     }
-    // The watchdog: 100 ms of silence. Replies keep coming, flagged, with the force fading
-    // to zero; the robot is told to hold.
+    // The watchdog: 300 ms of silence. Replies keep coming, flagged, with the force fading
+    // to zero; the robot is told to hold and brakes to rest (from the youBot's full speed
+    // that takes 250 ms).
     let before = commands.lock().unwrap().len();
     let mut faded = Vec::new();
     let mut buf = [0u8; 512];
     let silence = Instant::now();
-    while silence.elapsed() < Duration::from_millis(100) {
+    while silence.elapsed() < Duration::from_millis(300) {
         if let Ok((n, _)) = device.recv_from(&mut buf) {
             let r = decode_reply(&buf[..n]).unwrap();
             check_reply(&r);
@@ -266,7 +267,7 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
         }
     }
     assert!(
-        faded.len() > 60,
+        faded.len() > 200,
         "watchdog replies at 1 kHz: {}",
         faded.len()
     );
@@ -283,9 +284,17 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
             .filter(|c| c.flags & FLAG_HOLD != 0)
             .collect();
         assert!(held.len() > 20, "the robot is told to hold");
+        // A hold brakes: every joint's speed only falls, to rest.
+        let speed = |c: &&RobotCommand| c.qd_rad_s.iter().map(|v| v.abs()).fold(0.0, f64::max);
         assert!(
-            held.windows(2).all(|w| w[0].q_rad == w[1].q_rad),
-            "a held command does not move"
+            held.windows(2)
+                .all(|w| speed(&w[1]) <= speed(&w[0]) + 1e-12),
+            "a held command slows down, never speeds up"
+        );
+        assert_eq!(
+            speed(held.last().unwrap()),
+            0.0,
+            "the held arm comes to rest"
         );
     }
     assert_eq!(field(&stats(&device, server.addr), "watchdog_trips"), 1);
@@ -310,9 +319,12 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
     }
     assert!(last > 0.5, "forces came back: {last}");
 
-    // Every robot command was within the limits.
+    // Every robot command was within the limits, and the arm can follow the sequence:
+    // each step is the command's velocity times the 1 ms tick, within every joint's
+    // velocity limit, and the velocity changes by at most the acceleration limit per tick.
     let arm = arm();
-    for c in commands.lock().unwrap().iter() {
+    let commands_so_far = commands.lock().unwrap().clone();
+    for c in &commands_so_far {
         let angles = arm.from_driver(&DriverAngles { q_rad: c.q_rad });
         assert!(
             command_violation(&arm, &angles) <= 1e-9,
@@ -320,6 +332,7 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
             c.q_rad
         );
     }
+    check_followable(&arm, &commands_so_far);
 
     // Clean shutdown: SIGTERM; the last datagram to the device is zero force, the robot holds.
     let status = Command::new("kill")
@@ -357,4 +370,51 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
         FLAG_HOLD,
         "the robot's last command is hold"
     );
+    assert_eq!(
+        c.last().unwrap().qd_rad_s,
+        [0.0; 5],
+        "the robot is at rest when limen stops"
+    );
+    check_followable(&arm, &c);
+}
+
+/// Consecutive robot commands (by sequence number; a lost datagram breaks the chain, it
+/// does not fail the check) step by their velocity times 1 ms, within every joint's
+/// velocity and acceleration limits (A4's limits apply to q4 = theta4 + offset).
+fn check_followable(arm: &LevelledArm, commands: &[RobotCommand]) {
+    use limen::arm::ArmModel;
+    let dt = 0.001;
+    let mut pairs = 0;
+    for w in commands.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        for j in 0..4 {
+            let rate = arm.rate_limit(j);
+            assert!(
+                b.qd_rad_s[j].abs() <= rate.max_velocity_rad_s * (1.0 + 1e-9),
+                "joint {j} commanded at {} rad/s",
+                b.qd_rad_s[j]
+            );
+        }
+        if b.seq != a.seq.wrapping_add(1) {
+            continue;
+        }
+        pairs += 1;
+        for j in 0..4 {
+            let rate = arm.rate_limit(j);
+            let step = b.q_rad[j] - a.q_rad[j];
+            assert!(
+                (step - b.qd_rad_s[j] * dt).abs() <= 1e-9,
+                "joint {j}: step {step} rad, velocity {} rad/s",
+                b.qd_rad_s[j]
+            );
+            assert!(
+                (b.qd_rad_s[j] - a.qd_rad_s[j]).abs()
+                    <= rate.max_acceleration_rad_s2 * dt * (1.0 + 1e-6) + 1e-9,
+                "joint {j} accelerated from {} to {} rad/s in one tick",
+                a.qd_rad_s[j],
+                b.qd_rad_s[j]
+            );
+        }
+    }
+    assert!(pairs > commands.len() / 2, "{pairs} consecutive pairs");
 }

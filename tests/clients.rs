@@ -39,12 +39,16 @@ fn the_python_client_replays_a_csv_at_1khz() {
     let dir = scratch("python");
     let (_server, addr) = start_server();
     let input = dir.join("hip.csv");
+    // The stylus rests for 1.5 s while the arm comes over from its home configuration at
+    // its joints' speed (about 1.1 s; forces stay off until it is there), then pushes out
+    // through the workspace limit.
     let mut csv = String::from("t,x,y,z\n");
-    for k in 0..600 {
+    for k in 0..2100 {
+        let push = k.max(1500) - 1500;
         csv.push_str(&format!(
             "{},0,0,{}\n",
             k as f64 * 1e-3,
-            -0.07 * k as f64 / 600.0
+            -0.07 * push as f64 / 600.0
         ));
     }
     std::fs::write(&input, csv).unwrap();
@@ -69,16 +73,16 @@ fn the_python_client_replays_a_csv_at_1khz() {
     );
     let text = std::fs::read_to_string(&output).unwrap();
     let rows: Vec<&str> = text.lines().collect();
-    assert_eq!(rows.len(), 601);
+    assert_eq!(rows.len(), 2101);
     assert!(rows[0].starts_with("seq,rtt_us,force_x"));
     let answered = rows[1..]
         .iter()
         .filter(|r| r.split(',').nth(1).is_some_and(|c| !c.is_empty()))
         .count();
-    assert!(answered >= 590, "only {answered} of 600 answered");
+    assert!(answered >= 2070, "only {answered} of 2100 answered");
     // At the end the stylus is far beyond the workspace limit: a force pushes it back (+z).
-    let last: Vec<&str> = rows[600].split(',').collect();
-    assert!(last[4].parse::<f64>().unwrap() > 0.1, "{}", rows[600]);
+    let last: Vec<&str> = rows[2100].split(',').collect();
+    assert!(last[4].parse::<f64>().unwrap() > 0.1, "{}", rows[2100]);
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -139,9 +143,19 @@ int main(void) {
     s.header.seq = 7; s.t_us = 123456; s.hip[0] = 0.01; s.hip[1] = -0.02; s.hip[2] = 0.03;
     const unsigned char *b = (const unsigned char *)&s;
     for (size_t i = 0; i < sizeof s; i++) printf("%02x", b[i]);
-    printf("\n%zu %zu %zu %zu %zu %zu\n", sizeof(struct limen_reply), offsetof(struct limen_reply, force),
+    printf("\n%zu %zu %zu %zu %zu %zu %zu %zu\n", sizeof(struct limen_reply), offsetof(struct limen_reply, force),
            offsetof(struct limen_reply, active), offsetof(struct limen_reply, force_scale),
-           offsetof(struct limen_robot_command, flags), sizeof(struct limen_stats_reply));
+           offsetof(struct limen_robot_command, qd), offsetof(struct limen_robot_command, flags),
+           sizeof(struct limen_robot_command), sizeof(struct limen_stats_reply));
+    struct limen_robot_command c;
+    memset(&c, 0, sizeof c);
+    c.header.magic = LIMEN_MAGIC; c.header.version = LIMEN_VERSION; c.header.kind = LIMEN_ROBOT_COMMAND;
+    c.header.seq = 9; c.server_time_us = 777;
+    for (int k = 0; k < 5; k++) { c.q[k] = 0.5 + k; c.qd[k] = 0.25 * (double)(0 - k); }
+    c.flags = LIMEN_ROBOT_HOLD;
+    const unsigned char *r = (const unsigned char *)&c;
+    for (size_t i = 0; i < sizeof c; i++) printf("%02x", r[i]);
+    printf("\n");
     return 0;
 }
 "#,
@@ -183,6 +197,22 @@ int main(void) {
         hex,
         "C and Rust encode a device state alike"
     );
-    assert_eq!(lines.next().unwrap(), "132 28 124 128 60 156");
+    assert_eq!(lines.next().unwrap(), "132 28 124 128 60 100 108 156");
+    use limen::bridge::protocol::{encode_robot_command, RobotCommand, FLAG_HOLD};
+    let command: String = encode_robot_command(&RobotCommand {
+        seq: 9,
+        server_time_us: 777,
+        q_rad: [0.5, 1.5, 2.5, 3.5, 4.5],
+        qd_rad_s: [0.0, -0.25, -0.5, -0.75, -1.0],
+        flags: FLAG_HOLD,
+    })
+    .iter()
+    .map(|b| format!("{b:02x}"))
+    .collect();
+    assert_eq!(
+        lines.next().unwrap(),
+        command,
+        "C and Rust encode a robot command alike"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }

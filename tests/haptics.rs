@@ -218,9 +218,11 @@ fn forces_ramp_in_instead_of_kicking() {
         let t = teleop.tick(&far);
         assert_eq!(t.force_in_device_n.norm(), 0.0, "a kick on start-up");
     }
-    // Coming back, then going out again slowly: forces switch on and grow smoothly.
+    // Coming back, resting while the arm (rate-limited) catches up, then going out again
+    // slowly: forces switch on and grow smoothly.
     let path: Vec<Point3<f64>> = (0..=1000)
         .map(|i| far + (near - far) * (i as f64 / 1000.0))
+        .chain((0..1000).map(|_| near))
         .chain((0..=2000).map(|i| near + (far - near) * (i as f64 / 2000.0)))
         .collect();
     let (mut last, mut peak, mut previous_hip) = (0.0f64, 0.0f64, far);

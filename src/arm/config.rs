@@ -8,7 +8,7 @@ use std::path::Path;
 use serde::Deserialize;
 
 use super::levelled::{Geometry, JointSpec, LevelledArm, JOINT_NAMES};
-use super::model::ArmModel;
+use super::model::{ArmModel, RateLimit};
 use crate::{Error, Result};
 
 #[derive(Deserialize)]
@@ -49,6 +49,20 @@ struct JointFile {
     max_deg: f64,
     driver_sign: f64,
     driver_offset_deg: f64,
+    /// Default: the youBot's 90 deg/s.
+    #[serde(default = "default_velocity_deg_s")]
+    max_velocity_deg_s: f64,
+    /// Default: the youBot's 360 deg/s^2.
+    #[serde(default = "default_acceleration_deg_s2")]
+    max_acceleration_deg_s2: f64,
+}
+
+fn default_velocity_deg_s() -> f64 {
+    RateLimit::YOUBOT.max_velocity_rad_s.to_degrees()
+}
+
+fn default_acceleration_deg_s2() -> f64 {
+    RateLimit::YOUBOT.max_acceleration_rad_s2.to_degrees()
 }
 
 #[derive(Deserialize)]
@@ -73,6 +87,10 @@ impl LevelledArm {
             max_rad: j.max_deg.to_radians(),
             driver_sign: j.driver_sign,
             driver_offset_rad: j.driver_offset_deg.to_radians(),
+            rate: RateLimit {
+                max_velocity_rad_s: j.max_velocity_deg_s.to_radians(),
+                max_acceleration_rad_s2: j.max_acceleration_deg_s2.to_radians(),
+            },
         };
         let js = &file.joints;
         LevelledArm::new(
@@ -111,7 +129,9 @@ impl LevelledArm {
              # levelling wrist A4, fixed A5). Load it with `--arm FILE`.\n\
              # Lengths in metres, angles in degrees, paper convention: zero with the arm straight\n\
              # up, positive theta2/theta3 lean outward, theta4 = 90 - theta2 - theta3.\n\
-             # Driver convention: q = driver_sign * theta + driver_offset_deg.\n",
+             # Driver convention: q = driver_sign * theta + driver_offset_deg.\n\
+             # The joint command never asks a joint for more than max_velocity_deg_s and\n\
+             # max_acceleration_deg_s2 (defaults 90 and 360, the youBot's).\n",
         );
         out.push_str(&format!("name = {}\n", toml_string(self.name())));
         out.push_str(&format!(
@@ -139,11 +159,14 @@ impl LevelledArm {
         }
         for (name, spec) in JOINT_NAMES.iter().zip(self.joints()) {
             out.push_str(&format!(
-                "\n[joints.{name}]\nmin_deg = {}\nmax_deg = {}\ndriver_sign = {}\ndriver_offset_deg = {}\n",
+                "\n[joints.{name}]\nmin_deg = {}\nmax_deg = {}\ndriver_sign = {}\ndriver_offset_deg = {}\n\
+                 max_velocity_deg_s = {}\nmax_acceleration_deg_s2 = {}\n",
                 toml_float(spec.min_rad.to_degrees()),
                 toml_float(spec.max_rad.to_degrees()),
                 toml_float(spec.driver_sign),
                 toml_float(spec.driver_offset_rad.to_degrees()),
+                toml_float(spec.rate.max_velocity_rad_s.to_degrees()),
+                toml_float(spec.rate.max_acceleration_rad_s2.to_degrees()),
             ));
         }
         out.push_str(&format!(
@@ -209,7 +232,19 @@ mod tests {
             assert!((a.max_rad - b.max_rad).abs() < 1e-14);
             assert!((a.driver_offset_rad - b.driver_offset_rad).abs() < 1e-14);
             assert_eq!(a.driver_sign, b.driver_sign);
+            assert!((a.rate.max_velocity_rad_s - b.rate.max_velocity_rad_s).abs() < 1e-14);
+            assert!(
+                (a.rate.max_acceleration_rad_s2 - b.rate.max_acceleration_rad_s2).abs() < 1e-12
+            );
         }
+        // Files written before the rate limits existed still load, with the defaults.
+        let old: String = text
+            .lines()
+            .filter(|l| !l.starts_with("max_velocity") && !l.starts_with("max_acceleration"))
+            .map(|l| format!("{l}\n"))
+            .collect();
+        let back = LevelledArm::from_toml_str(&old).unwrap();
+        assert_eq!(back.joints()[0].rate, RateLimit::YOUBOT);
         assert_eq!(back.name(), arm.name());
     }
 
@@ -231,6 +266,12 @@ mod tests {
         let typo = text.replace("link2_m", "link_2_m");
         let err = LevelledArm::from_toml_str(&typo).unwrap_err().to_string();
         assert!(err.contains("link_2_m") || err.contains("link2_m"), "{err}");
+
+        let stopped = text.replacen("max_velocity_deg_s = 90.0", "max_velocity_deg_s = 0.0", 1);
+        let err = LevelledArm::from_toml_str(&stopped)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains("joints.A1.max_velocity_deg_s"), "{err}");
 
         let millimetres = text.replace("link2_m = 0.135", "link2_m = 135.0");
         let err = LevelledArm::from_toml_str(&millimetres)

@@ -18,6 +18,16 @@ impl LevelledArm {
         DriverAngles { q_rad }
     }
 
+    /// Paper joint velocities (theta1..theta4 per second) to driver joint velocities
+    /// (q1..q5 per second; A5 is fixed, so 0).
+    pub fn velocity_to_driver(&self, theta_rad_s: &[f64; 4]) -> [f64; 5] {
+        let mut q_rad_s = [0.0; 5];
+        for (j, spec) in self.joints().iter().enumerate() {
+            q_rad_s[j] = spec.driver_sign * theta_rad_s[j];
+        }
+        q_rad_s
+    }
+
     /// Driver angles to paper angles (q5 is ignored: A5 is fixed in the 3-DOF model).
     pub fn from_driver(&self, driver: &DriverAngles) -> JointAngles {
         let mut theta_rad = [0.0; 4];

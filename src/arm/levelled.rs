@@ -22,7 +22,7 @@ use nalgebra::Point3;
 
 use super::joints::{Actuated, Interval, JointBox};
 use super::limit::{Limit, Violations};
-use super::model::{Affine, ArmModel, IkSolution};
+use super::model::{Affine, ArmModel, IkSolution, RateLimit};
 use super::surface::{Side, Surface};
 use crate::{Error, Result};
 
@@ -54,8 +54,8 @@ pub struct Geometry {
     pub link2_m: f64,
 }
 
-/// One joint's range in the paper's convention and its mapping to the driver's:
-/// `q_driver = driver_sign * theta_paper + driver_offset`.
+/// One joint's range in the paper's convention, its mapping to the driver's
+/// (`q_driver = driver_sign * theta_paper + driver_offset`), and how fast it may move.
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointSpec {
     /// Lower limit, paper convention, radians.
@@ -66,6 +66,8 @@ pub struct JointSpec {
     pub driver_sign: f64,
     /// Driver angle when the paper angle is zero, radians.
     pub driver_offset_rad: f64,
+    /// Largest speed and acceleration the joint command may ask of this joint.
+    pub rate: RateLimit,
 }
 
 /// The levelled offset arm. Build one with [`LevelledArm::youbot`] or
@@ -88,7 +90,8 @@ pub const JOINT_NAMES: [&str; 4] = ["A1", "A2", "A3", "A4"];
 impl LevelledArm {
     /// The KUKA youBot constrained to 3 DOF, with the geometry of its URDF (positions in
     /// `arm_link_0`) and the paper's joint ranges: theta1 (-170, 170), theta2 (-65, 90),
-    /// theta3 (-150, 150), theta4 (-102.5, 102.5) degrees.
+    /// theta3 (-150, 150), theta4 (-102.5, 102.5) degrees; every joint at most 90 deg/s
+    /// and 360 deg/s^2 ([`RateLimit::YOUBOT`]).
     pub fn youbot() -> LevelledArm {
         let d = f64::to_radians;
         let joint = |min: f64, max: f64, sign: f64, offset: f64| JointSpec {
@@ -96,6 +99,7 @@ impl LevelledArm {
             max_rad: d(max),
             driver_sign: sign,
             driver_offset_rad: d(offset),
+            rate: RateLimit::YOUBOT,
         };
         LevelledArm::new(
             "KUKA youBot arm, 3-DOF constrained (A5 fixed, A4 levelled)",
@@ -196,6 +200,20 @@ impl LevelledArm {
                     format!("joints.{name}.driver_offset_deg"),
                     "must be a finite angle",
                 ));
+            }
+            for (key, value) in [
+                ("max_velocity_deg_s", spec.rate.max_velocity_rad_s),
+                ("max_acceleration_deg_s2", spec.rate.max_acceleration_rad_s2),
+            ] {
+                if !(value.is_finite() && value > 0.0) {
+                    return Err(Error::arm(
+                        format!("joints.{name}.{key}"),
+                        format!(
+                            "must be a positive number of degrees per second (squared), got {}",
+                            value.to_degrees()
+                        ),
+                    ));
+                }
             }
         }
         if !a5_driver_rad.is_finite() {
@@ -330,6 +348,10 @@ impl ArmModel for LevelledArm {
 
     fn joint_count(&self) -> usize {
         4
+    }
+
+    fn rate_limit(&self, joint: usize) -> RateLimit {
+        self.joints.get(joint).map_or(RateLimit::YOUBOT, |j| j.rate)
     }
 
     fn joint_affine(&self, joint: usize) -> Affine {

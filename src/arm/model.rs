@@ -34,6 +34,27 @@ impl Affine {
     }
 }
 
+/// How fast one joint may be commanded to move: the velocity and acceleration limits of
+/// ros2_control's `joint_limits` (`max_velocity`, `max_acceleration`), in radians.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct RateLimit {
+    /// Largest joint speed, radians per second (positive).
+    pub max_velocity_rad_s: f64,
+    /// Largest joint acceleration (and deceleration), radians per second squared (positive).
+    pub max_acceleration_rad_s2: f64,
+}
+
+impl RateLimit {
+    /// The youBot's joints: 90 deg/s, the speed KUKA specifies for every arm joint and the
+    /// `velocity` of every arm joint in its URDF (youbot_description: pi/2 rad/s); 360
+    /// deg/s^2, limen's choice, since neither KUKA nor the driver publishes an acceleration:
+    /// full speed in 0.25 s, and from full speed to rest within 11.25 degrees.
+    pub const YOUBOT: RateLimit = RateLimit {
+        max_velocity_rad_s: std::f64::consts::FRAC_PI_2,
+        max_acceleration_rad_s2: 2.0 * std::f64::consts::PI,
+    };
+}
+
 /// The inverse kinematics' answer for one commanded position.
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub struct IkSolution {
@@ -71,6 +92,9 @@ pub trait ArmModel: Sync {
 
     /// Number of limited joints (actuated plus derived).
     fn joint_count(&self) -> usize;
+
+    /// How fast joint `joint` (0-based, including derived joints) may move.
+    fn rate_limit(&self, joint: usize) -> RateLimit;
 
     /// Forward kinematics: the command point (the A4 origin for the youBot) in the base
     /// frame, metres.

@@ -5,7 +5,7 @@
 /// `"LIMN"` read as a little-endian u32: the first four bytes of every datagram.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"LIMN");
 /// The protocol version this implementation speaks.
-pub const VERSION: u8 = 1;
+pub const VERSION: u8 = 2;
 /// Size of the common header: magic u32, version u8, kind u8, flags u16, seq u32.
 pub const HEADER_LEN: usize = 12;
 
@@ -30,7 +30,7 @@ pub const DEVICE_STATE_LEN: usize = 44;
 /// Length of a [`Reply`].
 pub const REPLY_LEN: usize = 132;
 /// Length of a [`RobotCommand`].
-pub const ROBOT_COMMAND_LEN: usize = 68;
+pub const ROBOT_COMMAND_LEN: usize = 108;
 /// Length of a statistics request.
 pub const STATS_REQUEST_LEN: usize = 12;
 /// Number of u64 counters in a statistics reply.
@@ -44,7 +44,8 @@ pub const FLAG_WATCHDOG: u8 = 1;
 pub const FLAG_RAMPING: u8 = 2;
 /// Reply flag: the server is shutting down; this is its last datagram.
 pub const FLAG_SHUTDOWN: u8 = 4;
-/// Robot command flag: hold the current position (watchdog or shutdown).
+/// Robot command flag: limen is holding (watchdog or shutdown): the positions brake to
+/// rest at the acceleration limit and then stay.
 pub const FLAG_HOLD: u8 = 1;
 
 /// Why a datagram was refused.
@@ -120,6 +121,8 @@ pub struct RobotCommand {
     pub server_time_us: u64,
     /// youbot_driver convention, radians (A5 at its fixed value).
     pub q_rad: [f64; 5],
+    /// The command's velocity, youbot_driver convention, radians per second (A5: 0).
+    pub qd_rad_s: [f64; 5],
     /// [`FLAG_HOLD`].
     pub flags: u8,
 }
@@ -268,7 +271,8 @@ pub fn encode_robot_command(c: &RobotCommand) -> [u8; ROBOT_COMMAND_LEN] {
     header(&mut out, Kind::RobotCommand, c.seq);
     out[12..20].copy_from_slice(&c.server_time_us.to_le_bytes());
     put_f64s(&mut out, 20, &c.q_rad);
-    out[60] = c.flags;
+    put_f64s(&mut out, 60, &c.qd_rad_s);
+    out[100] = c.flags;
     out
 }
 
@@ -278,15 +282,17 @@ pub fn decode_robot_command(b: &[u8]) -> Result<RobotCommand, DecodeError> {
     if h.kind != Kind::RobotCommand {
         return Err(DecodeError::BadKind);
     }
-    let mut q_rad = [0.0; 5];
-    for (k, q) in q_rad.iter_mut().enumerate() {
-        *q = f64_at(b, 20 + 8 * k);
+    let (mut q_rad, mut qd_rad_s) = ([0.0; 5], [0.0; 5]);
+    for k in 0..5 {
+        q_rad[k] = f64_at(b, 20 + 8 * k);
+        qd_rad_s[k] = f64_at(b, 60 + 8 * k);
     }
     Ok(RobotCommand {
         seq: h.seq,
         server_time_us: u64_at(b, 12),
         q_rad,
-        flags: b[60],
+        qd_rad_s,
+        flags: b[100],
     })
 }
 
@@ -341,9 +347,11 @@ mod tests {
         let mut bad = b;
         bad[0] = b'X';
         assert_eq!(decode_device_state(&bad), Err(DecodeError::BadMagic));
-        let mut bad = b;
-        bad[4] = 2;
-        assert_eq!(decode_device_state(&bad), Err(DecodeError::BadVersion));
+        for old_or_new in [1, VERSION + 1] {
+            let mut bad = b;
+            bad[4] = old_or_new;
+            assert_eq!(decode_device_state(&bad), Err(DecodeError::BadVersion));
+        }
         let mut bad = b;
         bad[5] = 9;
         assert_eq!(decode_device_state(&bad), Err(DecodeError::BadKind));
@@ -370,6 +378,7 @@ mod tests {
             seq: 3,
             server_time_us: 8,
             q_rad: [0.5; 5],
+            qd_rad_s: [-0.25, 0.125, 0.0, 1.5, 0.0],
             flags: FLAG_HOLD,
         };
         assert_eq!(decode_robot_command(&encode_robot_command(&c)), Ok(c));

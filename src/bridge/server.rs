@@ -3,8 +3,11 @@
 //! Every valid device state is ticked through the [`Teleoperator`] and answered at once
 //! with a reply to the device and a joint command to the robot. Everything else is dropped
 //! and counted by kind. When no valid state has arrived for the watchdog period the force
-//! sent to the device ramps to zero and the robot is told to hold; when states resume the
-//! force ramps in again through the teleoperator's gate. Per packet nothing allocates.
+//! sent to the device ramps to zero and the robot's command, flagged hold, brakes to rest
+//! at the acceleration limit ([`Teleoperator::hold`]); when states resume the command
+//! moves on from where it is and the force ramps in again through the teleoperator's
+//! gate. At shutdown the device gets zero force at once and the robot brakes to rest.
+//! Per packet nothing allocates.
 
 use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
@@ -139,6 +142,9 @@ impl Stats {
     }
 }
 
+/// At most this many braking commands at shutdown (10 s at 1 kHz; the youBot needs 250).
+const SHUTDOWN_TICKS_MAX: usize = 10_000;
+
 /// The device currently attached.
 struct Device {
     addr: SocketAddr,
@@ -224,8 +230,12 @@ pub fn run<R: Renderer>(
                         let fade = 1.0
                             - now.duration_since(since).as_secs_f64()
                                 / config.ramp_down.as_secs_f64().max(1e-9);
+                        // The robot brakes to rest; the device's last force fades out.
+                        let mut held = teleop.hold();
+                        held.force_in_device_n = out.force_in_device_n;
+                        held.force_scale = out.force_scale;
                         let reply = reply_of(
-                            out,
+                            &held,
                             d.last_seq,
                             d.last_t_us,
                             micros(now),
@@ -237,7 +247,7 @@ pub fn run<R: Renderer>(
                             socket,
                             config,
                             &mut stats,
-                            out,
+                            &held,
                             Some(d.addr),
                             &reply,
                             &mut command_seq,
@@ -337,24 +347,31 @@ pub fn run<R: Renderer>(
             stats.record_latency(received.elapsed());
             last = Some(out);
         }
-        // Shutdown: zero force to the device, hold to the robot.
-        if let Some(out) = &last {
+        // Shutdown: zero force to the device at once, then the robot brakes to rest at
+        // the acceleration limit (a quarter of a second from the youBot's full speed),
+        // one held command per period.
+        if last.is_some() {
             let (seq, t_us) = device
                 .as_ref()
                 .map_or((0, 0), |d| (d.last_seq, d.last_t_us));
             let flags = FLAG_SHUTDOWN | FLAG_WATCHDOG;
-            let reply = reply_of(out, seq, t_us, micros(Instant::now()), 0.0, flags, 3);
-            let to = device.as_ref().map(|d| d.addr);
-            answer(
-                socket,
-                config,
-                &mut stats,
-                out,
-                to,
-                &reply,
-                &mut command_seq,
-                FLAG_HOLD,
-            );
+            let mut held = teleop.hold();
+            let reply = reply_of(&held, seq, t_us, micros(Instant::now()), 0.0, flags, 3);
+            if let Some(to) = device.as_ref().map(|d| d.addr) {
+                if socket.send_to(&encode_reply(&reply), to).is_ok() {
+                    stats.bump(2);
+                }
+            }
+            for _ in 0..SHUTDOWN_TICKS_MAX {
+                command_seq = command_seq.wrapping_add(1);
+                let t = micros(Instant::now());
+                send_robot(socket, config, &mut stats, &held, command_seq, t, FLAG_HOLD);
+                if held.command_velocity_rad_s == [0.0; 4] {
+                    break;
+                }
+                std::thread::sleep(config.period);
+                held = teleop.hold();
+            }
         }
         Ok(stats)
     })
@@ -446,6 +463,7 @@ fn send_robot(
             seq,
             server_time_us: t,
             q_rad: out.command_driver.q_rad,
+            qd_rad_s: out.command_driver_velocity_rad_s,
             flags,
         };
         if socket.send_to(&encode_robot_command(&c), robot).is_ok() {

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
-use limen::arm::LevelledArm;
+use limen::arm::{feasible_configuration_near, ArmModel, LevelledArm};
 use limen::haptics::accuracy::{measure, AccuracyOptions};
 use limen::haptics::{
     CloudRenderer, DeviceMapping, DevicePreset, ExactParams, ExactRenderer, Neighbourhood,
@@ -13,7 +13,7 @@ use limen::haptics::{
 };
 use limen::io::{write_atomically, write_cloud, Encoding};
 use limen::sampling::{sample_boundary_with, JointLimitCloud, SamplingOptions};
-use limen::simulation::{run, scripts, write_ticks_csv, SessionSummary};
+use limen::simulation::{run, scripts, write_ticks_csv, CommandMotion, SessionSummary};
 use nalgebra::Point3;
 
 use super::{load_arm, parse_length, progress::ProgressLine, table::read_rows};
@@ -151,6 +151,10 @@ pub fn run_simulate(args: SimulateArgs) -> Result<()> {
         }
     };
     write_atomically(&args.output, |out| write_ticks_csv(out, &ticks, period))?;
+    let mut motion = CommandMotion::default();
+    for t in &ticks {
+        motion.observe(&arm, t, period);
+    }
     let contact = ticks.iter().filter(|t| !t.active.is_empty()).count();
     let peak = ticks
         .iter()
@@ -170,11 +174,27 @@ pub fn run_simulate(args: SimulateArgs) -> Result<()> {
         peak,
         invalid
     );
+    println!(
+        "robot command: fastest joint at {:.0}% of its velocity limit, {:.0}% of its acceleration limit, largest step {:.3} deg, arm lagged the proxy by up to {:.1} mm",
+        motion.peak_velocity_ratio * 100.0,
+        motion.peak_acceleration_ratio * 100.0,
+        motion.peak_step_rad.to_degrees(),
+        motion.peak_lag_m * 1e3
+    );
     println!("wrote {}", args.output.display());
     Ok(())
 }
 
+/// Replay `hips` with the robot starting at rest lined up with the first usable sample.
 fn replay<R: Renderer>(mut teleop: Teleoperator<'_, R>, hips: &[Point3<f64>]) -> Vec<TickOutput> {
+    let mapping = teleop.config().mapping.clone();
+    if let Some(first) = hips
+        .iter()
+        .map(|h| mapping.robot_from_device(h))
+        .find(|p| p.coords.iter().all(|c| c.is_finite()))
+    {
+        teleop.place_robot(&feasible_configuration_near(teleop.arm(), &first));
+    }
     hips.iter().map(|h| teleop.tick(h)).collect()
 }
 
@@ -227,8 +247,18 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
     let mut exact = ExactRenderer::new(&arm, ExactParams::default());
     println!();
     println!(
-        "{:<10} {:<6} {:>9} {:>8} {:>9} {:>11} {:>8} {:>10}",
-        "session", "render", "depth mm", "peak N", "at limit", "cmd inside", "losses", "overshoot"
+        "{:<10} {:<6} {:>9} {:>8} {:>9} {:>11} {:>8} {:>10} {:>7} {:>7} {:>7}",
+        "session",
+        "render",
+        "depth mm",
+        "peak N",
+        "at limit",
+        "cmd inside",
+        "losses",
+        "overshoot",
+        "vel %",
+        "acc %",
+        "lag mm"
     );
     let mut all = Vec::new();
     #[cfg(feature = "figures")]
@@ -267,7 +297,9 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
     };
     let acc = measure(&arm, &cloud, &options)?;
     println!(
-        "depth: how far the stylus went beyond the felt surface (robot frame); losses: contact lost while pushing;\novershoot: peak force over the settled force while pushing in (oscillation after contact)"
+        "depth: how far the stylus went beyond the felt surface (robot frame); losses: contact lost while pushing;\novershoot: peak force over the settled force while pushing in (oscillation after contact);\nvel %, acc %: the robot command's fastest joint against its velocity ({:.0} deg/s) and acceleration ({:.0} deg/s^2) limit;\nlag: how far the arm trailed the proxy's configuration",
+        arm.rate_limit(0).max_velocity_rad_s.to_degrees(),
+        arm.rate_limit(0).max_acceleration_rad_s2.to_degrees()
     );
     println!();
     println!(
@@ -285,6 +317,13 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
     println!(
         "robot command within every limit in every session: {}",
         if inside { "yes" } else { "NO" }
+    );
+    let followable = all.iter().all(|s| {
+        s.motion.peak_velocity_ratio <= 1.0 + 1e-9 && s.motion.peak_acceleration_ratio <= 1.0 + 1e-9
+    });
+    println!(
+        "robot command within every joint's velocity and acceleration limits in every session: {}",
+        if followable { "yes" } else { "NO" }
     );
     #[cfg(feature = "figures")]
     {
@@ -308,12 +347,15 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
     if !inside {
         bail!("a joint command left the limits");
     }
+    if !followable {
+        bail!("a joint command exceeded a velocity or acceleration limit");
+    }
     Ok(())
 }
 
 fn print_row(s: &SessionSummary) {
     println!(
-        "{:<10} {:<6} {:>9.2} {:>8.2} {:>8.2}s {:>11} {:>8} {:>9.1}%",
+        "{:<10} {:<6} {:>9.2} {:>8.2} {:>8.2}s {:>11} {:>8} {:>9.1}% {:>7.1} {:>7.1} {:>7.2}",
         s.name,
         s.renderer,
         s.peak_penetration_m * 1e3,
@@ -325,7 +367,10 @@ fn print_row(s: &SessionSummary) {
             "NO"
         },
         s.contact_losses,
-        s.overshoot * 100.0
+        s.overshoot * 100.0,
+        s.motion.peak_velocity_ratio * 100.0,
+        s.motion.peak_acceleration_ratio * 100.0,
+        s.motion.peak_lag_m * 1e3
     );
 }
 

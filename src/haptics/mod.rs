@@ -4,11 +4,13 @@
 //! [`CloudRenderer`] is the paper's method, a Ryden-Chizeck proxy on the local cloud;
 //! [`ExactRenderer`] needs no samples and is the ground truth it is measured against
 //! ([`accuracy`]). [`Teleoperator`] turns either into a force for the device and a safe
-//! joint command for the robot, once per servo tick.
+//! joint command for the robot, once per servo tick; the [`CommandLimiter`] between the
+//! proxy and the robot keeps that command within every joint's velocity and acceleration.
 
 pub mod accuracy;
 mod device;
 mod exact;
+mod limiter;
 mod offset;
 mod proxy;
 mod renderer;
@@ -16,6 +18,7 @@ mod tick;
 
 pub use device::{DeviceMapping, DevicePreset};
 pub use exact::{ExactParams, ExactRenderer};
+pub use limiter::{CommandLimiter, CommandStep};
 pub use offset::{offset_positions, outward_normal_at, outward_normals};
 pub use proxy::{CloudRenderer, Neighbourhood, ProxyParams};
 pub use renderer::{Contact, ProxyState, Renderer};

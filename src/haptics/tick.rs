@@ -3,18 +3,28 @@
 //!
 //! Guarantees, whatever the input (tested with adversarial property tests): the joint
 //! command is finite and within every limit (the renderer keeps the proxy in the feasible
-//! set, and the command is projected onto the limits before it leaves); the force is
-//! finite and no larger than the device's maximum; forces switch on only after they have
-//! stayed small for a few ticks and then ramp in (as CHAI3D does), so the device never
-//! kicks on start-up or when input resumes; a tick never allocates.
+//! set, the proxy configuration is projected onto the limits, and the command follows it
+//! through the [`CommandLimiter`], which keeps every joint within its velocity and
+//! acceleration limits and never leaves the limits); the force is finite and no larger
+//! than the device's maximum; forces switch on only after they have stayed small for a
+//! few ticks and then ramp in (as CHAI3D does), so the device never kicks on start-up or
+//! when input resumes; a tick never allocates.
+//!
+//! The operator feels what the robot does. The spring pulls the stylus toward the proxy
+//! displaced by how far the arm lags behind the proxy's configuration:
+//! `felt = proxy + (FK(command) - FK(target))`, with `target` the proxy configuration
+//! within the limits. While the arm keeps up (every contact the demo's sessions make) the
+//! lag is zero and the force is the renderer's spring alone; when the stylus outruns the
+//! arm, the operator feels the arm hanging back, pulling toward where it really is.
 
 use nalgebra::{Point3, Vector3};
 
 use super::device::{DeviceMapping, DevicePreset};
+use super::limiter::{CommandLimiter, CommandStep};
 use super::renderer::{Contact, ProxyState, Renderer};
 use crate::arm::{
-    home_configuration, project_to_limits, ArmModel, DriverAngles, JointAngles, LevelledArm,
-    SurfaceSet,
+    home_configuration, project_to_limits, Actuated, ArmModel, DriverAngles, JointAngles,
+    LevelledArm, SurfaceSet,
 };
 use crate::{Error, Result};
 
@@ -126,10 +136,19 @@ pub struct TickOutput {
     pub force_in_device_n: Vector3<f64>,
     /// 0 (off) to 1 (full): the start-up gate and ramp.
     pub force_scale: f64,
-    /// The joint command, paper convention, radians: within every limit.
+    /// The joint command, paper convention, radians: within every limit, and reached from
+    /// the last one within every joint's velocity and acceleration limits.
     pub command: JointAngles,
     /// The same in the youbot_driver convention.
     pub command_driver: DriverAngles,
+    /// The command's velocity, `(command - last command) / period`, theta1..theta4,
+    /// radians per second.
+    pub command_velocity_rad_s: [f64; 4],
+    /// The same in the youbot_driver convention, q1..q5 (A5 is fixed: 0).
+    pub command_driver_velocity_rad_s: [f64; 5],
+    /// How far the arm (at the command) lags behind the proxy's configuration within the
+    /// limits, robot frame, metres: `|FK(command) - FK(target)|`.
+    pub lag_m: f64,
     /// Limits the proxy is in contact with.
     pub active: SurfaceSet,
     /// Renderer state.
@@ -148,7 +167,7 @@ pub struct Teleoperator<'a, R: Renderer> {
     gate_open: bool,
     ramp: f64,
     last_hip_in_device: Option<Point3<f64>>,
-    last_command: JointAngles,
+    limiter: CommandLimiter,
     started: bool,
 }
 
@@ -163,10 +182,12 @@ impl<'a, R: Renderer> std::fmt::Debug for Teleoperator<'a, R> {
 }
 
 impl<'a, R: Renderer> Teleoperator<'a, R> {
-    /// A teleoperator for `arm` with `renderer`, after checking `config`.
+    /// A teleoperator for `arm` with `renderer`, after checking `config`. The robot is
+    /// taken to be at rest at the home configuration ([`home_configuration`]); say where
+    /// it is with [`place_robot`](Self::place_robot) when it is elsewhere.
     pub fn new(arm: &'a LevelledArm, renderer: R, config: TickConfig) -> Result<Self> {
         config.validate()?;
-        let start = arm.angles(&home_configuration(arm));
+        let limiter = CommandLimiter::at_rest(arm, &home_configuration(arm), config.period_s);
         Ok(Teleoperator {
             arm,
             renderer,
@@ -176,9 +197,20 @@ impl<'a, R: Renderer> Teleoperator<'a, R> {
             gate_open: false,
             ramp: 0.0,
             last_hip_in_device: None,
-            last_command: start,
+            limiter,
             started: false,
         })
+    }
+
+    /// The robot is at rest at `q` (actuated joints, paper convention; moved onto the
+    /// limits if beyond them): the command continues from there.
+    pub fn place_robot(&mut self, q: &Actuated) {
+        self.limiter.reset(self.arm, q);
+    }
+
+    /// The command limiter's state: where the command is and how fast it moves.
+    pub fn limiter(&self) -> &CommandLimiter {
+        &self.limiter
     }
 
     /// The configuration.
@@ -219,15 +251,25 @@ impl<'a, R: Renderer> Teleoperator<'a, R> {
             self.hold_forces();
             return self.held(tick, hip_in_device);
         }
+        let m = self.config.mapping.clone(); // stack only: no allocation
         if !self.started {
             // Start with the proxy at the HIP, or the nearest feasible point to it.
             self.renderer.reset(&hip_in_robot);
             self.started = true;
         }
         let contact: Contact = self.renderer.update(&hip_in_robot);
-        let m = self.config.mapping.clone(); // stack only: no allocation
+        // The robot follows the proxy's configuration as fast as its joints allow.
+        let target = project_to_limits(self.arm, &contact.proxy_angles.actuated());
+        let step = self.limiter.step_toward(self.arm, &target);
+        let lag_in_robot = self.arm.forward(&step.q_rad) - self.arm.forward(&target);
+        let lag_in_robot = if lag_in_robot.iter().all(|x| x.is_finite()) {
+            lag_in_robot
+        } else {
+            Vector3::zeros()
+        };
         let proxy_in_device = m.device_from_robot(&contact.proxy_in_robot);
-        let spring = (proxy_in_device - hip_in_device) * self.config.stiffness_n_per_m;
+        let felt_in_device = m.device_from_robot(&(contact.proxy_in_robot + lag_in_robot));
+        let spring = (felt_in_device - hip_in_device) * self.config.stiffness_n_per_m;
         let velocity = match self.last_hip_in_device {
             Some(last) => (hip_in_device - last) / self.config.period_s,
             None => Vector3::zeros(),
@@ -268,7 +310,6 @@ impl<'a, R: Renderer> Teleoperator<'a, R> {
         let scale = if self.gate_open { self.ramp } else { 0.0 };
         let force = force * scale;
 
-        let command = self.safe_command(&contact.proxy_angles);
         let normal_in_device = m.device_direction(&contact.normal_in_robot);
         let penetration_m = if contact.state == ProxyState::Free {
             0.0
@@ -283,35 +324,58 @@ impl<'a, R: Renderer> Teleoperator<'a, R> {
             proxy_in_robot: contact.proxy_in_robot,
             force_in_device_n: force,
             force_scale: scale,
-            command,
-            command_driver: self.arm.to_driver(&command),
             active: contact.active,
             state: contact.state,
             penetration_m,
+            ..self.command_fields(tick, hip_in_device, &step, lag_in_robot.norm())
         }
     }
 
-    fn safe_command(&mut self, angles: &JointAngles) -> JointAngles {
-        let q = project_to_limits(self.arm, &angles.actuated());
-        let command = self.arm.angles(&q);
-        if command.theta_rad.iter().all(|a| a.is_finite()) {
-            self.last_command = command;
-        }
-        self.last_command
+    /// A tick without usable input (the watchdog, a shutdown, a non-finite stylus): no
+    /// force, and the command brakes to rest at the acceleration limit and stays there.
+    pub fn hold(&mut self) -> TickOutput {
+        let tick = self.tick;
+        self.tick += 1;
+        self.hold_forces();
+        let hip = self.last_hip_in_device.unwrap_or_else(Point3::origin);
+        self.held(tick, &hip)
     }
 
-    fn held(&self, tick: u64, hip_in_device: &Point3<f64>) -> TickOutput {
-        let proxy = self.arm.forward(&self.last_command.actuated());
+    fn held(&mut self, tick: u64, hip_in_device: &Point3<f64>) -> TickOutput {
+        let step = self.limiter.brake(self.arm);
+        self.command_fields(tick, hip_in_device, &step, 0.0)
+    }
+
+    /// A free tick's output for `step`: the arm's position as HIP and proxy, no force.
+    fn command_fields(
+        &self,
+        tick: u64,
+        hip_in_device: &Point3<f64>,
+        step: &CommandStep,
+        lag_m: f64,
+    ) -> TickOutput {
+        let command = self.arm.angles(&step.q_rad);
+        // Every limited joint's velocity: its affine row times the actuated velocities.
+        let mut command_velocity_rad_s = [0.0; 4];
+        for (j, w) in command_velocity_rad_s.iter_mut().enumerate() {
+            let c = self.arm.joint_affine(j).coefficients;
+            let v = &step.velocity_rad_s;
+            *w = c[0] * v[0] + c[1] * v[1] + c[2] * v[2];
+        }
+        let at = self.arm.forward(&step.q_rad);
         TickOutput {
             tick,
             input_valid: false,
             hip_in_device: *hip_in_device,
-            hip_in_robot: proxy,
-            proxy_in_robot: proxy,
+            hip_in_robot: at,
+            proxy_in_robot: at,
             force_in_device_n: Vector3::zeros(),
             force_scale: 0.0,
-            command: self.last_command,
-            command_driver: self.arm.to_driver(&self.last_command),
+            command,
+            command_driver: self.arm.to_driver(&command),
+            command_velocity_rad_s,
+            command_driver_velocity_rad_s: self.arm.velocity_to_driver(&command_velocity_rad_s),
+            lag_m,
             active: SurfaceSet::EMPTY,
             state: ProxyState::Free,
             penetration_m: 0.0,

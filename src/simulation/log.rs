@@ -15,6 +15,9 @@
 //! | `state` | `free`, `contact` or `penetrating` |
 //! | `active` | limit surfaces in contact, `+`-separated, `-` for none |
 //! | `penetration_m` | HIP depth beyond the proxy along the normal, metres |
+//! | `dtheta1..dtheta4` | joint command's velocity, paper convention, radians per second |
+//! | `dq1..dq5` | the same in the youbot_driver convention (`dq5` is 0: A5 is fixed) |
+//! | `lag_m` | how far the arm at the command lags the proxy's configuration, robot frame, metres |
 
 use std::io::Write;
 
@@ -24,7 +27,7 @@ use crate::haptics::TickOutput;
 pub const TICK_COLUMNS: &str = "t_s,tick,input_valid,hip_device_x,hip_device_y,hip_device_z,\
 hip_robot_x,hip_robot_y,hip_robot_z,proxy_robot_x,proxy_robot_y,proxy_robot_z,\
 force_x,force_y,force_z,force_scale,theta1,theta2,theta3,theta4,q1,q2,q3,q4,q5,\
-state,active,penetration_m";
+state,active,penetration_m,dtheta1,dtheta2,dtheta3,dtheta4,dq1,dq2,dq3,dq4,dq5,lag_m";
 
 /// Write `ticks` as CSV with the header row, time from `period_s`.
 pub fn write_ticks_csv(
@@ -37,9 +40,12 @@ pub fn write_ticks_csv(
         let v = |p: &nalgebra::Point3<f64>| format!("{:.9},{:.9},{:.9}", p.x, p.y, p.z);
         let c = t.command.theta_rad;
         let d = t.command_driver.q_rad;
+        let w = t.command_velocity_rad_s;
+        let dq = t.command_driver_velocity_rad_s;
         writeln!(
             out,
-            "{:.3},{},{},{},{},{},{:.6},{:.6},{:.6},{:.4},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{},{},{:.9}",
+            "{:.3},{},{},{},{},{},{:.6},{:.6},{:.6},{:.4},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{},{},{:.9},\
+             {:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9}",
             t.tick as f64 * period_s,
             t.tick,
             u8::from(t.input_valid),
@@ -61,7 +67,17 @@ pub fn write_ticks_csv(
             d[4],
             t.state.name(),
             t.active.to_label(),
-            t.penetration_m
+            t.penetration_m,
+            w[0],
+            w[1],
+            w[2],
+            w[3],
+            dq[0],
+            dq[1],
+            dq[2],
+            dq[3],
+            dq[4],
+            t.lag_m
         )?;
     }
     Ok(())

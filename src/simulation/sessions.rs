@@ -5,7 +5,7 @@
 use nalgebra::{Point3, Vector3};
 
 use super::operator::Hand;
-use crate::arm::{ArmModel, LevelledArm, Surface};
+use crate::arm::{feasible_configuration_near, ArmModel, LevelledArm, Surface};
 use crate::haptics::{
     command_violation, outward_normals, ProxyState, Renderer, Teleoperator, TickOutput,
 };
@@ -199,16 +199,62 @@ pub struct SessionSummary {
     pub overshoot: f64,
     /// Whether the surface pushed into was felt.
     pub felt_surface: bool,
+    /// How hard the joint command drove the arm.
+    pub motion: CommandMotion,
+}
+
+/// The joint command's motion over a run, against the arm's velocity and acceleration
+/// limits; fold every tick in with [`observe`](CommandMotion::observe).
+#[derive(Copy, Clone, Debug, Default, PartialEq)]
+pub struct CommandMotion {
+    /// Largest `|velocity| / max_velocity` of any joint at any tick (1 = at the limit).
+    pub peak_velocity_ratio: f64,
+    /// Largest `|change of velocity| / (max_acceleration dt)` of any joint between two
+    /// consecutive ticks (1 = at the limit).
+    pub peak_acceleration_ratio: f64,
+    /// Largest single-tick step of any joint, radians.
+    pub peak_step_rad: f64,
+    /// Farthest the arm lagged behind the proxy's configuration, metres (robot frame).
+    pub peak_lag_m: f64,
+    last_velocity_rad_s: Option<[f64; 4]>,
+}
+
+impl CommandMotion {
+    /// Fold in one tick of `arm`'s command, `period_s` after the previous one.
+    pub fn observe<A: ArmModel + ?Sized>(&mut self, arm: &A, out: &TickOutput, period_s: f64) {
+        let v = out.command_velocity_rad_s;
+        for (j, &w) in v.iter().enumerate().take(arm.joint_count()) {
+            let rate = arm.rate_limit(j);
+            self.peak_velocity_ratio = self
+                .peak_velocity_ratio
+                .max(w.abs() / rate.max_velocity_rad_s);
+            self.peak_step_rad = self.peak_step_rad.max((w * period_s).abs());
+            if let Some(last) = self.last_velocity_rad_s {
+                self.peak_acceleration_ratio = self
+                    .peak_acceleration_ratio
+                    .max((w - last[j]).abs() / (rate.max_acceleration_rad_s2 * period_s));
+            }
+        }
+        self.peak_lag_m = self.peak_lag_m.max(out.lag_m);
+        self.last_velocity_rad_s = Some(v);
+    }
 }
 
 /// Run `script` closed loop: the hand follows the script's target (mapped to the device
-/// frame), the teleoperator renders, and the force pushes back on the hand.
+/// frame), the teleoperator renders, and the force pushes back on the hand. The robot
+/// starts at rest at the configuration of the script's start (the operator has lined the
+/// arm up with the stylus before engaging).
 pub fn run<R: Renderer>(
     teleop: &mut Teleoperator<'_, R>,
     script: &Script,
 ) -> (Vec<TickOutput>, SessionSummary) {
     let m = teleop.config().mapping.clone();
     let dt = teleop.config().period_s;
+    teleop.place_robot(&feasible_configuration_near(
+        teleop.arm(),
+        &script.start_in_robot,
+    ));
+    let mut motion = CommandMotion::default();
     let mut hand = Hand::at(m.device_from_robot(&script.start_in_robot));
     let ticks = (script.duration_s() / dt).round() as usize;
     let mut log = Vec::with_capacity(ticks);
@@ -228,6 +274,7 @@ pub fn run<R: Renderer>(
         peak_force = peak_force.max(force.norm());
         at_limit += usize::from(contact);
         worst = worst.max(command_violation(teleop.arm(), &out.command));
+        motion.observe(teleop.arm(), &out, dt);
         felt |= out.active.contains(script.surface);
         if was_contact && !contact && (phase == "hold" || phase == "slide") {
             losses += 1;
@@ -259,6 +306,7 @@ pub fn run<R: Renderer>(
         contact_losses: losses,
         overshoot,
         felt_surface: felt,
+        motion,
     };
     (log, summary)
 }
