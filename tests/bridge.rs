@@ -384,6 +384,18 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
 fn check_followable(arm: &LevelledArm, commands: &[RobotCommand]) {
     use limen::arm::ArmModel;
     let dt = 0.001;
+    // The first command starts from rest at the home configuration (docs/protocol.md).
+    let home = arm.to_driver(&arm.angles(&limen::arm::home_configuration(arm)));
+    let first = &commands[0];
+    for j in 0..4 {
+        let rate = arm.rate_limit(j);
+        assert!(
+            first.qd_rad_s[j].abs() <= rate.max_acceleration_rad_s2 * dt * (1.0 + 1e-6),
+            "the first command starts joint {j} at {} rad/s",
+            first.qd_rad_s[j]
+        );
+        assert!((first.q_rad[j] - first.qd_rad_s[j] * dt - home.q_rad[j]).abs() <= 1e-9);
+    }
     let mut pairs = 0;
     for w in commands.windows(2) {
         let (a, b) = (&w[0], &w[1]);
