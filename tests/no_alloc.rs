@@ -117,9 +117,16 @@ fn a_tick_allocates_nothing() {
     MEASURING.with(|m| m.set(true));
     let before = ALLOCATIONS.load(Ordering::SeqCst);
     let mut contact = 0;
-    for p in &path {
+    for (k, p) in path.iter().enumerate() {
         contact += usize::from(!a.tick(p).active.is_empty());
         contact += usize::from(!b.tick(p).active.is_empty());
+        // Now and then a hold (the bridge's watchdog): the command brakes.
+        if k % 500 == 499 {
+            for _ in 0..20 {
+                a.hold();
+                b.hold();
+            }
+        }
     }
     let after = ALLOCATIONS.load(Ordering::SeqCst);
     MEASURING.with(|m| m.set(false));
