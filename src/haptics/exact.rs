@@ -8,9 +8,20 @@
 //! test; the IK branch by bisection). When the HIP is reachable along a free straight
 //! path, the proxy goes straight to it. Its proxy is the locally closest point of the
 //! boundary, so it is the ground truth the sampled renderer is measured against.
+//!
+//! The base angle theta1 moves by at most `max_base_step_rad` per tick, so that the
+//! configuration, and the command made of it, is continuous: two more half-spaces of
+//! joint space hold it within that of where the tick began. Without them a proxy on the
+//! A1 axis (where theta1 moves the point by nothing and the Gauss-Newton step does not
+//! turn it) turned 46 degrees a tick once it came free, and a HIP passing the axis, or
+//! the thin end of the wedge between the 2 mm checks, made the straight-path shortcut
+//! turn theta1 by up to 340 degrees at once. A straight path whose ends are more than half
+//! a turn apart in theta1 is therefore not free, a HIP further than the budget is
+//! approached in joint space, and a proxy on the axis turns on the spot.
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
+use super::base::{base_range, base_target, HALF_TURN_SLACK_RAD};
 use super::renderer::{Contact, ProxyState, Renderer};
 use crate::arm::{
     feasible_configuration_near, home_configuration, Actuated, ArmModel, Side, Surface, SurfaceSet,
@@ -25,6 +36,9 @@ pub struct ExactParams {
     pub max_iterations: usize,
     /// Spacing of the reachability checks along a free path, metres. Default 2 mm.
     pub free_check_m: f64,
+    /// Largest change of the base angle theta1 in one tick, radians (infinity: no limit).
+    /// Default 1 degree, 17 rad/s at 1 kHz: it only binds near the A1 axis.
+    pub max_base_step_rad: f64,
 }
 
 impl Default for ExactParams {
@@ -33,23 +47,32 @@ impl Default for ExactParams {
             max_step_m: 0.005,
             max_iterations: 16,
             free_check_m: 0.002,
+            max_base_step_rad: 1f64.to_radians(),
         }
     }
 }
 
 /// Most limits an arm may have here.
 const MAX_LIMITS: usize = 16;
+/// The two half-spaces that hold theta1 within the tick's budget follow the limits.
+const BUDGET_HALVES: usize = 2;
 /// Largest joint step of one iteration, radians.
 const MAX_JOINT_STEP_RAD: f64 = 0.05;
 /// A limit counts as active within this slack, radians.
 const ACTIVE_RAD: f64 = 1e-9;
+/// Turning theta1 that moves the proxy by no more than this is turning on the spot (on the
+/// A1 axis, where the branch margin holds the proxy), metres.
+const ON_THE_SPOT_M: f64 = 1e-7;
 
 /// The exact, sample-free renderer.
 pub struct ExactRenderer<'a, A: ArmModel + ?Sized> {
     arm: &'a A,
-    /// Each limit as `a . q <= b`, with its surface.
-    halves: [(Surface, [f64; 3], f64); MAX_LIMITS],
+    /// Each limit as `a . q <= b`, with its surface; then, at `count` and `count + 1`,
+    /// the tick's budget for theta1 (never reported as a surface).
+    halves: [(Surface, [f64; 3], f64); MAX_LIMITS + BUDGET_HALVES],
     count: usize,
+    /// The range of theta1.
+    base_range: (f64, f64),
     params: ExactParams,
     q: Actuated,
     proxy: Point3<f64>,
@@ -67,7 +90,7 @@ impl<'a, A: ArmModel + ?Sized> std::fmt::Debug for ExactRenderer<'a, A> {
 impl<'a, A: ArmModel + ?Sized> ExactRenderer<'a, A> {
     /// An exact renderer for `arm`.
     pub fn new(arm: &'a A, params: ExactParams) -> Self {
-        let mut halves = [(Surface::Workspace, [0.0; 3], 0.0); MAX_LIMITS];
+        let mut halves = [(Surface::Workspace, [0.0; 3], 0.0); MAX_LIMITS + BUDGET_HALVES];
         let mut count = 0;
         for l in arm.limits().iter().take(MAX_LIMITS) {
             let a = arm.joint_affine(l.joint);
@@ -86,6 +109,7 @@ impl<'a, A: ArmModel + ?Sized> ExactRenderer<'a, A> {
             arm,
             halves,
             count,
+            base_range: base_range(arm),
             params,
             proxy: arm.forward(&q),
             q,
@@ -105,6 +129,8 @@ impl<'a, A: ArmModel + ?Sized> ExactRenderer<'a, A> {
         start: &Point3<f64>,
         target: &Point3<f64>,
     ) -> (Point3<f64>, SurfaceSet) {
+        // Not a servo tick: the closest point however far theta1 has to turn.
+        let budget = std::mem::replace(&mut self.params.max_base_step_rad, f64::INFINITY);
         self.reset(start);
         let mut contact = self.update(target);
         for _ in 0..64 {
@@ -114,6 +140,7 @@ impl<'a, A: ArmModel + ?Sized> ExactRenderer<'a, A> {
                 break;
             }
         }
+        self.params.max_base_step_rad = budget;
         (contact.proxy_in_robot, contact.active)
     }
 
@@ -142,7 +169,7 @@ impl<'a, A: ArmModel + ?Sized> ExactRenderer<'a, A> {
         // Orthonormal basis of the active normals (Gram-Schmidt), then the projector.
         let mut basis = [Vector3::zeros(); 3];
         let mut rank = 0;
-        for k in 0..self.count {
+        for k in 0..self.count + BUDGET_HALVES {
             if active & (1 << k) == 0 {
                 continue;
             }
@@ -194,8 +221,42 @@ impl<'a, A: ArmModel + ?Sized> Renderer for ExactRenderer<'a, A> {
             self.proxy
         };
         let mut blocked_by_branch = false;
-        if let Some(q) = self.free_path_to(&hip) {
+        // This tick's budget for theta1, as two half-spaces after the limits.
+        let (theta1, budget) = (self.q[0], self.params.max_base_step_rad);
+        self.halves[self.count] = (Surface::A1Max, [1.0, 0.0, 0.0], theta1 + budget);
+        self.halves[self.count + 1] = (Surface::A1Min, [-1.0, 0.0, 0.0], budget - theta1);
+        let halves = self.count + BUDGET_HALVES;
+        // A straight path that stays in the feasible set turns theta1 the short way round,
+        // by less than half a turn; one whose ends are further apart than that in theta1
+        // went across the wedge, where it is thinner than the checks' spacing (or through
+        // the axis), and is not free.
+        let free = self
+            .free_path_to(&hip)
+            .filter(|q| (q[0] - theta1).abs() <= std::f64::consts::PI + HALF_TURN_SLACK_RAD);
+        if let Some(q) = free.filter(|q| (q[0] - theta1).abs() <= budget) {
             self.q = q;
+        } else if let Some(q) = free {
+            // The HIP is reachable along a straight line, but its configuration is further
+            // than the budget in theta1: the HIP has passed the A1 axis, where a short move
+            // turns theta1 a long way. Go towards it in joint space instead, where the
+            // straight path stays within the limits (they are half-spaces) and turns
+            // theta1 through its range, never across the wedge; only the branch margin
+            // (the axis) can be in the way.
+            let from = self.q;
+            let at = |s: f64| [0, 1, 2].map(|k| from[k] + s * (q[k] - from[k]));
+            let (mut lo, mut hi) = (0.0, budget / (q[0] - theta1).abs());
+            if self.arm.branch_margin_m(&at(hi)) < 0.0 {
+                for _ in 0..40 {
+                    let mid = 0.5 * (lo + hi);
+                    if self.arm.branch_margin_m(&at(mid)) >= 0.0 {
+                        lo = mid;
+                    } else {
+                        hi = mid;
+                    }
+                }
+                hi = lo;
+            }
+            self.q = at(hi);
         } else {
             for _ in 0..self.params.max_iterations {
                 let p = self.arm.forward(&self.q);
@@ -210,16 +271,16 @@ impl<'a, A: ArmModel + ?Sized> Renderer for ExactRenderer<'a, A> {
                     Vector3::from(jc[2]),
                 ]);
                 let mut active = 0u32;
-                for k in 0..self.count {
+                for k in 0..halves {
                     if self.slack(k, &self.q) <= ACTIVE_RAD {
                         active |= 1 << k;
                     }
                 }
                 let mut dq = self.step(&j, &e, active);
                 // Release limits the step would leave inwards, one at a time.
-                for _ in 0..self.count {
+                for _ in 0..halves {
                     let mut released = false;
-                    for k in 0..self.count {
+                    for k in 0..halves {
                         if active & (1 << k) == 0 {
                             continue;
                         }
@@ -246,7 +307,7 @@ impl<'a, A: ArmModel + ?Sized> Renderer for ExactRenderer<'a, A> {
                 }
                 // Ratio test against the inactive limits.
                 let mut t = 1.0f64;
-                for k in 0..self.count {
+                for k in 0..halves {
                     if active & (1 << k) != 0 {
                         continue;
                     }
@@ -277,6 +338,18 @@ impl<'a, A: ArmModel + ?Sized> Renderer for ExactRenderer<'a, A> {
                 if moved < 1e-13 {
                     break;
                 }
+            }
+        }
+        // On the axis theta1 moves the proxy by nothing, so the steps above never turn it
+        // (its column of the Jacobian vanishes) and a proxy held there by the branch margin
+        // would stay facing the way it came while the HIP goes round. Turn it on the spot
+        // towards the HIP's base angle, the short way, within the budget.
+        if let Some(target) = base_target(self.arm, &hip, self.q[0], self.base_range) {
+            let mut turned = self.q;
+            turned[0] = target.clamp(theta1 - budget, theta1 + budget);
+            let moved = (self.arm.forward(&turned) - self.arm.forward(&self.q)).norm();
+            if moved <= ON_THE_SPOT_M {
+                self.q = turned;
             }
         }
         self.proxy = self.arm.forward(&self.q);

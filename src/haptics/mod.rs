@@ -8,6 +8,7 @@
 //! proxy and the robot keeps that command within every joint's velocity and acceleration.
 
 pub mod accuracy;
+mod base;
 mod device;
 mod exact;
 mod limiter;
@@ -19,7 +20,7 @@ mod tick;
 pub use device::{DeviceMapping, DevicePreset};
 pub use exact::{ExactParams, ExactRenderer};
 pub use limiter::{CommandLimiter, CommandStep};
-pub use offset::{offset_positions, outward_normal_at, outward_normals};
+pub use offset::{base_angles, base_limit, offset_positions, outward_normal_at, outward_normals};
 pub use proxy::{CloudRenderer, Neighbourhood, ProxyParams};
 pub use renderer::{Contact, ProxyState, Renderer};
 pub use tick::{command_violation, Teleoperator, TickConfig, TickOutput};

@@ -7,7 +7,7 @@
 
 use nalgebra::Vector3;
 
-use crate::arm::{ArmModel, IkSolution, Surface};
+use crate::arm::{ArmModel, IkSolution, Limit, Surface};
 use crate::sampling::JointLimitCloud;
 
 /// Outward unit normal of every sample of `cloud`, from the tangents of its face
@@ -107,26 +107,47 @@ fn surface_slack<A: ArmModel + ?Sized>(arm: &A, ik: &IkSolution, surface: Surfac
 /// away, so that no query ever finds it.
 pub const DROPPED: [f64; 3] = [1e9, 1e9, 1e9];
 
+/// The limit of `surface` if it bounds the base joint alone: a limit on joint 0 whose value
+/// is theta1 itself (A1min and A1max for the youBot). The inverse kinematics gives the base
+/// angle of a position as an atan2, defined only up to a whole turn, so whether a point
+/// is beyond such a limit depends on which turn it is read on (see [`base_angles`]).
+pub fn base_limit<A: ArmModel + ?Sized>(arm: &A, surface: Surface) -> Option<Limit> {
+    arm.limits().iter().copied().find(|l| {
+        let a = arm.joint_affine(l.joint);
+        l.surface == surface && a.coefficients == [1.0, 0.0, 0.0] && a.offset_rad == 0.0
+    })
+}
+
 /// Every sample moved out along its normal by `distance_m`. Where the feasible set is
 /// thinner than that (the 20 degree wedge behind the youBot, within ~9 mm of the A1 axis
 /// for a 3 mm offset) a moved point can land inside the feasible set on the far side,
-/// where it would be an obstacle in free space; such points are dropped ([`DROPPED`]).
+/// where it would be an obstacle in free space. Such points of the base joint's limits
+/// are kept: they are beyond their limit when read on the turn of a proxy on their own
+/// side of the wedge, and the renderer decides per proxy configuration
+/// ([`base_angles`]); dropping them would leave a hole in the wedge's wall next to the
+/// axis, through which a proxy could cross to the other side. Such points of the other
+/// limits are dropped ([`DROPPED`]).
 pub fn offset_positions<A: ArmModel + ?Sized>(
     arm: &A,
     cloud: &JointLimitCloud,
     normals: &[[f64; 3]],
     distance_m: f64,
 ) -> Vec<[f64; 3]> {
+    let base = Surface::ALL.map(|s| base_limit(arm, s).is_some());
     cloud
         .positions()
         .iter()
         .zip(normals)
-        .map(|(p, n)| {
+        .zip(cloud.surfaces())
+        .map(|((p, n), surface)| {
             let y = [
                 p[0] + distance_m * n[0],
                 p[1] + distance_m * n[1],
                 p[2] + distance_m * n[2],
             ];
+            if base[surface.code() as usize] {
+                return y;
+            }
             let inside = arm
                 .inverse(&nalgebra::Point3::new(y[0], y[1], y[2]))
                 .is_ok_and(|ik| ik.is_reachable());
@@ -135,6 +156,34 @@ pub fn offset_positions<A: ArmModel + ?Sized>(
             } else {
                 y
             }
+        })
+        .collect()
+}
+
+/// For every offset point of a base-joint limit ([`base_limit`]), the base angle (theta1)
+/// of its inverse kinematics, radians, in (-pi, pi]; NaN for the other points, whose being
+/// beyond their limit does not depend on the turn.
+///
+/// A proxy whose base angle is t reads the point on its own turn, t + wrap(angle - t);
+/// the point is an obstacle for it when that reading is beyond the point's limit. On the
+/// youBot's wedge: an A1max point is a wall for a proxy on the A1max side, and free space
+/// (a point of the far side's feasible set) for a proxy that has come round the front to
+/// the A1min side, and the other way round.
+pub fn base_angles<A: ArmModel + ?Sized>(
+    arm: &A,
+    cloud: &JointLimitCloud,
+    offset: &[[f64; 3]],
+) -> Vec<f64> {
+    let base = Surface::ALL.map(|s| base_limit(arm, s).is_some());
+    offset
+        .iter()
+        .zip(cloud.surfaces())
+        .map(|(y, surface)| {
+            if !base[surface.code() as usize] {
+                return f64::NAN;
+            }
+            arm.inverse(&nalgebra::Point3::new(y[0], y[1], y[2]))
+                .map_or(f64::NAN, |ik| ik.angles.theta_rad[0])
         })
         .collect()
 }

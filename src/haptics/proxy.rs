@@ -19,12 +19,32 @@
 //! The points come from the local retrieval around the proxy's own configuration, so a HIP
 //! that goes through a surface, or round the wedge behind the robot, keeps the proxy on
 //! the surface it came through.
+//!
+//! The proxy's configuration is followed continuously, not re-read from the inverse
+//! kinematics each tick. The IK's base angle is an atan2: behind the robot it wraps from
+//! +180 to -180 degrees in the middle of the infeasible wedge between A1max and A1min, and
+//! on the A1 axis it is undefined. So the renderer keeps the proxy's base angle theta1
+//! from tick to tick, reading every new position on the proxy's own turn
+//! (t + wrap(atan2 - t)), and
+//! - a point of the wedge's walls is an obstacle only for a proxy on its own side
+//!   ([`base_angles`](super::offset::base_angles)): near the axis the wedge is thinner
+//!   than r1, the offset A1max points land in the A1min side's free space and the other
+//!   way round; dropped, they left a hole in both walls next to the axis through which
+//!   the proxy crossed the wedge and its configuration jumped by 340 degrees;
+//! - theta1 moves by at most `max_base_step_rad` per tick: a step that would turn it
+//!   further (next to the axis a short step turns it a long way) ends at the nearest
+//!   point the budget allows, on the axis for a step through it, and a proxy held on the
+//!   axis that way turns on the spot towards the HIP's base angle, the short way round.
 
 use nalgebra::{Point3, Vector3};
 
-use super::offset::{offset_positions, outward_normals};
+use super::base::{base_angle_near, base_range, base_target, wrap, BaseAxis};
+use super::offset::{base_angles, base_limit, offset_positions, outward_normals};
 use super::renderer::{Contact, ProxyState, Renderer};
-use crate::arm::{feasible_configuration_near, home_configuration, ArmModel, SurfaceSet};
+use crate::arm::{
+    feasible_configuration_near, home_configuration, project_to_limits, ArmModel, Limit, Surface,
+    SurfaceSet,
+};
 use crate::retrieval::{GlobalKdTree, LocalRetrieval, SampleTree};
 use crate::sampling::JointLimitCloud;
 use crate::{Error, Result};
@@ -72,6 +92,10 @@ pub struct ProxyParams {
     pub max_iterations: usize,
     /// Where local points come from. Default: the constant-time table.
     pub neighbourhood: Neighbourhood,
+    /// Largest change of the proxy's base angle theta1 in one tick, radians (infinity: no
+    /// limit). Default 1 degree, 17 rad/s at 1 kHz: it only binds near the A1 axis, where
+    /// a short step of the proxy turns theta1 a long way.
+    pub max_base_step_rad: f64,
 }
 
 impl ProxyParams {
@@ -86,6 +110,7 @@ impl ProxyParams {
             max_step_m: 0.5 * r,
             max_iterations: 8,
             neighbourhood: Neighbourhood::Table,
+            max_base_step_rad: 1f64.to_radians(),
         }
     }
 
@@ -114,6 +139,12 @@ impl ProxyParams {
         if self.max_step_m <= 0.0 || self.max_iterations == 0 {
             return bad("max_step_m", "and max_iterations must be positive".into());
         }
+        if self.max_base_step_rad.is_nan() || self.max_base_step_rad <= 0.0 {
+            return bad(
+                "max_base_step_rad",
+                format!("must be positive, got {}", self.max_base_step_rad),
+            );
+        }
         Ok(())
     }
 }
@@ -137,8 +168,20 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     kd: Option<GlobalKdTree>,
     offset: Vec<[f64; 3]>,
     normals: Vec<[f64; 3]>,
+    /// Base angle of every offset point of the A1 walls, NaN for the others
+    /// ([`base_angles`]).
+    turns: Vec<f64>,
+    /// The base joint's limits, by surface code ([`base_limit`]).
+    base_limits: [Option<Limit>; Surface::COUNT],
+    /// The base joint's range, radians.
+    base_range: (f64, f64),
+    /// The axis it turns the arm about.
+    axis: BaseAxis,
     params: ProxyParams,
     proxy: Point3<f64>,
+    /// The proxy's base angle theta1, followed continuously (on the proxy's own turn;
+    /// beyond the range by as much as the proxy sags beyond A1min or A1max).
+    theta1: f64,
     /// Local points, as columns so that the distance loop vectorises: offset position,
     /// outward normal, surface code; and a scratch column of squared distances.
     local_x: Vec<f64>,
@@ -146,6 +189,7 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     local_z: Vec<f64>,
     local_normal: Vec<[f64; 3]>,
     local_code: Vec<u8>,
+    local_turn: Vec<f64>,
     scratch: Vec<f64>,
     /// How far the proxy may move from where the points were gathered, metres.
     travel_m: f64,
@@ -171,6 +215,9 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         params.validate(cloud.spacing_m())?;
         let normals = outward_normals(arm, cloud);
         let offset = offset_positions(arm, cloud, &normals, params.radius_m);
+        let turns = base_angles(arm, cloud, &offset);
+        let base_limits = Surface::ALL.map(|s| base_limit(arm, s));
+        let base_range = base_range(arm);
         // Gather once per this much proxy motion, with room for the normal's radius.
         let travel_m = params.radius_m;
         let reach = params
@@ -191,7 +238,12 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             }
             _ => None,
         };
-        let start = arm.forward(&home_configuration(arm));
+        let home = home_configuration(arm);
+        let start = arm.forward(&home);
+        let axis = BaseAxis::of(arm, &home).ok_or_else(|| Error::InvalidParameter {
+            name: "arm",
+            problem: "turning its base joint does not turn the arm about an axis".into(),
+        })?;
         Ok(CloudRenderer {
             arm,
             cloud,
@@ -200,13 +252,19 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             kd,
             offset,
             normals,
+            turns,
+            base_limits,
+            base_range,
+            axis,
             params,
             proxy: start,
+            theta1: home[0],
             local_x: Vec::with_capacity(BUFFER),
             local_y: Vec::with_capacity(BUFFER),
             local_z: Vec::with_capacity(BUFFER),
             local_normal: Vec::with_capacity(BUFFER),
             local_code: Vec::with_capacity(BUFFER),
+            local_turn: Vec::with_capacity(BUFFER),
             scratch: vec![0.0; BUFFER],
             travel_m,
             gathered_at: start,
@@ -242,6 +300,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         self.local_z.clear();
         self.local_normal.clear();
         self.local_code.clear();
+        self.local_turn.clear();
         let centre = self.proxy;
         let r2 = self.gather_radius_m * self.gather_radius_m;
         let mut overflow = false;
@@ -256,6 +315,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                     this.local_z.push(y[2]);
                     this.local_normal.push(this.normals[i]);
                     this.local_code.push(this.cloud.surfaces()[i].code());
+                    this.local_turn.push(this.turns[i]);
                 } else {
                     overflow = true;
                 }
@@ -301,12 +361,104 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         self.gathered = true;
     }
 
+    /// Whether local point `k` is an obstacle for a proxy whose base angle is `theta1`:
+    /// always, unless it is a point of an A1 wall, which is one only when read on the
+    /// proxy's turn it is beyond its own limit ([`base_angles`]).
+    #[inline]
+    fn sees(&self, k: usize, theta1: f64) -> bool {
+        let turn = self.local_turn[k];
+        if turn.is_nan() {
+            return true;
+        }
+        self.base_limits[usize::from(self.local_code[k])]
+            .is_none_or(|l| l.slack(theta1 + wrap(turn - theta1)) < 0.0)
+    }
+
+    /// `step` from `x` (base angle `theta1`), kept within this tick's budget `[lo, hi]`
+    /// for the base angle; with the base angle it ends at and whether the budget bound.
+    ///
+    /// The budget is a region of space, the points whose base angle is within it: a wedge
+    /// about the A1 axis. A step that would end outside ends at the nearest point of the
+    /// wedge instead (on its bounding half-plane, or on the axis when it would end more
+    /// than a quarter turn round), reached along a straight line as far as the sphere
+    /// sweeps freely. So next to the axis, where a step turns theta1 a long way, the proxy
+    /// still moves out and up and down as it would, and only turns no faster than the
+    /// budget; a step through the axis stops on it.
+    fn within_turn(
+        &self,
+        x: &Point3<f64>,
+        step: Vector3<f64>,
+        theta1: f64,
+        (lo, hi): (f64, f64),
+    ) -> (Vector3<f64>, f64, bool) {
+        let end = x + step;
+        let t = base_angle_near(self.arm, &end, theta1);
+        if (lo..=hi).contains(&t) {
+            return (step, t, false);
+        }
+        let edge = t.clamp(lo, hi);
+        let inside = self.axis.onto_turned_half_plane(&end, edge - t);
+        let v = inside - x;
+        let len = v.norm();
+        if len < 1e-15 {
+            return (Vector3::zeros(), theta1, true);
+        }
+        let v = v * (self.sweep(x, &(v / len), len, theta1) / len);
+        // From x (angle theta1) to a point at `edge` or on the axis, the line turns
+        // monotonically between the two: it stays within the budget.
+        let t = base_angle_near(self.arm, &(x + v), theta1);
+        if (lo..=hi).contains(&t) {
+            (v, t, true)
+        } else {
+            (Vector3::zeros(), theta1, true)
+        }
+    }
+
+    /// Turn the proxy at `x` about the A1 axis towards `hip`'s base angle, within
+    /// `[lo, hi]` and as far as the sphere sweeps freely. For a proxy held on the axis by
+    /// the budget: a step towards a HIP on the far side would end beyond the axis and
+    /// stops on it, and turning on the spot is what moves the proxy on.
+    fn turn_towards(
+        &self,
+        x: &Point3<f64>,
+        theta1: f64,
+        hip: &Point3<f64>,
+        (lo, hi): (f64, f64),
+    ) -> (Point3<f64>, f64) {
+        let Some(target) = base_target(self.arm, hip, theta1, self.base_range) else {
+            return (*x, theta1);
+        };
+        let mut delta = target.clamp(lo, hi) - theta1;
+        if delta.abs() < 1e-12 {
+            return (*x, theta1);
+        }
+        let mut chord = self.axis.turn(x, delta) - x;
+        let len = chord.norm();
+        if len > self.params.max_step_m {
+            delta *= self.params.max_step_m / len;
+            chord = self.axis.turn(x, delta) - x;
+        }
+        let len = chord.norm();
+        if len > 1e-15 {
+            let free = self.sweep(x, &(chord / len), len, theta1);
+            if free < len {
+                delta *= free / len;
+                chord = self.axis.turn(x, delta) - x;
+            }
+        }
+        (x + chord, theta1 + delta)
+    }
+
     /// How far the sphere of radius r1 at `x` can move along unit `direction` (at most
-    /// `limit`) before it touches a local point, and within what the gather guarantees.
-    fn sweep(&self, x: &Point3<f64>, direction: &Vector3<f64>, limit: f64) -> f64 {
+    /// `limit`) before it touches a local point that is an obstacle for base angle
+    /// `theta1`, and within what the gather guarantees.
+    fn sweep(&self, x: &Point3<f64>, direction: &Vector3<f64>, limit: f64, theta1: f64) -> f64 {
         let r1 = self.params.radius_m;
         let mut t = limit.min(self.gather_radius_m - (x - self.gathered_at).norm() - r1);
         for k in 0..self.local_x.len() {
+            if !self.sees(k, theta1) {
+                continue;
+            }
             let rel = Vector3::new(
                 x.x - self.local_x[k],
                 x.y - self.local_y[k],
@@ -327,8 +479,9 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         t.max(0.0)
     }
 
-    /// Nearest distance (bounded by what the gather guarantees), normal and contacts at `x`.
-    fn probe(&mut self, x: &Point3<f64>) -> (f64, Vector3<f64>, SurfaceSet) {
+    /// Nearest distance (bounded by what the gather guarantees), normal and contacts at `x`,
+    /// for a proxy whose base angle is `theta1`.
+    fn probe(&mut self, x: &Point3<f64>, theta1: f64) -> (f64, Vector3<f64>, SurfaceSet) {
         let r3 = self.params.normal_radius_m;
         let contact = self.params.radius_m + self.params.contact_band_m;
         let bound = (self.gather_radius_m - (x - self.gathered_at).norm()).max(0.0);
@@ -349,7 +502,11 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let mut fallback = Vector3::zeros();
         let mut active = SurfaceSet::EMPTY;
         let (r3_sq, contact_sq) = (r3 * r3, contact * contact);
-        for (k, &dist_sq) in d2.iter().enumerate() {
+        for k in 0..n {
+            let dist_sq = self.scratch[k];
+            if !self.sees(k, theta1) {
+                continue;
+            }
             nearest_sq = nearest_sq.min(dist_sq);
             if dist_sq < r3_sq {
                 let dist = dist_sq.sqrt();
@@ -364,7 +521,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                     fallback += d / dist;
                 }
                 if dist_sq <= contact_sq {
-                    if let Some(s) = crate::arm::Surface::from_code(self.local_code[k]) {
+                    if let Some(s) = Surface::from_code(self.local_code[k]) {
                         active.insert(s);
                     }
                 }
@@ -384,9 +541,9 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
     }
 
     fn reset(&mut self, proxy_in_robot: &Point3<f64>) {
-        self.proxy = self
-            .arm
-            .forward(&feasible_configuration_near(self.arm, proxy_in_robot));
+        let q = feasible_configuration_near(self.arm, proxy_in_robot);
+        self.proxy = self.arm.forward(&q);
+        self.theta1 = q[0];
         self.gathered = false;
     }
 
@@ -401,6 +558,10 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
             self.proxy
         };
         let mut x = self.proxy;
+        let mut theta1 = self.theta1;
+        // This tick's room for the base angle: every move below stays within it.
+        let budget = (theta1 - p.max_base_step_rad, theta1 + p.max_base_step_rad);
+        let mut turn_limited = false;
         if !self.gathered || (x - self.gathered_at).norm() > travel {
             self.gather();
         }
@@ -410,7 +571,7 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
                 self.proxy = x;
                 self.gather();
             }
-            let (d, n, _) = self.probe(&x);
+            let (d, n, _) = self.probe(&x, theta1);
             let u = hip - x;
             let dist = u.norm();
             if dist < 1e-12 {
@@ -419,7 +580,7 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
             let direction = u / dist;
             // Free motion: as far along u as the sphere can sweep without touching a point.
             let free_step = |this: &Self| {
-                let reach = this.sweep(&x, &direction, dist.min(p.max_step_m));
+                let reach = this.sweep(&x, &direction, dist.min(p.max_step_m), theta1);
                 direction * reach
             };
             let un = u.dot(&n);
@@ -448,21 +609,33 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
                 };
                 along_normal + slide
             };
+            let (step, turned, limited) = self.within_turn(&x, step, theta1, budget);
+            turn_limited |= limited;
             x += step;
+            theta1 = turned;
             if step.norm() < SETTLED_M {
                 break;
             }
         }
         // Leave no penetration behind.
-        let (mut d, mut n, mut active) = self.probe(&x);
+        let (mut d, mut n, mut active) = self.probe(&x, theta1);
         for _ in 0..2 {
             if d >= r1 - RESTING_M || n == Vector3::zeros() {
                 break;
             }
-            x += n * (r1 - d);
-            (d, n, active) = self.probe(&x);
+            let (step, turned, limited) = self.within_turn(&x, n * (r1 - d), theta1, budget);
+            turn_limited |= limited;
+            x += step;
+            theta1 = turned;
+            (d, n, active) = self.probe(&x, theta1);
+        }
+        if turn_limited {
+            // Held by the budget: on the axis, turn on the spot with what is left of it.
+            (x, theta1) = self.turn_towards(&x, theta1, &hip, budget);
+            (d, n, active) = self.probe(&x, theta1);
         }
         self.proxy = x;
+        self.theta1 = theta1;
         let state = if d < r1 - RESTING_M {
             ProxyState::Penetrating
         } else if (d <= r2 && !active.is_empty()) || state == ProxyState::Penetrating {
@@ -470,7 +643,14 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
         } else {
             ProxyState::Free
         };
-        let proxy_angles = self.arm.angles(&feasible_configuration_near(self.arm, &x));
+        // The configuration on the proxy's own turn, then within the limits: continuous,
+        // where clamping the atan2 angle would swap between A1max and A1min in the wedge.
+        let mut q = self
+            .arm
+            .inverse(&x)
+            .map_or([f64::NAN; 3], |ik| ik.angles.actuated());
+        q[0] = theta1;
+        let proxy_angles = self.arm.angles(&project_to_limits(self.arm, &q));
         Contact {
             proxy_in_robot: x,
             proxy_angles,
