@@ -252,6 +252,9 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
     // to zero; the robot is told to hold and brakes to rest (from the youBot's full speed
     // that takes 250 ms).
     let before = commands.lock().unwrap().len();
+    // (A stalled sender on a loaded machine may have tripped the watchdog already: count
+    // the trips of this silence only.)
+    let trips_before = field(&stats(&device, server.addr), "watchdog_trips");
     let mut faded = Vec::new();
     let mut buf = [0u8; 512];
     let silence = Instant::now();
@@ -297,7 +300,10 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
             "the held arm comes to rest"
         );
     }
-    assert_eq!(field(&stats(&device, server.addr), "watchdog_trips"), 1);
+    assert_eq!(
+        field(&stats(&device, server.addr), "watchdog_trips") - trips_before,
+        1
+    );
     // Resuming: the force ramps in from zero, never jumps.
     let mut last = 0.0f64;
     for k in 0..400 {
