@@ -1,6 +1,6 @@
 //! The teleoperation tick with each renderer and retrieval, on the HIP stream of the
-//! demo's scripted sessions (w = 2 mm, Omni). Baseline measured in the same run: one
-//! inverse kinematics call per tick. `limen bench` prints the latency distribution
+//! demo's scripted sessions (w = 2 mm, Omni), and the command limiter's step alone.
+//! Baseline measured in the same run: one inverse kinematics call per tick. `limen bench` prints the latency distribution
 //! (median, p99, p99.9, max); this gives criterion's mean per tick.
 //!
 //! Results: docs/BENCHMARKS.md.
@@ -9,10 +9,10 @@ use std::hint::black_box;
 use std::time::Duration;
 
 use criterion::{criterion_group, criterion_main, Criterion};
-use limen::arm::{ArmModel, LevelledArm};
+use limen::arm::{feasible_configuration_near, ArmModel, LevelledArm};
 use limen::haptics::{
-    CloudRenderer, DevicePreset, ExactParams, ExactRenderer, Neighbourhood, ProxyParams,
-    Teleoperator, TickConfig,
+    CloudRenderer, CommandLimiter, DevicePreset, ExactParams, ExactRenderer, Neighbourhood,
+    ProxyParams, Teleoperator, TickConfig,
 };
 use limen::sampling::sample_boundary;
 use limen::simulation::{run, scripts};
@@ -42,6 +42,19 @@ fn tick(c: &mut Criterion) {
         b.iter(|| {
             let p = config.mapping.robot_from_device(&next());
             black_box(arm.inverse(&p).is_ok())
+        })
+    });
+    // The command limiter alone, following the proxy configurations of the same stream.
+    let targets: Vec<_> = stream
+        .iter()
+        .map(|h| feasible_configuration_near(&arm, &config.mapping.robot_from_device(h)))
+        .collect();
+    let mut limiter = CommandLimiter::at_rest(&arm, &targets[0], config.period_s);
+    let mut j = 0usize;
+    g.bench_function("command_limiter_step", |b| {
+        b.iter(|| {
+            j = (j + 1) % targets.len();
+            black_box(limiter.step_toward(&arm, &targets[j]))
         })
     });
     let mut t = Teleoperator::new(&arm, &mut exact, config.clone()).unwrap();
