@@ -59,6 +59,17 @@ pub enum Error {
         problem: String,
     },
 
+    /// A URDF cannot describe the chain asked for.
+    #[error("{file}: {element} {problem}")]
+    Urdf {
+        /// The URDF file (or what the text came from).
+        file: String,
+        /// The element at fault, as it is spelled in the URDF, e.g. `<joint name="elbow">`.
+        element: String,
+        /// What is wrong and what to do.
+        problem: String,
+    },
+
     /// A point-cloud or table file could not be parsed.
     #[error("{path}: {problem}", path = path.display())]
     Format {

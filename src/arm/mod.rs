@@ -3,6 +3,7 @@
 //! [`ArmModel`] is what the sampling and retrieval stages need; [`LevelledArm`] is the
 //! paper's 3-DOF-constrained youBot (and any arm of its shape), loadable from TOML.
 
+mod chain;
 mod config;
 mod driver;
 mod joints;
@@ -12,6 +13,7 @@ mod model;
 mod projection;
 mod surface;
 
+pub use chain::{Chain, ChainJoint, JointMotion};
 pub use joints::{deg, Actuated, DriverAngles, Interval, JointAngles, JointBox};
 pub use levelled::{
     Geometry, JointSpec, LevelledArm, AXIS_CLEARANCE_M, JOINT_NAMES, STRETCH_SNAP_M,
