@@ -4,9 +4,11 @@
 //! watchdog, then a clean shutdown. Every counter is checked against what was sent, and
 //! every reply and robot command against the limits.
 
-use std::io::{BufRead, BufReader};
+mod common;
+use common::{start_server, Server};
+
 use std::net::{SocketAddr, UdpSocket};
-use std::process::{Child, Command, Stdio};
+use std::process::Command;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -16,45 +18,8 @@ use limen::bridge::STATS_NAMES;
 use limen::haptics::command_violation;
 use limen::sampling::gap::SplitMix64;
 
-struct Server {
-    child: Child,
-    addr: SocketAddr,
-    out: BufReader<std::process::ChildStdout>,
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        // A failed test must not leave the server running.
-        let _ = self.child.kill();
-    }
-}
-
 fn start(robot: SocketAddr) -> Server {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_limen"))
-        .args([
-            "serve",
-            "--bind",
-            "127.0.0.1:0",
-            "--renderer",
-            "exact",
-            "--robot-out",
-            &robot.to_string(),
-        ])
-        .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()
-        .unwrap();
-    let mut out = BufReader::new(child.stdout.take().unwrap());
-    let mut line = String::new();
-    out.read_line(&mut line).unwrap();
-    let addr = line
-        .split("udp://")
-        .nth(1)
-        .and_then(|s| s.split(',').next())
-        .unwrap()
-        .parse()
-        .unwrap();
-    Server { child, addr, out }
+    start_server(&["--robot-out", &robot.to_string()])
 }
 
 fn state(seq: u32, hip: [f64; 3]) -> [u8; DEVICE_STATE_LEN] {

@@ -1,43 +1,15 @@
 //! The reference clients and the C header against a running `limen serve`.
 
 mod common;
-use common::scratch;
+use common::{scratch, start_server};
 
-use std::io::{BufRead, BufReader};
-use std::process::{Command, Stdio};
-
-struct Server(std::process::Child);
-
-/// `limen serve` with the exact renderer on a free port; its address.
-fn start_server() -> (Server, String) {
-    let mut child = Command::new(env!("CARGO_BIN_EXE_limen"))
-        .args(["serve", "--bind", "127.0.0.1:0", "--renderer", "exact"])
-        .stdout(Stdio::piped())
-        .spawn()
-        .unwrap();
-    let mut line = String::new();
-    BufReader::new(child.stdout.take().unwrap())
-        .read_line(&mut line)
-        .unwrap();
-    let addr = line
-        .split("udp://")
-        .nth(1)
-        .and_then(|s| s.split(',').next())
-        .unwrap()
-        .to_string();
-    (Server(child), addr)
-}
-
-impl Drop for Server {
-    fn drop(&mut self) {
-        let _ = self.0.kill();
-    }
-}
+use std::process::Command;
 
 #[test]
 fn the_python_client_replays_a_csv_at_1khz() {
     let dir = scratch("python");
-    let (_server, addr) = start_server();
+    let server = start_server(&[]);
+    let addr = server.addr.to_string();
     let input = dir.join("hip.csv");
     // The stylus rests for 1.5 s while the arm comes over from its home configuration at
     // its joints' speed (about 1.1 s; forces stay off until it is there), then pushes out
@@ -103,7 +75,8 @@ fn the_rust_example_replays_a_csv_too() {
         example.display()
     );
     let dir = scratch("rust");
-    let (_server, addr) = start_server();
+    let server = start_server(&[]);
+    let addr = server.addr.to_string();
     let input = dir.join("hip.csv");
     let csv: String = (0..300)
         .map(|k| format!("{},0.01,0,-0.02\n", k as f64 * 1e-3))

@@ -234,14 +234,16 @@ impl Chain {
         } else {
             match Unit::try_new(axis, 1e-9) {
                 Some(a) if finite3(&j.axis.xyz) => a,
-                _ => return Err(urdf_error(
-                    source,
-                    &element,
-                    format!(
+                _ => {
+                    return Err(urdf_error(
+                        source,
+                        &element,
+                        format!(
                         "has <axis xyz=\"{:?}\">, not a direction; give a non-zero finite vector",
                         *j.axis.xyz
                     ),
-                )),
+                    ))
+                }
             }
         };
         let velocity = j.limit.velocity;

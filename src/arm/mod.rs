@@ -19,6 +19,6 @@ pub use levelled::{
     Geometry, JointSpec, LevelledArm, AXIS_CLEARANCE_M, JOINT_NAMES, STRETCH_SNAP_M,
 };
 pub use limit::{Limit, Violations};
-pub use model::{Affine, ArmModel, IkSolution, RateLimit};
+pub use model::{actuated_box, Affine, ArmModel, IkSolution, RateLimit};
 pub use projection::{feasible_configuration_near, home_configuration, project_to_limits};
 pub use surface::{Side, Surface, SurfaceSet};

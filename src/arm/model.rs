@@ -10,8 +10,9 @@
 
 use nalgebra::Point3;
 
-use super::joints::{Actuated, JointAngles, JointBox};
+use super::joints::{Actuated, Interval, JointAngles, JointBox};
 use super::limit::{Limit, Violations};
+use super::surface::Side;
 use crate::Result;
 
 /// A joint value as an affine function of the actuated joints:
@@ -133,4 +134,25 @@ pub trait ArmModel: Sync {
     fn slack(&self, limit: &Limit, q: &Actuated) -> f64 {
         limit.slack(self.joint_affine(limit.joint).eval(q))
     }
+}
+
+/// The box of actuated joint values allowed by the limits on single actuated joints.
+pub fn actuated_box<A: ArmModel + ?Sized>(arm: &A) -> JointBox {
+    let pi = std::f64::consts::PI;
+    let mut b = [Interval::new(-pi, pi); 3];
+    for limit in arm.limits() {
+        let a = arm.joint_affine(limit.joint);
+        let unit = (0..3).find(|&k| {
+            a.offset_rad == 0.0
+                && a.coefficients[k] == 1.0
+                && (0..3).all(|m| m == k || a.coefficients[m] == 0.0)
+        });
+        if let Some(k) = unit {
+            match limit.side {
+                Side::Min => b[k].lo = b[k].lo.max(limit.bound_rad),
+                Side::Max => b[k].hi = b[k].hi.min(limit.bound_rad),
+            }
+        }
+    }
+    b
 }

@@ -93,7 +93,7 @@ fn holds<A: ArmModel + ?Sized>(arm: &A, limits: &[Limit], q: &Actuated) -> bool 
 }
 
 fn middle_of_range<A: ArmModel + ?Sized>(arm: &A, k: usize) -> f64 {
-    let b = crate::sampling::actuated_box(arm);
+    let b = super::model::actuated_box(arm);
     0.5 * (b[k].lo + b[k].hi)
 }
 

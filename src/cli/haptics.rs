@@ -4,102 +4,19 @@ use std::path::PathBuf;
 use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
-use clap::{Args, ValueEnum};
-use limen::arm::{feasible_configuration_near, ArmModel, LevelledArm};
+use clap::Args;
+use limen::arm::{feasible_configuration_near, ArmModel};
 use limen::haptics::accuracy::{measure, AccuracyOptions};
 use limen::haptics::{
-    CloudRenderer, DeviceMapping, DevicePreset, ExactParams, ExactRenderer, Neighbourhood,
-    ProxyParams, Renderer, Teleoperator, TickConfig, TickOutput,
+    ExactParams, ExactRenderer, Neighbourhood, Renderer, RendererChoice, Teleoperator, TickOutput,
 };
 use limen::io::{write_atomically, write_cloud, Encoding};
-use limen::sampling::{sample_boundary_with, JointLimitCloud, SamplingOptions};
 use limen::simulation::{run, scripts, write_ticks_csv, CommandMotion, SessionSummary};
 use nalgebra::Point3;
 
-use super::{load_arm, parse_length, progress::ProgressLine, table::read_rows};
-
-/// Which renderer.
-#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
-pub enum RendererKind {
-    /// The paper's method: a proxy on the local joint-limit cloud.
-    Cloud,
-    /// No samples: the proxy on the analytic boundary.
-    Exact,
-}
-
-/// Which device.
-#[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
-pub enum DeviceKind {
-    /// Sensable PHANToM Omni (3.3 N, 700 N/m).
-    Omni,
-    /// Geomagic Touch (3.3 N, 400 N/m).
-    Touch,
-}
-
-impl DeviceKind {
-    fn preset(self) -> DevicePreset {
-        match self {
-            DeviceKind::Omni => DevicePreset::OMNI,
-            DeviceKind::Touch => DevicePreset::TOUCH,
-        }
-    }
-}
-
-/// Options shared by the haptic commands.
-#[derive(Args, Debug, Clone)]
-pub struct HapticArgs {
-    /// Arm model file (TOML, as `limen info` prints); default: the built-in youBot.
-    #[arg(long, value_name = "FILE")]
-    pub arm: Option<PathBuf>,
-    /// Cloud spacing w for the cloud renderer: metres or with a unit.
-    #[arg(long, value_parser = parse_length, default_value = "2mm", value_name = "W", allow_hyphen_values = true)]
-    spacing: f64,
-    /// Haptic device preset.
-    #[arg(long, value_enum, default_value_t = DeviceKind::Omni)]
-    device: DeviceKind,
-    /// Spring stiffness, N/m of stylus motion (default: half the device's maximum).
-    #[arg(long, value_name = "N_PER_M")]
-    stiffness: Option<f64>,
-    /// Robot metres per device metre (default 5, which puts the Omni's workspace over
-    /// the youBot's reachable region in front of it).
-    #[arg(long, value_name = "S")]
-    scale: Option<f64>,
-    /// Friction coefficient of the cloud proxy (default 0.1; 0 turns it off).
-    #[arg(long, value_name = "MU")]
-    friction: Option<f64>,
-}
-
-impl HapticArgs {
-    pub fn config(&self) -> Result<TickConfig> {
-        let mut c = TickConfig::for_device(self.device.preset());
-        if let Some(k) = self.stiffness {
-            c.stiffness_n_per_m = k;
-        }
-        if let Some(s) = self.scale {
-            c.mapping = DeviceMapping::with_scale(s)?;
-        }
-        c.validate()?;
-        Ok(c)
-    }
-
-    pub fn proxy_params(&self, spacing_m: f64, neighbourhood: Neighbourhood) -> ProxyParams {
-        let mut p = ProxyParams::for_spacing(spacing_m);
-        if let Some(mu) = self.friction {
-            p.friction = mu;
-        }
-        p.neighbourhood = neighbourhood;
-        p
-    }
-
-    pub fn sample(&self, arm: &LevelledArm) -> Result<JointLimitCloud> {
-        let mut bar = ProgressLine::new("sampling");
-        let cloud = sample_boundary_with(arm, &SamplingOptions::new(self.spacing), &mut |p| {
-            bar.update(p.done, p.total)
-        })?;
-        bar.finish();
-        Ok(cloud)
-    }
-}
+use super::options::parse_renderer;
+pub use super::options::HapticArgs;
+use super::{load_arm, table::read_rows};
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
@@ -111,8 +28,9 @@ pub struct SimulateArgs {
     #[arg(long, short, value_name = "FILE")]
     output: PathBuf,
     /// Renderer.
-    #[arg(long, value_enum, default_value_t = RendererKind::Cloud)]
-    renderer: RendererKind,
+    /// Renderer: cloud (the paper's, constant-time table), cloud-tree, cloud-kdtree, exact.
+    #[arg(long, value_parser = parse_renderer, default_value = "cloud", value_name = "NAME")]
+    renderer: RendererChoice,
     #[command(flatten)]
     haptic: HapticArgs,
 }
@@ -134,22 +52,11 @@ pub fn run_simulate(args: SimulateArgs) -> Result<()> {
         .map(|(_, v)| Point3::new(v[1], v[2], v[3]))
         .collect();
     let period = config.period_s;
-    let ticks = match args.renderer {
-        RendererKind::Exact => {
-            let r = ExactRenderer::new(&arm, ExactParams::default());
-            replay(Teleoperator::new(&arm, r, config)?, &hips)
-        }
-        RendererKind::Cloud => {
-            let cloud = args.haptic.sample(&arm)?;
-            let r = CloudRenderer::new(
-                &arm,
-                &cloud,
-                args.haptic
-                    .proxy_params(cloud.spacing_m(), Neighbourhood::Table),
-            )?;
-            replay(Teleoperator::new(&arm, r, config)?, &hips)
-        }
-    };
+    let cloud = args.haptic.sample_for(&arm, args.renderer)?;
+    let renderer = args
+        .renderer
+        .build(&arm, cloud.as_ref(), &args.haptic.proxy_params())?;
+    let ticks = replay(Teleoperator::new(&arm, renderer, config)?, &hips);
     write_atomically(&args.output, |out| write_ticks_csv(out, &ticks, period))?;
     let mut motion = CommandMotion::default();
     for t in &ticks {
@@ -166,10 +73,7 @@ pub fn run_simulate(args: SimulateArgs) -> Result<()> {
         ticks.len(),
         ticks.len() as f64 * period,
         (1.0 / period).round(),
-        match args.renderer {
-            RendererKind::Cloud => "cloud",
-            RendererKind::Exact => "exact",
-        },
+        args.renderer,
         contact,
         peak,
         invalid
@@ -240,11 +144,14 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
             .join(", ")
     );
     let sessions = scripts(&arm, &cloud);
-    let params = args
-        .haptic
-        .proxy_params(cloud.spacing_m(), Neighbourhood::Table);
-    let mut cloud_renderer = CloudRenderer::new(&arm, &cloud, params)?;
-    let mut exact = ExactRenderer::new(&arm, ExactParams::default());
+    let choices = [
+        RendererChoice::Cloud(Neighbourhood::Table),
+        RendererChoice::Exact,
+    ];
+    let mut renderers = Vec::new();
+    for choice in choices {
+        renderers.push(choice.build(&arm, Some(&cloud), &args.haptic.proxy_params())?);
+    }
     println!();
     println!(
         "{:<10} {:<6} {:>9} {:>8} {:>9} {:>11} {:>8} {:>10} {:>7} {:>7} {:>7}",
@@ -264,17 +171,11 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
     #[cfg(feature = "figures")]
     let mut plots: Vec<PathBuf> = Vec::new();
     for script in &sessions {
-        for kind in [RendererKind::Cloud, RendererKind::Exact] {
-            let (log, summary) = match kind {
-                RendererKind::Cloud => run(
-                    &mut Teleoperator::new(&arm, &mut cloud_renderer, config.clone())?,
-                    script,
-                ),
-                RendererKind::Exact => run(
-                    &mut Teleoperator::new(&arm, &mut exact, config.clone())?,
-                    script,
-                ),
-            };
+        for renderer in renderers.iter_mut() {
+            let (log, summary) = run(
+                &mut Teleoperator::new(&arm, renderer, config.clone())?,
+                script,
+            );
             print_row(&summary);
             let path = args
                 .out
@@ -432,35 +333,16 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
         let p = config.mapping.robot_from_device(h);
         std::hint::black_box(limen::arm::ArmModel::inverse(&arm, &p).is_ok());
     }));
-    {
-        let mut t = Teleoperator::new(&arm, &mut exact, config.clone())?;
-        rows.push(time_ticks("exact", n, &stream, |h| {
+    for choice in RendererChoice::ALL {
+        let renderer = choice.build(&arm, Some(&cloud), &args.haptic.proxy_params())?;
+        let mut t = Teleoperator::new(&arm, renderer, config.clone())?;
+        rows.push(time_ticks(choice.label(), n, &stream, |h| {
             std::hint::black_box(t.tick(h));
         }));
     }
-    for nb in [
-        Neighbourhood::Table,
-        Neighbourhood::Tree,
-        Neighbourhood::KdTree,
-    ] {
-        let r = CloudRenderer::new(
-            &arm,
-            &cloud,
-            args.haptic.proxy_params(cloud.spacing_m(), nb),
-        )?;
-        let mut t = Teleoperator::new(&arm, r, config.clone())?;
-        rows.push(time_ticks(
-            &format!("cloud, {}", nb.name()),
-            n,
-            &stream,
-            |h| {
-                std::hint::black_box(t.tick(h));
-            },
-        ));
-    }
     let table = rows
         .iter()
-        .find(|r| r.name == "cloud, table")
+        .find(|r| r.name == RendererChoice::Cloud(Neighbourhood::Table).label())
         .map_or(1.0, |r| r.median);
     println!(
         "\n{:<20} {:>10} {:>10} {:>10} {:>10} {:>12} {:>14}",

@@ -4,6 +4,7 @@
 mod figures;
 mod haptics;
 mod kinematics;
+mod options;
 mod progress;
 mod sample;
 mod serve;

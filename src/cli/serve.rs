@@ -14,13 +14,11 @@ use limen::bridge::protocol::{
     REPLY_LEN,
 };
 use limen::bridge::{run, BridgeConfig, STATS_NAMES};
-use limen::haptics::{
-    CloudRenderer, ExactParams, ExactRenderer, Neighbourhood, Renderer, Teleoperator,
-};
+use limen::haptics::{RendererChoice, Teleoperator};
 use limen::sampling::JointLimitCloud;
 
-use super::haptics::{HapticArgs, RendererKind};
 use super::load_arm;
+use super::options::{parse_renderer, HapticArgs};
 
 #[derive(Args, Debug)]
 pub struct ServeArgs {
@@ -31,8 +29,9 @@ pub struct ServeArgs {
     #[arg(long, value_name = "ADDR")]
     robot_out: Option<SocketAddr>,
     /// Renderer.
-    #[arg(long, value_enum, default_value_t = RendererKind::Cloud)]
-    renderer: RendererKind,
+    /// Renderer: cloud (the paper's, constant-time table), cloud-tree, cloud-kdtree, exact.
+    #[arg(long, value_parser = parse_renderer, default_value = "cloud", value_name = "NAME")]
+    renderer: RendererChoice,
     /// Watchdog: no valid device packet for this long ramps the force out and holds the robot, ms.
     #[arg(long, default_value_t = 10.0, value_name = "MS")]
     watchdog_ms: f64,
@@ -52,18 +51,13 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
     }
     let arm: &'static LevelledArm = Box::leak(Box::new(load_arm(args.haptic.arm.as_ref())?));
     let config = args.haptic.config()?;
-    let renderer: Box<dyn Renderer + Send> = match args.renderer {
-        RendererKind::Exact => Box::new(ExactRenderer::new(arm, ExactParams::default())),
-        RendererKind::Cloud => {
-            let cloud: &'static JointLimitCloud = Box::leak(Box::new(args.haptic.sample(arm)?));
-            Box::new(CloudRenderer::new(
-                arm,
-                cloud,
-                args.haptic
-                    .proxy_params(cloud.spacing_m(), Neighbourhood::Table),
-            )?)
-        }
-    };
+    let cloud: Option<&'static JointLimitCloud> = args
+        .haptic
+        .sample_for(arm, args.renderer)?
+        .map(|c| &*Box::leak(Box::new(c)));
+    let renderer = args
+        .renderer
+        .build(arm, cloud, &args.haptic.proxy_params())?;
     let mut teleop = Teleoperator::new(arm, renderer, config)?;
     let socket =
         UdpSocket::bind(args.bind).with_context(|| format!("cannot bind {}", args.bind))?;

@@ -15,11 +15,11 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use limen::arm::{ArmModel, LevelledArm, Surface};
 use limen::haptics::{
-    CloudRenderer, Neighbourhood, ProxyParams, Teleoperator, TickConfig, TickOutput,
+    Neighbourhood, ProxyParams, RendererChoice, Teleoperator, TickConfig, TickOutput,
 };
 use limen::retrieval::LocalRetrieval;
 use limen::sampling::{sample_boundary, JointLimitCloud};
-use limen::simulation::{scripts, Hand};
+use limen::simulation::{scripts, ClosedLoop};
 
 use super::load_arm;
 
@@ -124,11 +124,9 @@ pub fn run_view(args: ViewArgs) -> Result<()> {
 /// state as JSON in `frame`, about 60 times a second.
 fn simulate(arm: &'static LevelledArm, cloud: &'static JointLimitCloud, frame: &Mutex<String>) {
     let config = TickConfig::for_device(limen::haptics::DevicePreset::OMNI);
-    let params = ProxyParams {
-        neighbourhood: Neighbourhood::Table,
-        ..ProxyParams::for_spacing(cloud.spacing_m())
-    };
-    let Ok(renderer) = CloudRenderer::new(arm, cloud, params) else {
+    let choice = RendererChoice::Cloud(Neighbourhood::Table);
+    let params = ProxyParams::for_spacing(cloud.spacing_m());
+    let Ok(renderer) = choice.build(arm, Some(cloud), &params) else {
         return;
     };
     let Ok(mut teleop) = Teleoperator::new(arm, renderer, config.clone()) else {
@@ -138,20 +136,16 @@ fn simulate(arm: &'static LevelledArm, cloud: &'static JointLimitCloud, frame: &
         return;
     };
     let sessions = scripts(arm, cloud);
-    let m = config.mapping.clone();
     let dt = config.period_s;
     let started = Instant::now();
     let mut ticks = 0u64;
     loop {
         for script in &sessions {
-            let mut hand = Hand::at(m.device_from_robot(&script.start_in_robot));
-            let mut force = nalgebra::Vector3::zeros();
+            let mut closed_loop = ClosedLoop::start(&mut teleop, &script.start_in_robot);
             let steps = (script.duration_s() / dt) as usize;
             for k in 0..steps {
                 let (target, _) = script.target_at(k as f64 * dt);
-                hand.step(&m.device_from_robot(&target), &force, dt);
-                let out = teleop.tick(&hand.position());
-                force = out.force_in_device_n;
+                let out = closed_loop.step(&mut teleop, &target);
                 ticks += 1;
                 if ticks % 16 == 0 {
                     let json =

@@ -43,9 +43,12 @@ impl DevicePreset {
         workspace_radius_m: 0.075,
     };
 
+    /// Every preset: the one list the command line and the docs name.
+    pub const ALL: [DevicePreset; 2] = [DevicePreset::OMNI, DevicePreset::TOUCH];
+
     /// The preset called `name` (`omni` or `touch`).
     pub fn by_name(name: &str) -> Option<DevicePreset> {
-        [DevicePreset::OMNI, DevicePreset::TOUCH]
+        DevicePreset::ALL
             .into_iter()
             .find(|d| d.name.eq_ignore_ascii_case(name))
     }

@@ -9,6 +9,7 @@
 
 pub mod accuracy;
 mod base;
+mod choice;
 mod device;
 mod exact;
 mod limiter;
@@ -17,6 +18,7 @@ mod proxy;
 mod renderer;
 mod tick;
 
+pub use choice::RendererChoice;
 pub use device::{DeviceMapping, DevicePreset};
 pub use exact::{ExactParams, ExactRenderer};
 pub use limiter::{CommandLimiter, CommandStep};

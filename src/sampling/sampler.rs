@@ -13,7 +13,7 @@ use nalgebra::Point3;
 use super::cloud::{Face, JointLimitCloud, Unreachable};
 use super::face::FaceGrid;
 use super::increments::chord_angle;
-use crate::arm::{Actuated, Affine, ArmModel, Interval, JointBox, Limit, Side, Surface};
+use crate::arm::{actuated_box, Actuated, Affine, ArmModel, Interval, JointBox, Limit, Surface};
 use crate::{Error, Result};
 
 /// A limit counts as holding when its slack is at least `-SLACK_TOLERANCE_RAD`.
@@ -165,27 +165,6 @@ pub fn sample_boundary_with<A: ArmModel + ?Sized>(
         }
     }
     Ok(cloud)
-}
-
-/// The box of actuated joint values allowed by the limits on single actuated joints.
-pub fn actuated_box<A: ArmModel + ?Sized>(arm: &A) -> JointBox {
-    let pi = std::f64::consts::PI;
-    let mut b = [Interval::new(-pi, pi); 3];
-    for limit in arm.limits() {
-        let a = arm.joint_affine(limit.joint);
-        let unit = (0..3).find(|&k| {
-            a.offset_rad == 0.0
-                && a.coefficients[k] == 1.0
-                && (0..3).all(|m| m == k || a.coefficients[m] == 0.0)
-        });
-        if let Some(k) = unit {
-            match limit.side {
-                Side::Min => b[k].lo = b[k].lo.max(limit.bound_rad),
-                Side::Max => b[k].hi = b[k].hi.min(limit.bound_rad),
-            }
-        }
-    }
-    b
 }
 
 /// A sample before it is placed: its configuration and free parameters.

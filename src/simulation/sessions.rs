@@ -240,25 +240,58 @@ impl CommandMotion {
     }
 }
 
-/// Run `script` closed loop: the hand follows the script's target (mapped to the device
-/// frame), the teleoperator renders, and the force pushes back on the hand. The robot
-/// starts at rest at the configuration of the script's start (the operator has lined the
-/// arm up with the stylus before engaging).
+/// A simulated hand on the device, closed loop with a teleoperator: the hand is pulled
+/// toward a target and pushed back by the force the device renders. The one stepping
+/// function of the scripted sessions and the live view.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ClosedLoop {
+    hand: Hand,
+    force_in_device_n: Vector3<f64>,
+}
+
+impl ClosedLoop {
+    /// The hand at rest at `start_in_robot` (robot frame), and the robot at rest at the
+    /// configuration there (the operator has lined the arm up with the stylus).
+    pub fn start<R: Renderer>(
+        teleop: &mut Teleoperator<'_, R>,
+        start_in_robot: &Point3<f64>,
+    ) -> ClosedLoop {
+        teleop.place_robot(&feasible_configuration_near(teleop.arm(), start_in_robot));
+        ClosedLoop {
+            hand: Hand::at(teleop.config().mapping.device_from_robot(start_in_robot)),
+            force_in_device_n: Vector3::zeros(),
+        }
+    }
+
+    /// One tick: the hand moves toward `target_in_robot` under the last force, then the
+    /// teleoperator renders where it is.
+    pub fn step<R: Renderer>(
+        &mut self,
+        teleop: &mut Teleoperator<'_, R>,
+        target_in_robot: &Point3<f64>,
+    ) -> TickOutput {
+        let m = &teleop.config().mapping;
+        let target = m.device_from_robot(target_in_robot);
+        let dt = teleop.config().period_s;
+        self.hand.step(&target, &self.force_in_device_n, dt);
+        let out = teleop.tick(&self.hand.position());
+        self.force_in_device_n = out.force_in_device_n;
+        out
+    }
+}
+
+/// Run `script` closed loop ([`ClosedLoop`]): the hand follows the script's target, the
+/// teleoperator renders, and the force pushes back on the hand. The robot starts at rest
+/// at the configuration of the script's start.
 pub fn run<R: Renderer>(
     teleop: &mut Teleoperator<'_, R>,
     script: &Script,
 ) -> (Vec<TickOutput>, SessionSummary) {
-    let m = teleop.config().mapping.clone();
     let dt = teleop.config().period_s;
-    teleop.place_robot(&feasible_configuration_near(
-        teleop.arm(),
-        &script.start_in_robot,
-    ));
+    let mut closed_loop = ClosedLoop::start(teleop, &script.start_in_robot);
     let mut motion = CommandMotion::default();
-    let mut hand = Hand::at(m.device_from_robot(&script.start_in_robot));
     let ticks = (script.duration_s() / dt).round() as usize;
     let mut log = Vec::with_capacity(ticks);
-    let mut force = Vector3::zeros();
     let (mut peak_pen, mut peak_force, mut at_limit, mut worst) = (0.0f64, 0.0f64, 0usize, 0.0f64);
     let (mut losses, mut was_contact, mut felt) = (0u32, false, false);
     let mut hold = Vec::new();
@@ -266,9 +299,8 @@ pub fn run<R: Renderer>(
     for k in 0..ticks {
         let t = k as f64 * dt;
         let (target, phase) = script.target_at(t);
-        hand.step(&m.device_from_robot(&target), &force, dt);
-        let out = teleop.tick(&hand.position());
-        force = out.force_in_device_n;
+        let out = closed_loop.step(teleop, &target);
+        let force = out.force_in_device_n;
         let contact = out.state != ProxyState::Free;
         peak_pen = peak_pen.max(out.penetration_m);
         peak_force = peak_force.max(force.norm());

@@ -2,6 +2,7 @@
 
 use std::path::PathBuf;
 
+#[allow(dead_code)] // not every test binary that shares this module needs one
 /// A fresh, empty temporary directory for one test (named after the test process and
 /// `name`, so that parallel tests and test binaries never share one).
 pub fn scratch(name: &str) -> PathBuf {
@@ -9,4 +10,46 @@ pub fn scratch(name: &str) -> PathBuf {
     let _ = std::fs::remove_dir_all(&dir);
     std::fs::create_dir_all(&dir).unwrap();
     dir
+}
+
+/// A running `limen serve` (the exact renderer, a free port on loopback), killed when
+/// dropped so that a failed test leaves nothing running.
+#[allow(dead_code)] // not every test binary that shares this module starts a server
+pub struct Server {
+    /// The process.
+    pub child: std::process::Child,
+    /// Where it listens.
+    pub addr: std::net::SocketAddr,
+    /// Its standard output after the first line (the statistics at shutdown).
+    pub out: std::io::BufReader<std::process::ChildStdout>,
+}
+
+impl Drop for Server {
+    fn drop(&mut self) {
+        let _ = self.child.kill();
+    }
+}
+
+/// Start `limen serve --bind 127.0.0.1:0 --renderer exact` with `extra` arguments, and
+/// read the address it prints.
+#[allow(dead_code)]
+pub fn start_server(extra: &[&str]) -> Server {
+    use std::io::BufRead;
+    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_limen"))
+        .args(["serve", "--bind", "127.0.0.1:0", "--renderer", "exact"])
+        .args(extra)
+        .stdout(std::process::Stdio::piped())
+        .stderr(std::process::Stdio::inherit())
+        .spawn()
+        .unwrap();
+    let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    out.read_line(&mut line).unwrap();
+    let addr = line
+        .split("udp://")
+        .nth(1)
+        .and_then(|s| s.split(',').next())
+        .and_then(|s| s.trim().parse().ok())
+        .unwrap_or_else(|| panic!("limen serve printed no address: {line:?}"));
+    Server { child, addr, out }
 }
