@@ -193,3 +193,25 @@ fn bad_urdfs_are_refused_with_the_element_named() {
         .to_string();
     assert!(err.contains("missing.urdf"), "{err}");
 }
+
+/// The vendored youBot URDF and the built-in model are the same arm: the A4 origin from
+/// the chain (driver angles) equals `LevelledArm::forward` (paper angles) over the box.
+#[test]
+fn the_youbot_urdf_is_the_built_in_youbot() {
+    use limen::arm::{ArmModel, LevelledArm};
+    let arm = LevelledArm::youbot();
+    let chain =
+        Chain::from_urdf_file(&urdf("youbot_arm.urdf"), "arm_link_0", "arm_link_4").unwrap();
+    let mut worst = 0.0f64;
+    for a in (-170..=170).step_by(20) {
+        for b in (-65..=90).step_by(15) {
+            for c in (-150..=150).step_by(15) {
+                let q = [a, b, c].map(|x| f64::from(x).to_radians());
+                let driver = arm.to_driver(&arm.angles(&q));
+                let at = chain.point_in_root(&driver.q_rad, &Point3::origin());
+                worst = worst.max((at - arm.forward(&q)).norm());
+            }
+        }
+    }
+    assert!(worst < 1e-12, "{worst} m apart");
+}
