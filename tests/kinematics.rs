@@ -1,7 +1,7 @@
 //! Forward and inverse kinematics of the youBot model, checked against the published
 //! worked values, an independent URDF kinematics library (`k`), and each other.
 
-use limen::arm::{ArmModel, DriverAngles, LevelledArm, Surface, STRETCH_SNAP_M};
+use limen::arm::{ArmModel, DriverAngles, Geometry, LevelledArm, Surface, STRETCH_SNAP_M};
 use nalgebra::Point3;
 use proptest::prelude::*;
 
@@ -253,5 +253,104 @@ proptest! {
                 prop_assert!((d[r] - j[k][r]).abs() < 1e-8, "column {k} row {r}: {} vs {}", d[r], j[k][r]);
             }
         }
+    }
+}
+
+/// The youBot, and arms whose geometry reaches the corners of the branch test: no shoulder
+/// offset, an inner hole wider than the offset, a second link longer than the first.
+fn geometries() -> Vec<LevelledArm> {
+    let youbot = arm();
+    let with = |offset: f64, l1: f64, l2: f64| {
+        let g = Geometry {
+            shoulder_offset_m: offset,
+            link1_m: l1,
+            link2_m: l2,
+            ..youbot.geometry().clone()
+        };
+        LevelledArm::new(
+            "variant",
+            "arm_link_0",
+            g,
+            youbot.joints().clone(),
+            youbot.a5_driver_rad(),
+        )
+        .unwrap()
+    };
+    vec![
+        with(0.0, 0.155, 0.135),
+        with(0.01, 0.2, 0.1),
+        with(0.005, 0.1, 0.18),
+        youbot,
+    ]
+}
+
+/// `base_angle` as the trait defines it: the inverse kinematics' theta1 where its
+/// configuration is on the branch; and that branch margin.
+fn base_angle_by_inverse(arm: &LevelledArm, p: &Point3<f64>) -> (Option<f64>, f64) {
+    match arm.inverse(p) {
+        Ok(ik) => {
+            let margin = arm.branch_margin_m(&ik.angles.actuated());
+            ((margin >= 0.0).then_some(ik.angles.theta_rad[0]), margin)
+        }
+        Err(_) => (None, f64::NAN),
+    }
+}
+
+fn check_base_angle(arm: &LevelledArm, p: &Point3<f64>) -> std::result::Result<(), String> {
+    let (expected, margin) = base_angle_by_inverse(arm, p);
+    let got = arm.base_angle(p);
+    // The margin's sign may differ by rounding where it is within rounding of zero.
+    let agree = match (got, expected) {
+        (Some(a), Some(b)) => a == b,
+        (None, None) => true,
+        _ => margin.abs() < 1e-12,
+    };
+    if agree {
+        Ok(())
+    } else {
+        Err(format!(
+            "{p:?}: {got:?} vs {expected:?} (margin {margin:e})"
+        ))
+    }
+}
+
+proptest! {
+    #[test]
+    fn base_angle_agrees_with_the_inverse_kinematics(
+        x in -0.4f64..0.4, y in -0.4f64..0.4, z in -0.3f64..0.5, near in 0usize..3,
+    ) {
+        for arm in geometries() {
+            let g = arm.geometry().clone();
+            // Anywhere; within a few mm of the A1 axis; within 1 um of it.
+            let scale = [1.0, 1e-2, 1e-6][near];
+            let p = Point3::new(g.a1_axis_x_m + x * scale, g.a1_axis_y_m + y * scale, z);
+            prop_assert!(check_base_angle(&arm, &p).is_ok(), "{}", check_base_angle(&arm, &p).unwrap_err());
+        }
+    }
+}
+
+#[test]
+fn base_angle_handles_the_awkward_positions() {
+    for arm in geometries() {
+        let g = arm.geometry().clone();
+        let (ax, ay, h) = (g.a1_axis_x_m, g.a1_axis_y_m, g.shoulder_height_m);
+        let o = g.shoulder_offset_m;
+        for p in [
+            Point3::new(ax, ay, 0.3),
+            Point3::new(ax, ay, h),
+            Point3::new(ax + 5e-7, ay, 0.2),
+            Point3::new(ax + 2e-6, ay, 0.2),
+            Point3::new(ax + o, ay, h),
+            Point3::new(ax + o - 0.004, ay, h + 0.001),
+            Point3::new(ax - 0.01, ay + 0.002, h + 0.5),
+            Point3::new(ax + 1e-4, ay, h + 1e3),
+            Point3::new(f64::MAX, -f64::MAX, f64::MAX),
+            Point3::new(ax, ay, f64::MAX),
+            Point3::new(1e-300, 0.0, 0.0),
+        ] {
+            check_base_angle(&arm, &p).unwrap();
+        }
+        assert_eq!(arm.base_angle(&Point3::new(0.1, f64::NAN, 0.2)), None);
+        assert_eq!(arm.base_angle(&Point3::new(f64::INFINITY, 0.0, 0.2)), None);
     }
 }

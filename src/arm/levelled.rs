@@ -284,6 +284,26 @@ impl LevelledArm {
         )
     }
 
+    /// The outward component of where the inverse kinematics puts A4 (from A2) for a
+    /// target `outward` of A2 and `up` from it: the target itself where it is reachable,
+    /// else at the distance clamped to the reachable annulus, in the target's direction.
+    fn planar_outward(&self, outward: f64, up: f64) -> f64 {
+        let (reach, inner) = (self.reach_m(), self.inner_radius_m());
+        let d = outward.hypot(up);
+        let clamped = if reach - d < STRETCH_SNAP_M {
+            reach
+        } else if d < inner {
+            inner
+        } else {
+            return outward;
+        };
+        if d.is_finite() && d > 0.0 {
+            clamped * (outward / d)
+        } else {
+            clamped * outward.atan2(up).sin()
+        }
+    }
+
     /// Elbow angle theta3 in [0, pi] that puts A4 at distance `d` from A2 (clamped to the
     /// reachable annulus). Heron's form, accurate at both ends.
     fn elbow_for_distance(&self, d: f64) -> f64 {
@@ -451,6 +471,29 @@ impl ArmModel for LevelledArm {
         // is left is atan2's half-plane: the arm never leans behind the A1 axis.
         let (outward, _) = self.planar(q[1], q[2]);
         self.geometry.shoulder_offset_m + outward - AXIS_CLEARANCE_M
+    }
+
+    fn base_angle(&self, p: &Point3<f64>) -> Option<f64> {
+        // What `inverse` and `branch_margin_m` give, without the rest of the inverse
+        // kinematics.
+        if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
+            return None;
+        }
+        let g = &self.geometry;
+        let (dx, dy) = (p.x - g.a1_axis_x_m, p.y - g.a1_axis_y_m);
+        let outward = dx.hypot(dy) - g.shoulder_offset_m;
+        // A target outward of A2 puts A4 outward of it too: on the branch.
+        let on_branch = (outward >= 0.0 && g.shoulder_offset_m >= AXIS_CLEARANCE_M)
+            || g.shoulder_offset_m + self.planar_outward(outward, p.z - g.shoulder_height_m)
+                - AXIS_CLEARANCE_M
+                >= 0.0;
+        on_branch.then(|| {
+            if dx == 0.0 && dy == 0.0 {
+                0.0
+            } else {
+                dy.atan2(dx)
+            }
+        })
     }
 
     fn speed_bound(&self, dq: &[f64; 3], within: &JointBox) -> f64 {

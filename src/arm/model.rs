@@ -109,6 +109,15 @@ pub trait ArmModel: Sync {
     /// commanded and its image is not on the boundary of the feasible set.
     fn branch_margin_m(&self, q: &Actuated) -> f64;
 
+    /// The base angle theta1 of `inverse(position)` when that configuration is on the
+    /// branch (`branch_margin_m >= 0`); None off it (on the A1 axis) and for non-finite
+    /// input. The haptic renderers read it several times a tick; the default runs the
+    /// whole inverse kinematics, an arm may read it more cheaply (the same value).
+    fn base_angle(&self, position: &Point3<f64>) -> Option<f64> {
+        let ik = self.inverse(position).ok()?;
+        (self.branch_margin_m(&ik.angles.actuated()) >= 0.0).then_some(ik.angles.theta_rad[0])
+    }
+
     /// An upper bound on `|d forward(q + t dq) / dt|` (metres per radian of `t`) over all
     /// `q` in `within`.
     fn speed_bound(&self, dq: &[f64; 3], within: &JointBox) -> f64;

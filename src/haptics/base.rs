@@ -44,12 +44,8 @@ pub(crate) fn base_angle_near<A: ArmModel + ?Sized>(
     position: &Point3<f64>,
     reference: f64,
 ) -> f64 {
-    match arm.inverse(position) {
-        Ok(ik) if arm.branch_margin_m(&ik.angles.actuated()) >= 0.0 => {
-            reference + wrap(ik.angles.theta_rad[0] - reference)
-        }
-        _ => reference,
-    }
+    arm.base_angle(position)
+        .map_or(reference, |a| reference + wrap(a - reference))
 }
 
 /// The base angle a proxy at base angle `theta1` turns towards for `hip`, if it turns at
@@ -63,11 +59,7 @@ pub(crate) fn base_target<A: ArmModel + ?Sized>(
     theta1: f64,
     (min, max): (f64, f64),
 ) -> Option<f64> {
-    let ik = arm.inverse(hip).ok()?;
-    if arm.branch_margin_m(&ik.angles.actuated()) < 0.0 {
-        return None;
-    }
-    let a = ik.angles.theta_rad[0];
+    let a = arm.base_angle(hip)?;
     let target = if (min..=max).contains(&a) {
         a
     } else {

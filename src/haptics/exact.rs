@@ -64,6 +64,59 @@ const ACTIVE_RAD: f64 = 1e-9;
 /// A1 axis, where the branch margin holds the proxy), metres.
 const ON_THE_SPOT_M: f64 = 1e-7;
 
+/// `a x = b` by Gaussian elimination with partial pivoting, None if `a` is singular: what
+/// `a.lu().solve(b)` gives, operation for operation (the same numbers: its `y + (-p) x`
+/// updates are these `y - p x`), without the generic decomposition's overhead (it runs
+/// several times a tick).
+fn solve_lu(a: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
+    // Rows of the decomposition: U on and above the diagonal, L's multipliers below it.
+    let mut m = [
+        [a[(0, 0)], a[(0, 1)], a[(0, 2)]],
+        [a[(1, 0)], a[(1, 1)], a[(1, 2)]],
+        [a[(2, 0)], a[(2, 1)], a[(2, 2)]],
+    ];
+    let mut x = [b[0], b[1], b[2]];
+    // Column i: the first row of largest magnitude on or below the diagonal is the pivot
+    // (the row swap applies to b as well); eliminate below it, skip a zero column.
+    let mut eliminate = |m: &mut [[f64; 3]; 3], i: usize| {
+        let mut piv = i;
+        for r in i + 1..3 {
+            if m[r][i].abs() > m[piv][i].abs() {
+                piv = r;
+            }
+        }
+        let diag = m[piv][i];
+        if diag == 0.0 {
+            return;
+        }
+        m.swap(i, piv);
+        x.swap(i, piv);
+        let inv_diag = 1.0 / diag;
+        for r in i + 1..3 {
+            m[r][i] *= inv_diag;
+            for c in i + 1..3 {
+                m[r][c] -= m[i][c] * m[r][i];
+            }
+        }
+    };
+    eliminate(&mut m, 0);
+    eliminate(&mut m, 1);
+    // Forward substitution with L (unit diagonal), then back substitution with U.
+    x[1] -= x[0] * m[1][0];
+    x[2] -= x[0] * m[2][0];
+    x[2] -= x[1] * m[2][1];
+    for i in (0..3).rev() {
+        if m[i][i] == 0.0 {
+            return None;
+        }
+        x[i] /= m[i][i];
+        for r in 0..i {
+            x[r] -= x[i] * m[r][i];
+        }
+    }
+    Some(Vector3::new(x[0], x[1], x[2]))
+}
+
 /// The exact, sample-free renderer.
 pub struct ExactRenderer<'a, A: ArmModel + ?Sized> {
     arm: &'a A,
@@ -197,7 +250,7 @@ impl<'a, A: ArmModel + ?Sized> ExactRenderer<'a, A> {
         let scale = (j.transpose() * j).trace().max(1e-12);
         let normal = jp.transpose() * jp + Matrix3::identity() * (1e-6 * scale);
         let rhs = jp.transpose() * e;
-        match normal.lu().solve(&rhs) {
+        match solve_lu(&normal, &rhs) {
             Some(y) => p * y,
             None => Vector3::zeros(),
         }
@@ -340,6 +393,7 @@ impl<'a, A: ArmModel + ?Sized> Renderer for ExactRenderer<'a, A> {
                 }
             }
         }
+        self.proxy = self.arm.forward(&self.q);
         // On the axis theta1 moves the proxy by nothing, so the steps above never turn it
         // (its column of the Jacobian vanishes) and a proxy held there by the branch margin
         // would stay facing the way it came while the HIP goes round. Turn it on the spot
@@ -347,12 +401,14 @@ impl<'a, A: ArmModel + ?Sized> Renderer for ExactRenderer<'a, A> {
         if let Some(target) = base_target(self.arm, &hip, self.q[0], self.base_range) {
             let mut turned = self.q;
             turned[0] = target.clamp(theta1 - budget, theta1 + budget);
-            let moved = (self.arm.forward(&turned) - self.arm.forward(&self.q)).norm();
-            if moved <= ON_THE_SPOT_M {
-                self.q = turned;
+            if turned != self.q {
+                let there = self.arm.forward(&turned);
+                if (there - self.proxy).norm() <= ON_THE_SPOT_M {
+                    self.q = turned;
+                    self.proxy = there;
+                }
             }
         }
-        self.proxy = self.arm.forward(&self.q);
         let mut active = SurfaceSet::EMPTY;
         for k in 0..self.count {
             if self.slack(k, &self.q) <= ACTIVE_RAD {
@@ -377,6 +433,68 @@ impl<'a, A: ArmModel + ?Sized> Renderer for ExactRenderer<'a, A> {
             state,
             normal_in_robot: normal,
             active,
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    /// `solve_lu` against nalgebra's decomposition, bit for bit (any NaN for a NaN).
+    fn agrees(a: Matrix3<f64>, b: Vector3<f64>) -> std::result::Result<(), String> {
+        let (ours, theirs) = (solve_lu(&a, &b), a.lu().solve(&b));
+        let same = match (ours, theirs) {
+            (Some(x), Some(y)) => x
+                .iter()
+                .zip(y.iter())
+                .all(|(p, q)| p.to_bits() == q.to_bits() || (p.is_nan() && q.is_nan())),
+            (None, None) => true,
+            _ => false,
+        };
+        if same {
+            Ok(())
+        } else {
+            Err(format!("{a} {b}: {ours:?} vs {theirs:?}"))
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn solve_lu_is_nalgebras_lu(
+            entries in proptest::array::uniform9(-10.0f64..10.0),
+            rhs in proptest::array::uniform3(-10.0f64..10.0),
+            zeros in 0u16..512,
+        ) {
+            // Some entries zero, for the pivoting and the singular cases.
+            let mut entries = entries;
+            for (k, e) in entries.iter_mut().enumerate() {
+                if zeros & (1 << k) != 0 {
+                    *e = 0.0;
+                }
+            }
+            let a = Matrix3::from_column_slice(&entries);
+            let b = Vector3::from(rhs);
+            prop_assert!(agrees(a, b).is_ok(), "{}", agrees(a, b).unwrap_err());
+            // Symmetric and damped, as the renderer's normal equations are.
+            let n = a.transpose() * a + Matrix3::identity() * 1e-6;
+            prop_assert!(agrees(n, b).is_ok(), "{}", agrees(n, b).unwrap_err());
+        }
+    }
+
+    #[test]
+    fn solve_lu_handles_ties_and_non_finite_entries() {
+        let b = Vector3::new(1.0, -2.0, 3.0);
+        for a in [
+            Matrix3::new(1.0, 2.0, 3.0, -1.0, 5.0, 6.0, 1.0, 8.0, 10.0),
+            Matrix3::new(0.0, 2.0, 3.0, 0.0, 5.0, 6.0, 0.0, 8.0, 10.0),
+            Matrix3::new(2.0, 1.0, 1.0, -2.0, 3.0, 1.0, 2.0, 1.0, 4.0),
+            Matrix3::zeros(),
+            Matrix3::new(f64::NAN, 1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 1.0),
+            Matrix3::new(f64::INFINITY, 1.0, 0.0, 1.0, 2.0, 0.0, 0.0, 0.0, 1.0),
+        ] {
+            agrees(a, b).unwrap();
         }
     }
 }

@@ -159,6 +159,33 @@ const RESTING_M: f64 = 1e-9;
 /// Most local points kept at once; more are ignored (counted in `overflows`).
 const BUFFER: usize = 1 << 15;
 
+/// What a probe finds: the nearest distance, the normal and the surfaces in contact.
+type Probe = (f64, Vector3<f64>, SurfaceSet);
+
+/// Running minima the distance loops keep, so that the compiler vectorises them.
+const LANES: usize = 4;
+
+/// Points the sweep handles at a time.
+const BLOCK: usize = 64;
+
+/// `lanes` lowered to the smallest of `values` (NaN-free), lane by lane.
+#[inline]
+fn earliest(lanes: &mut [f64; LANES], values: &[f64]) {
+    let chunks = values.chunks_exact(LANES);
+    for (j, &v) in chunks.remainder().iter().enumerate() {
+        lanes[j] = if v < lanes[j] { v } else { lanes[j] };
+    }
+    for chunk in chunks {
+        for j in 0..LANES {
+            lanes[j] = if chunk[j] < lanes[j] {
+                chunk[j]
+            } else {
+                lanes[j]
+            };
+        }
+    }
+}
+
 /// The point-cloud proxy renderer.
 pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     arm: &'a A,
@@ -183,7 +210,11 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     /// beyond the range by as much as the proxy sags beyond A1min or A1max).
     theta1: f64,
     /// Local points, as columns so that the distance loop vectorises: offset position,
-    /// outward normal, surface code; and a scratch column of squared distances.
+    /// outward normal, surface code, base angle of an A1 wall point; and a scratch column
+    /// of squared distances. In three runs: `[0, walls)` the points that are obstacles
+    /// whatever the base angle, `[walls, seen)` the A1 wall points that are obstacles for
+    /// the proxy's base angle ([`sees`](Self::sees)), `[seen, len)` those that are not;
+    /// so the loops over the obstacles run over `[0, seen)` and decide nothing per point.
     local_x: Vec<f64>,
     local_y: Vec<f64>,
     local_z: Vec<f64>,
@@ -191,6 +222,16 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     local_code: Vec<u8>,
     local_turn: Vec<f64>,
     scratch: Vec<f64>,
+    /// Scratch: the indices of the points within r3 of a probe.
+    within: Vec<u32>,
+    walls: usize,
+    seen: usize,
+    /// The base angles for which `[walls, seen)` are the wall points that are obstacles:
+    /// about the one they were sorted for, up to the nearest at which a wall point's
+    /// reading changes turn ([`place_walls`](Self::place_walls)).
+    walls_hold: (f64, f64),
+    /// The last probe and where it was made, while the obstacles are the same.
+    probed: Option<(Point3<f64>, Probe)>,
     /// How far the proxy may move from where the points were gathered, metres.
     travel_m: f64,
     gathered_at: Point3<f64>,
@@ -266,6 +307,11 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             local_code: Vec::with_capacity(BUFFER),
             local_turn: Vec::with_capacity(BUFFER),
             scratch: vec![0.0; BUFFER],
+            within: vec![0; BUFFER],
+            walls: 0,
+            seen: 0,
+            walls_hold: (f64::INFINITY, f64::NEG_INFINITY),
+            probed: None,
             travel_m,
             gathered_at: start,
             gather_radius_m,
@@ -357,14 +403,75 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         if overflow {
             self.overflows += 1;
         }
+        // The A1 wall points after the others.
+        let n = self.local_x.len();
+        let mut walls = 0;
+        for k in 0..n {
+            if self.local_turn[k].is_nan() {
+                self.swap_local(walls, k);
+                walls += 1;
+            }
+        }
+        self.walls = walls;
+        self.seen = n;
+        self.walls_hold = (f64::INFINITY, f64::NEG_INFINITY);
+        self.probed = None;
         self.gathered_at = centre;
         self.gathered = true;
     }
 
+    /// Swap local points `i` and `j`.
+    fn swap_local(&mut self, i: usize, j: usize) {
+        if i != j {
+            self.local_x.swap(i, j);
+            self.local_y.swap(i, j);
+            self.local_z.swap(i, j);
+            self.local_normal.swap(i, j);
+            self.local_code.swap(i, j);
+            self.local_turn.swap(i, j);
+        }
+    }
+
+    /// The wall points that are obstacles for base angle `theta1` first, unless they
+    /// already are.
+    #[inline]
+    fn follow_walls(&mut self, theta1: f64) {
+        let (lo, hi) = self.walls_hold;
+        if !(lo < theta1 && theta1 < hi) {
+            self.place_walls(theta1);
+        }
+    }
+
+    /// Sort the wall points for base angle `theta1`: those that are obstacles for it
+    /// ([`sees`](Self::sees)) first. Whether a point is one depends on the base angle t
+    /// only through its reading on t's turn, `t + wrap(turn - t)`, which changes only
+    /// where t is half a turn from the point's angle: the sort holds for every t nearer
+    /// than that to `theta1`, for every point ([`walls_hold`](Self::walls_hold)), so
+    /// that away from the A1 axis it is made once per gather, not per step.
+    fn place_walls(&mut self, theta1: f64) {
+        use std::f64::consts::PI;
+        // Rounding of the readings near the half turn: re-sort rather than guess.
+        const SLACK_RAD: f64 = 1e-9;
+        let (mut below, mut above) = (PI, PI);
+        let mut seen = self.walls;
+        for k in self.walls..self.local_x.len() {
+            let off = wrap(self.local_turn[k] - theta1);
+            below = below.min(PI - off);
+            above = above.min(PI + off);
+            if self.sees(k, theta1) {
+                self.swap_local(seen, k);
+                seen += 1;
+            }
+        }
+        self.seen = seen;
+        self.probed = None;
+        self.walls_hold = (theta1 - below + SLACK_RAD, theta1 + above - SLACK_RAD);
+    }
+
     /// Whether local point `k` is an obstacle for a proxy whose base angle is `theta1`:
     /// always, unless it is a point of an A1 wall, which is one only when read on the
-    /// proxy's turn it is beyond its own limit ([`base_angles`]).
-    #[inline]
+    /// proxy's turn it is beyond its own limit ([`base_angles`]). Decided when the points
+    /// are sorted, not per use: the loops over the obstacles run over `[0, seen)`.
     fn sees(&self, k: usize, theta1: f64) -> bool {
         let turn = self.local_turn[k];
         if turn.is_nan() {
@@ -403,7 +510,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         if len < 1e-15 {
             return (Vector3::zeros(), theta1, true);
         }
-        let v = v * (self.sweep(x, &(v / len), len, theta1) / len);
+        let v = v * (self.sweep(x, &(v / len), len) / len);
         // From x (angle theta1) to a point at `edge` or on the axis, the line turns
         // monotonically between the two: it stays within the budget.
         let t = base_angle_near(self.arm, &(x + v), theta1);
@@ -440,7 +547,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         }
         let len = chord.norm();
         if len > 1e-15 {
-            let free = self.sweep(x, &(chord / len), len, theta1);
+            let free = self.sweep(x, &(chord / len), len);
             if free < len {
                 delta *= free / len;
                 chord = self.axis.turn(x, delta) - x;
@@ -450,68 +557,107 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     }
 
     /// How far the sphere of radius r1 at `x` can move along unit `direction` (at most
-    /// `limit`) before it touches a local point that is an obstacle for base angle
-    /// `theta1`, and within what the gather guarantees.
-    fn sweep(&self, x: &Point3<f64>, direction: &Vector3<f64>, limit: f64, theta1: f64) -> f64 {
+    /// `limit`) before it touches a local point that is an obstacle (for the proxy's base
+    /// angle: `[0, seen)`), and within what the gather guarantees.
+    fn sweep(&self, x: &Point3<f64>, direction: &Vector3<f64>, limit: f64) -> f64 {
         let r1 = self.params.radius_m;
         let mut t = limit.min(self.gather_radius_m - (x - self.gathered_at).norm() - r1);
-        for k in 0..self.local_x.len() {
-            if !self.sees(k, theta1) {
-                continue;
+        let r1_sq = r1 * r1;
+        // A block of points at a time: in a pass the compiler vectorises, b and the
+        // discriminant (-1 for the points the sphere moves away from, b >= 0); then where
+        // it touches those it does not pass by (disc >= 0), a few percent of them: that
+        // branch is predicted, where one on b would be mispredicted half the time.
+        let (mut bs, mut discs) = ([0.0; BLOCK], [0.0; BLOCK]);
+        let n = self.seen;
+        for from in (0..n).step_by(BLOCK) {
+            let to = n.min(from + BLOCK);
+            for ((((b, disc), px), py), pz) in bs
+                .iter_mut()
+                .zip(discs.iter_mut())
+                .zip(&self.local_x[from..to])
+                .zip(&self.local_y[from..to])
+                .zip(&self.local_z[from..to])
+            {
+                let (rx, ry, rz) = (x.x - px, x.y - py, x.z - pz);
+                *b = direction.x * rx + direction.y * ry + direction.z * rz;
+                let c = (rx * rx + ry * ry + rz * rz) - r1_sq;
+                *disc = if *b >= 0.0 { -1.0 } else { *b * *b - c };
             }
-            let rel = Vector3::new(
-                x.x - self.local_x[k],
-                x.y - self.local_y[k],
-                x.z - self.local_z[k],
-            );
-            let b = direction.dot(&rel);
-            if b >= 0.0 {
-                continue; // moving away from this point
+            for (&b, &disc) in bs.iter().zip(&discs).take(to - from) {
+                if disc >= 0.0 || disc.is_nan() {
+                    let hit = -b - disc.sqrt();
+                    t = t.min(hit.max(0.0));
+                }
             }
-            let c = rel.norm_squared() - r1 * r1;
-            let disc = b * b - c;
-            if disc < 0.0 {
-                continue;
-            }
-            let hit = -b - disc.sqrt();
-            t = t.min(hit.max(0.0));
         }
         t.max(0.0)
     }
 
     /// Nearest distance (bounded by what the gather guarantees), normal and contacts at `x`,
-    /// for a proxy whose base angle is `theta1`.
-    fn probe(&mut self, x: &Point3<f64>, theta1: f64) -> (f64, Vector3<f64>, SurfaceSet) {
+    /// among the obstacles for the proxy's base angle (`[0, seen)`).
+    fn probe(&mut self, x: &Point3<f64>) -> Probe {
+        // A proxy held by the budget probes where it stands two or three times a tick.
+        if let Some((at, found)) = self.probed {
+            if at == *x {
+                return found;
+            }
+        }
+        let found = self.probe_points(x);
+        self.probed = Some((*x, found));
+        found
+    }
+
+    /// [`probe`](Self::probe), without the last probe to answer from.
+    fn probe_points(&mut self, x: &Point3<f64>) -> Probe {
         let r3 = self.params.normal_radius_m;
         let contact = self.params.radius_m + self.params.contact_band_m;
         let bound = (self.gather_radius_m - (x - self.gathered_at).norm()).max(0.0);
-        let n = self.local_x.len();
+        let n = self.seen;
+        let (r3_sq, contact_sq) = (r3 * r3, contact * contact);
         // Squared distances, in one branch-free pass the compiler vectorises.
         let d2 = &mut self.scratch[..n];
         for (((d, a), b), c) in d2
             .iter_mut()
-            .zip(&self.local_x)
-            .zip(&self.local_y)
-            .zip(&self.local_z)
+            .zip(&self.local_x[..n])
+            .zip(&self.local_y[..n])
+            .zip(&self.local_z[..n])
         {
             let (dx, dy, dz) = (x.x - a, x.y - b, x.z - c);
             *d = dx * dx + dy * dy + dz * dz;
         }
-        let mut nearest_sq = bound * bound;
+        // The nearest; and the points within r3, in order, without a branch per point
+        // (a third or so of them are: the branch would be mispredicted often).
+        let mut lanes = [bound * bound; LANES];
+        earliest(&mut lanes, d2);
+        let nearest_sq = lanes.iter().fold(f64::INFINITY, |m, &l| m.min(l));
+        let mut within = 0;
+        for (k, &dist_sq) in d2.iter().enumerate() {
+            self.within[within] = k as u32;
+            within += usize::from(dist_sq < r3_sq);
+        }
+        let within = &self.within[..within];
         let mut sum = Vector3::zeros();
-        let mut fallback = Vector3::zeros();
-        let mut active = SurfaceSet::EMPTY;
-        let (r3_sq, contact_sq) = (r3 * r3, contact * contact);
-        for k in 0..n {
+        // The surfaces in contact, as bits by code (without a branch per point either).
+        let mut touching = 0u32;
+        for &k in within {
+            let k = k as usize;
             let dist_sq = self.scratch[k];
-            if !self.sees(k, theta1) {
-                continue;
+            // Inward normal: the samples' normals point out of the feasible set.
+            sum -= Vector3::from(self.local_normal[k]) * (r3 - dist_sq.sqrt());
+            touching |= u32::from(dist_sq <= contact_sq) << (self.local_code[k] & 31);
+        }
+        let mut active = SurfaceSet::EMPTY;
+        for s in Surface::ALL {
+            if touching & (1 << s.code()) != 0 {
+                active.insert(s);
             }
-            nearest_sq = nearest_sq.min(dist_sq);
-            if dist_sq < r3_sq {
-                let dist = dist_sq.sqrt();
-                // Inward normal: the samples' normals point out of the feasible set.
-                sum -= Vector3::from(self.local_normal[k]) * (r3 - dist);
+        }
+        // Where the normals cancel, the sum of the unit vectors from the points.
+        let fallback = || {
+            let mut fallback = Vector3::zeros();
+            for &k in within {
+                let k = k as usize;
+                let dist = self.scratch[k].sqrt();
                 if dist > 1e-12 {
                     let d = Vector3::new(
                         x.x - self.local_x[k],
@@ -520,16 +666,12 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                     );
                     fallback += d / dist;
                 }
-                if dist_sq <= contact_sq {
-                    if let Some(s) = Surface::from_code(self.local_code[k]) {
-                        active.insert(s);
-                    }
-                }
             }
-        }
+            fallback.try_normalize(1e-12)
+        };
         let normal = sum
             .try_normalize(1e-12)
-            .or_else(|| fallback.try_normalize(1e-12))
+            .or_else(fallback)
             .unwrap_or_else(Vector3::zeros);
         (nearest_sq.sqrt(), normal, active)
     }
@@ -565,13 +707,15 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
         if !self.gathered || (x - self.gathered_at).norm() > travel {
             self.gather();
         }
+        self.follow_walls(theta1);
         let mut state = ProxyState::Free;
         for _ in 0..p.max_iterations {
             if (x - self.gathered_at).norm() > travel {
                 self.proxy = x;
                 self.gather();
+                self.follow_walls(theta1);
             }
-            let (d, n, _) = self.probe(&x, theta1);
+            let (d, n, _) = self.probe(&x);
             let u = hip - x;
             let dist = u.norm();
             if dist < 1e-12 {
@@ -580,7 +724,7 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
             let direction = u / dist;
             // Free motion: as far along u as the sphere can sweep without touching a point.
             let free_step = |this: &Self| {
-                let reach = this.sweep(&x, &direction, dist.min(p.max_step_m), theta1);
+                let reach = this.sweep(&x, &direction, dist.min(p.max_step_m));
                 direction * reach
             };
             let un = u.dot(&n);
@@ -613,12 +757,13 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
             turn_limited |= limited;
             x += step;
             theta1 = turned;
+            self.follow_walls(theta1);
             if step.norm() < SETTLED_M {
                 break;
             }
         }
         // Leave no penetration behind.
-        let (mut d, mut n, mut active) = self.probe(&x, theta1);
+        let (mut d, mut n, mut active) = self.probe(&x);
         for _ in 0..2 {
             if d >= r1 - RESTING_M || n == Vector3::zeros() {
                 break;
@@ -627,12 +772,14 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
             turn_limited |= limited;
             x += step;
             theta1 = turned;
-            (d, n, active) = self.probe(&x, theta1);
+            self.follow_walls(theta1);
+            (d, n, active) = self.probe(&x);
         }
         if turn_limited {
             // Held by the budget: on the axis, turn on the spot with what is left of it.
             (x, theta1) = self.turn_towards(&x, theta1, &hip, budget);
-            (d, n, active) = self.probe(&x, theta1);
+            self.follow_walls(theta1);
+            (d, n, active) = self.probe(&x);
         }
         self.proxy = x;
         self.theta1 = theta1;
