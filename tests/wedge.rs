@@ -283,3 +283,50 @@ fn a_random_walk_near_the_axis_keeps_theta1_continuous() {
         );
     }
 }
+
+/// The demo's sessions back to back through one teleoperator, the HIP jumping from the end
+/// of one to the start of the next: the cloud proxy keeps following the HIP as the exact
+/// one does. (A proxy resting on the cloud next to the A1 axis, whose step the theta1
+/// budget shortened, was once swept against the points it rested on and never moved
+/// again: 20,519 ticks more than 5 cm from the HIP, against the exact renderer's 4,192.)
+#[test]
+fn a_proxy_held_by_the_turn_budget_does_not_stick() {
+    use limen::haptics::{Neighbourhood, RendererChoice};
+    use limen::simulation::{run, scripts};
+    let arm = LevelledArm::youbot();
+    let cloud = sample_boundary(&arm, 0.002).unwrap();
+    let config = TickConfig::for_device(DevicePreset::OMNI);
+    let mut exact = ExactRenderer::new(&arm, ExactParams::default());
+    let mut stream = Vec::new();
+    for script in scripts(&arm, &cloud) {
+        let (log, _) = run(
+            &mut Teleoperator::new(&arm, &mut exact, config.clone()).unwrap(),
+            &script,
+        );
+        stream.extend(log.iter().map(|t| t.hip_in_device));
+    }
+    let mut far = Vec::new();
+    for choice in [
+        RendererChoice::Cloud(Neighbourhood::Table),
+        RendererChoice::Exact,
+    ] {
+        let renderer = choice
+            .build(&arm, Some(&cloud), &ProxyParams::for_spacing(0.002))
+            .unwrap();
+        let mut teleop = Teleoperator::new(&arm, renderer, config.clone()).unwrap();
+        let n = stream
+            .iter()
+            .filter(|h| {
+                let out = teleop.tick(h);
+                (out.proxy_in_robot - out.hip_in_robot).norm() > 0.05
+            })
+            .count();
+        far.push(n);
+    }
+    assert!(
+        far[0] as f64 <= 1.2 * far[1] as f64 + 500.0,
+        "the cloud proxy was more than 5 cm from the HIP for {} ticks, the exact one for {}",
+        far[0],
+        far[1]
+    );
+}

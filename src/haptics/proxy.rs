@@ -491,12 +491,18 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     /// sweeps freely. So next to the axis, where a step turns theta1 a long way, the proxy
     /// still moves out and up and down as it would, and only turns no faster than the
     /// budget; a step through the axis stops on it.
+    ///
+    /// `swept`: whether `step` was swept against the points (a free step), so that the
+    /// shortened path must be too; contact slides and push-outs are not swept (a slide
+    /// that ends inside r1 is pushed out), and sweeping them would stop a proxy resting
+    /// on the cloud for good.
     fn within_turn(
         &self,
         x: &Point3<f64>,
         step: Vector3<f64>,
         theta1: f64,
         (lo, hi): (f64, f64),
+        swept: bool,
     ) -> (Vector3<f64>, f64, bool) {
         let end = x + step;
         let t = base_angle_near(self.arm, &end, theta1);
@@ -510,7 +516,11 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         if len < 1e-15 {
             return (Vector3::zeros(), theta1, true);
         }
-        let v = v * (self.sweep(x, &(v / len), len) / len);
+        let v = if swept {
+            v * (self.sweep(x, &(v / len), len) / len)
+        } else {
+            v
+        };
         // From x (angle theta1) to a point at `edge` or on the axis, the line turns
         // monotonically between the two: it stays within the budget.
         let t = base_angle_near(self.arm, &(x + v), theta1);
@@ -525,12 +535,16 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     /// `[lo, hi]` and as far as the sphere sweeps freely. For a proxy held on the axis by
     /// the budget: a step towards a HIP on the far side would end beyond the axis and
     /// stops on it, and turning on the spot is what moves the proxy on.
+    ///
+    /// `swept` as for [`within_turn`](Self::within_turn): a proxy in contact turns
+    /// without a sweep (the push-out that follows keeps it out of the points).
     fn turn_towards(
         &self,
         x: &Point3<f64>,
         theta1: f64,
         hip: &Point3<f64>,
         (lo, hi): (f64, f64),
+        swept: bool,
     ) -> (Point3<f64>, f64) {
         let Some(target) = base_target(self.arm, hip, theta1, self.base_range) else {
             return (*x, theta1);
@@ -546,7 +560,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             chord = self.axis.turn(x, delta) - x;
         }
         let len = chord.norm();
-        if len > 1e-15 {
+        if swept && len > 1e-15 {
             let free = self.sweep(x, &(chord / len), len);
             if free < len {
                 delta *= free / len;
@@ -753,7 +767,8 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
                 };
                 along_normal + slide
             };
-            let (step, turned, limited) = self.within_turn(&x, step, theta1, budget);
+            let swept = state == ProxyState::Free;
+            let (step, turned, limited) = self.within_turn(&x, step, theta1, budget, swept);
             turn_limited |= limited;
             x += step;
             theta1 = turned;
@@ -762,22 +777,21 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
                 break;
             }
         }
+        if turn_limited {
+            // Held by the budget: on the axis, turn on the spot with what is left of it.
+            let free = state == ProxyState::Free;
+            (x, theta1) = self.turn_towards(&x, theta1, &hip, budget, free);
+            self.follow_walls(theta1);
+        }
         // Leave no penetration behind.
         let (mut d, mut n, mut active) = self.probe(&x);
         for _ in 0..2 {
             if d >= r1 - RESTING_M || n == Vector3::zeros() {
                 break;
             }
-            let (step, turned, limited) = self.within_turn(&x, n * (r1 - d), theta1, budget);
-            turn_limited |= limited;
+            let (step, turned, _) = self.within_turn(&x, n * (r1 - d), theta1, budget, false);
             x += step;
             theta1 = turned;
-            self.follow_walls(theta1);
-            (d, n, active) = self.probe(&x);
-        }
-        if turn_limited {
-            // Held by the budget: on the axis, turn on the spot with what is left of it.
-            (x, theta1) = self.turn_towards(&x, theta1, &hip, budget);
             self.follow_walls(theta1);
             (d, n, active) = self.probe(&x);
         }
