@@ -15,21 +15,14 @@ use limen::haptics::{
     ProxyParams, Teleoperator, TickConfig,
 };
 use limen::sampling::sample_boundary;
-use limen::simulation::{run, scripts};
+use limen::simulation::session_stream;
 
 fn tick(c: &mut Criterion) {
     let arm = LevelledArm::youbot();
     let cloud = sample_boundary(&arm, 0.002).unwrap();
     let config = TickConfig::for_device(DevicePreset::OMNI);
     let mut exact = ExactRenderer::new(&arm, ExactParams::default());
-    let mut stream = Vec::new();
-    for script in scripts(&arm, &cloud) {
-        let (log, _) = run(
-            &mut Teleoperator::new(&arm, &mut exact, config.clone()).unwrap(),
-            &script,
-        );
-        stream.extend(log.iter().map(|t| t.hip_in_device));
-    }
+    let stream = session_stream(&arm, &cloud, &config).unwrap();
     let mut g = c.benchmark_group("tick");
     g.warm_up_time(Duration::from_millis(600))
         .measurement_time(Duration::from_secs(3));

@@ -292,19 +292,11 @@ fn a_random_walk_near_the_axis_keeps_theta1_continuous() {
 #[test]
 fn a_proxy_held_by_the_turn_budget_does_not_stick() {
     use limen::haptics::{Neighbourhood, RendererChoice};
-    use limen::simulation::{run, scripts};
+    use limen::simulation::session_stream;
     let arm = LevelledArm::youbot();
     let cloud = sample_boundary(&arm, 0.002).unwrap();
     let config = TickConfig::for_device(DevicePreset::OMNI);
-    let mut exact = ExactRenderer::new(&arm, ExactParams::default());
-    let mut stream = Vec::new();
-    for script in scripts(&arm, &cloud) {
-        let (log, _) = run(
-            &mut Teleoperator::new(&arm, &mut exact, config.clone()).unwrap(),
-            &script,
-        );
-        stream.extend(log.iter().map(|t| t.hip_in_device));
-    }
+    let stream = session_stream(&arm, &cloud, &config).unwrap();
     let mut far = Vec::new();
     for choice in [
         RendererChoice::Cloud(Neighbourhood::Table),

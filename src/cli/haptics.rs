@@ -7,11 +7,11 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use limen::arm::{feasible_configuration_near, ArmModel};
 use limen::haptics::accuracy::{measure, AccuracyOptions};
-use limen::haptics::{
-    ExactParams, ExactRenderer, Neighbourhood, Renderer, RendererChoice, Teleoperator, TickOutput,
-};
+use limen::haptics::{Neighbourhood, Renderer, RendererChoice, Teleoperator, TickOutput};
 use limen::io::{write_atomically, write_cloud, Encoding};
-use limen::simulation::{run, scripts, write_ticks_csv, CommandMotion, SessionSummary};
+use limen::simulation::{
+    run, scripts, session_stream, write_ticks_csv, CommandMotion, SessionSummary,
+};
 use nalgebra::Point3;
 
 use super::options::parse_renderer;
@@ -309,15 +309,7 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
     let config = args.haptic.config()?;
     let cloud = args.haptic.sample(&arm)?;
     // The HIP stream: the demo's sessions, recorded once with the exact renderer.
-    let mut exact = ExactRenderer::new(&arm, ExactParams::default());
-    let mut stream = Vec::new();
-    for script in scripts(&arm, &cloud) {
-        let (log, _) = run(
-            &mut Teleoperator::new(&arm, &mut exact, config.clone())?,
-            &script,
-        );
-        stream.extend(log.iter().map(|t| t.hip_in_device));
-    }
+    let stream = session_stream(&arm, &cloud, &config)?;
     if stream.is_empty() {
         bail!("no sessions to replay");
     }

@@ -7,4 +7,6 @@ mod sessions;
 
 pub use log::{write_ticks_csv, TICK_COLUMNS};
 pub use operator::Hand;
-pub use sessions::{run, scripts, ClosedLoop, CommandMotion, Phase, Script, SessionSummary};
+pub use sessions::{
+    run, scripts, session_stream, ClosedLoop, CommandMotion, Phase, Script, SessionSummary,
+};

@@ -342,3 +342,23 @@ pub fn run<R: Renderer>(
     };
     (log, summary)
 }
+
+/// The stylus path of every scripted session back to back (device frame, one sample per
+/// tick), recorded closed loop with the exact renderer: the HIP stream `limen bench` and
+/// the benchmarks replay. Between sessions the stylus jumps to the next start.
+pub fn session_stream(
+    arm: &LevelledArm,
+    cloud: &JointLimitCloud,
+    config: &crate::haptics::TickConfig,
+) -> crate::Result<Vec<Point3<f64>>> {
+    let mut exact = crate::haptics::ExactRenderer::new(arm, crate::haptics::ExactParams::default());
+    let mut stream = Vec::new();
+    for script in scripts(arm, cloud) {
+        let (log, _) = run(
+            &mut Teleoperator::new(arm, &mut exact, config.clone())?,
+            &script,
+        );
+        stream.extend(log.iter().map(|t| t.hip_in_device));
+    }
+    Ok(stream)
+}
