@@ -20,5 +20,6 @@ pub use levelled::{
 };
 pub use limit::{Limit, Violations};
 pub use model::{actuated_box, Affine, ArmModel, IkSolution, RateLimit};
+pub(crate) use projection::within_limits;
 pub use projection::{feasible_configuration_near, home_configuration, project_to_limits};
 pub use surface::{Side, Surface, SurfaceSet};

@@ -20,7 +20,7 @@ pub fn project_to_limits<A: ArmModel + ?Sized>(arm: &A, q: &Actuated) -> Actuate
             *value = middle_of_range(arm, k);
         }
     }
-    if holds(arm, limits, &q) {
+    if holds(arm, &q) {
         return q;
     }
     // Each limit is a half-space a.q <= b; the projection onto their intersection has one,
@@ -42,14 +42,14 @@ pub fn project_to_limits<A: ArmModel + ?Sized>(arm: &A, q: &Actuated) -> Actuate
         if arm.slack(l, &q) < -TOLERANCE_RAD {
             let (a, b) = half(l);
             let candidate = onto_planes(&q, &[a], &[b]);
-            if candidate.iter().all(|x| x.is_finite()) && holds(arm, limits, &candidate) {
+            if holds(arm, &candidate) {
                 return candidate;
             }
         }
     }
     let mut best: Option<(f64, Actuated)> = None;
     let mut consider = |candidate: Actuated| {
-        if candidate.iter().all(|x| x.is_finite()) && holds(arm, limits, &candidate) {
+        if holds(arm, &candidate) {
             let d: f64 = (0..3).map(|k| (candidate[k] - q[k]).powi(2)).sum();
             if best.is_none_or(|(bd, _)| d < bd) {
                 best = Some((d, candidate));
@@ -88,8 +88,21 @@ pub fn home_configuration<A: ArmModel + ?Sized>(arm: &A) -> Actuated {
     project_to_limits(arm, &[0.0, 0.3, 1.0])
 }
 
-fn holds<A: ArmModel + ?Sized>(arm: &A, limits: &[Limit], q: &Actuated) -> bool {
-    limits.iter().all(|l| arm.slack(l, q) >= -TOLERANCE_RAD)
+/// Whether `q` is finite and satisfies every limit of `arm` within `tolerance_rad`.
+pub(crate) fn within_limits<A: ArmModel + ?Sized>(
+    arm: &A,
+    q: &Actuated,
+    tolerance_rad: f64,
+) -> bool {
+    q.iter().all(|x| x.is_finite())
+        && arm
+            .limits()
+            .iter()
+            .all(|l| arm.slack(l, q) >= -tolerance_rad)
+}
+
+fn holds<A: ArmModel + ?Sized>(arm: &A, q: &Actuated) -> bool {
+    within_limits(arm, q, TOLERANCE_RAD)
 }
 
 fn middle_of_range<A: ArmModel + ?Sized>(arm: &A, k: usize) -> f64 {
@@ -181,7 +194,7 @@ mod tests {
             for b in (-65..=90).step_by(5) {
                 for c in (0..=150).step_by(5) {
                     let x = [d(a as f64), d(b as f64), d(c as f64)];
-                    if holds(&arm, arm.limits(), &x) {
+                    if holds(&arm, &x) {
                         assert!(dist(&x) >= dist(&p) - 1e-12);
                     }
                 }
@@ -189,6 +202,6 @@ mod tests {
         }
         // Non-finite input still gives a configuration within the limits.
         let p = project_to_limits(&arm, &[f64::NAN, f64::INFINITY, 0.1]);
-        assert!(holds(&arm, arm.limits(), &p));
+        assert!(holds(&arm, &p));
     }
 }

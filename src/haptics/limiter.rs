@@ -25,7 +25,7 @@
 //!
 //! No allocation, no panic, bounded work (a fixed number of bisection steps).
 
-use crate::arm::{project_to_limits, Actuated, ArmModel};
+use crate::arm::{project_to_limits, within_limits, Actuated, ArmModel};
 
 /// Limits count as holding within this slack, radians.
 const TOLERANCE_RAD: f64 = 1e-10;
@@ -126,14 +126,6 @@ impl CommandLimiter {
         s
     }
 
-    fn feasible<A: ArmModel + ?Sized>(arm: &A, q: &V3) -> bool {
-        q.iter().all(|x| x.is_finite())
-            && arm
-                .limits()
-                .iter()
-                .all(|l| arm.slack(l, q) >= -TOLERANCE_RAD)
-    }
-
     /// The velocity after one tick of proportional braking from `v`: every joint slowed by
     /// the same fraction, the most constrained at its acceleration limit.
     fn braked<A: ArmModel + ?Sized>(&self, arm: &A, v: &V3) -> V3 {
@@ -170,7 +162,8 @@ impl CommandLimiter {
     /// that, stays within the limits.
     fn safe<A: ArmModel + ?Sized>(&self, arm: &A, v: &V3) -> bool {
         let next = axpy(&self.q, self.period_s, v);
-        Self::feasible(arm, &next) && Self::feasible(arm, &self.rest_point(arm, &next, v))
+        within_limits(arm, &next, TOLERANCE_RAD)
+            && within_limits(arm, &self.rest_point(arm, &next, v), TOLERANCE_RAD)
     }
 
     /// The velocity that heads for `target` as fast as the limits allow and can still stop
