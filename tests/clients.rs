@@ -156,35 +156,31 @@ int main(void) {
     );
     let out = String::from_utf8(Command::new(&exe).output().unwrap().stdout).unwrap();
     let mut lines = out.lines();
-    let hex: String =
-        limen::bridge::protocol::encode_device_state(&limen::bridge::protocol::DeviceState {
-            seq: 7,
-            t_us: 123456,
-            hip_in_device: [0.01, -0.02, 0.03],
-        })
-        .iter()
-        .map(|b| format!("{b:02x}"))
-        .collect();
+    use limen::bridge::protocol::{
+        encode_device_state, encode_robot_command, DeviceState, RobotCommand, FLAG_HOLD,
+    };
+    let hex = |bytes: &[u8]| -> String { bytes.iter().map(|b| format!("{b:02x}")).collect() };
+    let state = encode_device_state(&DeviceState {
+        seq: 7,
+        t_us: 123456,
+        hip_in_device: [0.01, -0.02, 0.03],
+    });
     assert_eq!(
         lines.next().unwrap(),
-        hex,
+        hex(&state),
         "C and Rust encode a device state alike"
     );
     assert_eq!(lines.next().unwrap(), "132 28 124 128 60 100 108 156");
-    use limen::bridge::protocol::{encode_robot_command, RobotCommand, FLAG_HOLD};
-    let command: String = encode_robot_command(&RobotCommand {
+    let command = encode_robot_command(&RobotCommand {
         seq: 9,
         server_time_us: 777,
         q_rad: [0.5, 1.5, 2.5, 3.5, 4.5],
         qd_rad_s: [0.0, -0.25, -0.5, -0.75, -1.0],
         flags: FLAG_HOLD,
-    })
-    .iter()
-    .map(|b| format!("{b:02x}"))
-    .collect();
+    });
     assert_eq!(
         lines.next().unwrap(),
-        command,
+        hex(&command),
         "C and Rust encode a robot command alike"
     );
     std::fs::remove_dir_all(&dir).unwrap();
