@@ -135,7 +135,16 @@ fn fk_and_ik_read_and_write_csv() {
         "170,65,-146\n",
     );
     let out = text(&run.stdout);
-    assert!(out.contains("0.057,0.0,0.405"), "{out}");
+    let candle: Vec<f64> = out
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|c| c.parse().unwrap())
+        .collect();
+    for (a, b) in candle.iter().zip([0.057, 0.0, 0.405]) {
+        assert!((a - b).abs() < 1e-12, "{out}");
+    }
 
     let run = limen(
         &["ik", "--degrees"],
@@ -155,9 +164,31 @@ fn fk_and_ik_read_and_write_csv() {
     let run = limen(&["ik", "--convention", "driver"], "0.057,0,0.405\n");
     let out = text(&run.stdout);
     assert!(
-        out.starts_with("q1,q2,q3,q4,q5,reachable,violated\n"),
+        out.starts_with(
+            "arm_joint_1,arm_joint_2,arm_joint_3,arm_joint_4,arm_joint_5,reachable,violated\n"
+        ),
         "{out}"
     );
+    // The URDF's convention names every joint of the chain.
+    let run = limen(
+        &["ik", "--convention", "urdf", "--degrees"],
+        "0.057,0,0.405\n",
+    );
+    let out = text(&run.stdout);
+    let lines: Vec<&str> = out.lines().collect();
+    assert!(
+        lines[0]
+            .starts_with("q_arm_joint_1,q_arm_joint_2,q_arm_joint_3,q_arm_joint_4,q_arm_joint_5,"),
+        "{out}"
+    );
+    let q: Vec<f64> = lines[1]
+        .split(',')
+        .take(5)
+        .map(|c| c.parse().unwrap())
+        .collect();
+    for (a, b) in q.iter().zip([170.0, 65.0, -146.0, 192.5, 167.5]) {
+        assert!((a - b).abs() < 1e-9, "{out}");
+    }
 
     let run = limen(&["ik"], "x,y,z\n0.1,0.2,oops\n");
     assert!(!run.status.success());
@@ -168,22 +199,77 @@ fn fk_and_ik_read_and_write_csv() {
 }
 
 #[test]
-fn info_prints_a_model_that_arm_loads() {
-    let dir = scratch("info");
+fn info_describes_the_arm_and_arm_init_writes_a_file_that_loads() {
     let run = limen(&["info"], "");
     assert!(run.status.success());
-    let toml = text(&run.stdout);
-    let path = dir.join("arm.toml");
-    std::fs::write(&path, &toml).unwrap();
-    let run = limen(&["fk", "--arm", path.to_str().unwrap()], "0,0,0\n");
-    assert!(text(&run.stdout).contains("0.057,0.0,0.405"));
-    std::fs::write(&path, toml.replace("link1_m = 0.155", "link1_m = -1.0")).unwrap();
-    let run = limen(&["info", "--arm", path.to_str().unwrap()], "");
+    let out = text(&run.stdout);
+    for needle in [
+        "closed form",
+        "A1min",
+        "arm_joint_1:max",
+        "workspace",
+        "q_arm_joint_5",
+    ] {
+        assert!(out.contains(needle), "missing {needle}: {out}");
+    }
+    let dir = scratch("arm-init");
+    let urdf = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("arms/urdf/ur5_robot.urdf");
+    let file = dir.join("ur5.toml");
+    let run = limen(
+        &[
+            "arm",
+            "init",
+            urdf.to_str().unwrap(),
+            "--tip",
+            "wrist_1_link",
+            "--root",
+            "base_link",
+            "-o",
+            file.to_str().unwrap(),
+        ],
+        "",
+    );
+    assert!(run.status.success(), "{}", text(&run.stderr));
+    let written = std::fs::read_to_string(&file).unwrap();
+    for needle in [
+        "positioning = [\"shoulder_pan_joint\", \"shoulder_lift_joint\", \"elbow_joint\"]",
+        "[branch]",
+        "CHECK",
+        "[joints.wrist_1_joint]",
+        "[device]",
+    ] {
+        assert!(written.contains(needle), "missing {needle}:\n{written}");
+    }
+    // It loads, and its kinematics are the URDF's: the UR5 stretched along x at q = 0.
+    let run = limen(
+        &[
+            "fk",
+            "--arm",
+            file.to_str().unwrap(),
+            "--convention",
+            "urdf",
+        ],
+        "0,0,0\n",
+    );
+    assert!(run.status.success(), "{}", text(&run.stderr));
+    let p: Vec<f64> = text(&run.stdout)
+        .lines()
+        .nth(1)
+        .unwrap()
+        .split(',')
+        .map(|c| c.parse().unwrap())
+        .collect();
+    for (a, b) in p.iter().zip([0.81725, 0.10915 - 0.093, 0.089159]) {
+        assert!((a - b).abs() < 1e-9, "{p:?}");
+    }
+    // A bad arm file is refused with the field named.
+    std::fs::write(&file, written.replace("elbow_joint\"]", "elbow\"]")).unwrap();
+    let run = limen(&["info", "--arm", file.to_str().unwrap()], "");
     assert!(!run.status.success());
+    let err = text(&run.stderr);
     assert!(
-        text(&run.stderr).contains("geometry.link1_m"),
-        "{}",
-        text(&run.stderr)
+        err.contains("positioning") && err.contains("`elbow`"),
+        "{err}"
     );
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -223,7 +309,7 @@ fn demo_runs_the_whole_pipeline_and_writes_its_files() {
         .filter(|l| {
             let w: Vec<&str> = l.split_whitespace().collect();
             w.len() > 2
-                && limen::arm::Surface::from_name(w[0]).is_some()
+                && limen::arm::SurfaceTable::youbot().find(w[0]).is_some()
                 && (w[1] == "cloud" || w[1] == "exact")
         })
         .count();
@@ -241,7 +327,22 @@ fn demo_runs_the_whole_pipeline_and_writes_its_files() {
         .count();
     assert_eq!(logs, 14);
     let log = std::fs::read_to_string(dir.join("ticks-A2max-cloud.csv")).unwrap();
-    assert!(log.starts_with(limen::simulation::TICK_COLUMNS));
+    let header = limen::simulation::tick_columns(&limen::arm::LoadedArm::youbot().arm);
+    assert!(log.starts_with(&header), "{}", &log[..200]);
+    // The youBot's log names the command by URDF joint and keeps the paper's angles.
+    for column in [
+        "q_arm_joint_1",
+        "q_arm_joint_5",
+        "theta1",
+        "theta4",
+        "dq_arm_joint_3",
+        "dtheta2",
+    ] {
+        assert!(
+            header.split(',').any(|c| c == column),
+            "{column} missing from {header}"
+        );
+    }
     assert!(log.lines().count() > 4000);
     std::fs::remove_dir_all(&dir).unwrap();
 }

@@ -95,7 +95,7 @@ impl Checker {
 fn teleoperators<'a>(
     arm: &'a LevelledArm,
     cloud: &'a JointLimitCloud,
-) -> [Teleoperator<'a, Box<dyn Renderer + 'a>>; 2] {
+) -> [Teleoperator<'a, LevelledArm, Box<dyn Renderer + 'a>>; 2] {
     let cloud_renderer: Box<dyn Renderer + 'a> = Box::new(
         CloudRenderer::new(arm, cloud, ProxyParams::for_spacing(cloud.spacing_m())).unwrap(),
     );

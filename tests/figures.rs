@@ -47,21 +47,60 @@ fn figures_show_their_surfaces_and_are_deterministic() {
             x.display()
         );
     }
-    use Surface::*;
     let expect: [(&str, &[Surface], &[Surface]); 9] = [
-        ("fig08-a1-limit", &[A1Min, A1Max], &[A2Max, Workspace]),
-        ("fig09-a2-limit", &[A2Min, A2Max], &[A1Min, Workspace]),
-        ("fig10-a3-limit", &[A3Max], &[A2Max, A1Min]),
-        ("fig11-a4-limit", &[A4Min], &[A2Max, Workspace]),
-        ("fig12-workspace-limit", &[Workspace], &[A2Max, A1Min]),
+        (
+            "fig08-a1-limit",
+            &[Surface::A1Min, Surface::A1Max],
+            &[Surface::A2Max, Surface::Workspace],
+        ),
+        (
+            "fig09-a2-limit",
+            &[Surface::A2Min, Surface::A2Max],
+            &[Surface::A1Min, Surface::Workspace],
+        ),
+        (
+            "fig10-a3-limit",
+            &[Surface::A3Max],
+            &[Surface::A2Max, Surface::A1Min],
+        ),
+        (
+            "fig11-a4-limit",
+            &[Surface::A4Min],
+            &[Surface::A2Max, Surface::Workspace],
+        ),
+        (
+            "fig12-workspace-limit",
+            &[Surface::Workspace],
+            &[Surface::A2Max, Surface::A1Min],
+        ),
         (
             "fig13-union",
-            &[A1Min, A1Max, A2Min, A2Max, A3Max, A4Min, Workspace],
+            &[
+                Surface::A1Min,
+                Surface::A1Max,
+                Surface::A2Min,
+                Surface::A2Max,
+                Surface::A3Max,
+                Surface::A4Min,
+                Surface::Workspace,
+            ],
             &[],
         ),
-        ("fig14-local-a1-a2", &[A1Max, A2Min], &[Workspace, A4Min]),
-        ("fig15-local-a4", &[A4Min], &[A1Min, A1Max]),
-        ("fig16-local-a1-a2-a3", &[A1Min, A2Min, A3Max], &[Workspace]),
+        (
+            "fig14-local-a1max-a2min",
+            &[Surface::A1Max, Surface::A2Min],
+            &[Surface::Workspace, Surface::A4Min],
+        ),
+        (
+            "fig15-local-a4min",
+            &[Surface::A4Min],
+            &[Surface::A1Min, Surface::A1Max],
+        ),
+        (
+            "fig16-local-a1min-a2min-a3max",
+            &[Surface::A1Min, Surface::A2Min, Surface::A3Max],
+            &[Surface::Workspace],
+        ),
     ];
     for (stem, shown, absent) in expect {
         let (w, h, counts) = colours(&a.join(format!("{stem}.png")));
@@ -94,24 +133,26 @@ fn session_plots_are_drawn_from_a_tick_log() {
     use limen::figures::{read_ticks_csv, session_plots};
     let dir = scratch("session");
     let log = dir.join("ticks.csv");
-    let mut csv = String::from(limen::simulation::TICK_COLUMNS);
+    let header = limen::simulation::tick_columns(&limen::arm::LevelledArm::youbot());
+    let mut csv = header.clone();
     csv.push('\n');
-    let columns = limen::simulation::TICK_COLUMNS.split(',').count();
+    let names: Vec<&str> = header.split(',').collect();
+    let at = |n: &str| names.iter().position(|c| *c == n).unwrap();
     for k in 0..500 {
-        let mut row = vec!["0".to_string(); columns];
-        row[0] = format!("{}", k as f64 * 1e-3);
-        row[12] = format!("{}", (k as f64 / 100.0).sin().abs()); // force_x
-        row[26] = if k > 200 { "A2max".into() } else { "-".into() };
-        row[27] = format!("{}", k as f64 * 1e-5);
-        row[6] = format!("{}", 0.1 + k as f64 * 1e-4);
-        row[9] = format!("{}", 0.1 + k as f64 * 5e-5);
+        let mut row = vec!["0".to_string(); names.len()];
+        row[at("t_s")] = format!("{}", k as f64 * 1e-3);
+        row[at("force_x")] = format!("{}", (k as f64 / 100.0).sin().abs());
+        row[at("active")] = if k > 200 { "A2max".into() } else { "-".into() };
+        row[at("penetration_m")] = format!("{}", k as f64 * 1e-5);
+        row[at("hip_robot_x")] = format!("{}", 0.1 + k as f64 * 1e-4);
+        row[at("proxy_robot_x")] = format!("{}", 0.1 + k as f64 * 5e-5);
         csv.push_str(&row.join(","));
         csv.push('\n');
     }
     std::fs::write(&log, csv).unwrap();
     let rows = read_ticks_csv(&log).unwrap();
     assert_eq!(rows.len(), 500);
-    assert!(rows[300].active.contains(&Surface::A2Max));
+    assert!(rows[300].active.iter().any(|a| a == "A2max"));
     let files = session_plots(&rows, &dir, "s").unwrap();
     assert_eq!(files.len(), 4);
     let (_, _, counts) = colours(&dir.join("s-forces.png"));

@@ -60,23 +60,30 @@ fn headers_are_what_point_cloud_tools_expect() {
     let ply = dir.join("c.ply");
     write_cloud(&ply, &cloud, Encoding::Binary).unwrap();
     let bytes = std::fs::read(&ply).unwrap();
-    let text = String::from_utf8_lossy(&bytes[..600]);
+    let text = String::from_utf8_lossy(&bytes[..1200]);
     assert!(text.starts_with("ply\nformat binary_little_endian 1.0\n"));
     assert!(text.contains(&format!("element vertex {}\n", cloud.len())));
-    assert!(text.contains("property double x\nproperty double y\nproperty double z\nproperty uchar surface\nproperty double theta1"));
-    assert!(text.contains("comment surface codes: 0 A1min, 1 A1max"));
+    // Every moving joint of the youBot's chain by URDF name, then the paper's angles.
+    let joints = "property double q_arm_joint_1\nproperty double q_arm_joint_2\nproperty double q_arm_joint_3\nproperty double q_arm_joint_4\nproperty double q_arm_joint_5\n";
+    assert!(text.contains(&format!("property double x\nproperty double y\nproperty double z\nproperty uchar surface\n{joints}property double theta1")), "{text}");
+    assert!(
+        text.contains(
+            "comment surface codes: 0 A1min (arm_joint_1:max), 1 A1max (arm_joint_1:min)"
+        ),
+        "{text}"
+    );
     let header_len = text.find("end_header\n").unwrap() + "end_header\n".len();
-    assert_eq!(bytes.len() - header_len, cloud.len() * (3 * 8 + 1 + 4 * 8));
+    assert_eq!(bytes.len() - header_len, cloud.len() * (3 * 8 + 1 + 9 * 8));
 
     let pcd = dir.join("c.pcd");
     write_cloud(&pcd, &cloud, Encoding::Binary).unwrap();
     let bytes = std::fs::read(&pcd).unwrap();
-    let text = String::from_utf8_lossy(&bytes[..800]);
+    let text = String::from_utf8_lossy(&bytes[..1200]);
     for line in [
         "VERSION 0.7",
-        "FIELDS x y z label theta1 theta2 theta3 theta4",
-        "SIZE 4 4 4 4 8 8 8 8",
-        "TYPE F F F U F F F F",
+        "FIELDS x y z label q_arm_joint_1 q_arm_joint_2 q_arm_joint_3 q_arm_joint_4 q_arm_joint_5 theta1 theta2 theta3 theta4",
+        "SIZE 4 4 4 4 8 8 8 8 8 8 8 8 8",
+        "TYPE F F F U F F F F F F F F F",
         &format!("POINTS {}", cloud.len()),
         "DATA binary",
     ] {

@@ -176,7 +176,7 @@ proptest! {
         let check = |t: &limen::haptics::TickOutput| -> Result<(), TestCaseError> {
             prop_assert!(t.command.theta_rad.iter().all(|a| a.is_finite()));
             prop_assert!(command_violation(arm, &t.command) <= 1e-9, "command {:?}", t.command);
-            prop_assert!(t.command_driver.q_rad.iter().all(|a| a.is_finite()));
+            prop_assert!(t.command_joints_rad.iter().all(|a| a.is_finite()));
             prop_assert!(t.force_in_device_n.iter().all(|f| f.is_finite()));
             prop_assert!(t.force_in_device_n.norm() <= max + 1e-9);
             Ok(())

@@ -345,7 +345,7 @@ fn unreachable_surfaces_are_reported_and_truly_unreachable() {
         }
     }
     // Every other surface is reached: its samples are feasible configurations.
-    for s in Surface::ALL {
+    for s in Surface::YOUBOT {
         if !reported.contains(&s) {
             assert!(cloud.count(s) > 100, "{s}");
         }

@@ -142,7 +142,7 @@ fn bad_urdfs_are_refused_with_the_element_named() {
         // A tip that is not below the root.
         (text.clone(), "arm_link_3", "arm_link_1", &["not below the root link"]),
         (
-            text.replacen("lower=\"0\" upper=\"2.70526\"", "lower=\"2.8\" upper=\"2.70526\"", 1),
+            text.replacen("lower=\"0\" upper=\"2.7052603405912108\"", "lower=\"2.8\" upper=\"2.7052603405912108\"", 1),
             "arm_link_0",
             "arm_link_5",
             &["<joint name=\"arm_joint_2\">", "swap"],

@@ -36,10 +36,12 @@ window.addEventListener("resize", () => {
 
 // The arm, the HIP, the proxy, the force, the local cloud.
 const armLine = new THREE.Line(new THREE.BufferGeometry(), new THREE.LineBasicMaterial({ color: 0x333333 }));
-armLine.geometry.setAttribute("position", new THREE.BufferAttribute(new Float32Array(18), 3));
+// Up to 24 points: every joint origin of the chain from the root, and the point.
+const MAX_ARM_POINTS = 24;
+armLine.geometry.setAttribute("position", new THREE.BufferAttribute(new Float32Array(3 * MAX_ARM_POINTS), 3));
 scene.add(armLine);
 const jointBalls = [];
-for (let k = 0; k < 6; k++) {
+for (let k = 0; k < MAX_ARM_POINTS; k++) {
   const m = new THREE.Mesh(new THREE.SphereGeometry(0.008), new THREE.MeshStandardMaterial({ color: 0x555555 }));
   scene.add(m);
   jointBalls.push(m);
@@ -88,7 +90,7 @@ async function loadCloud() {
   const joints = document.getElementById("joints");
   meta.limits_deg.forEach((lim, j) => {
     joints.insertAdjacentHTML("beforeend",
-      `<div class="row"><span>theta${j + 1}</span><span><span id="theta${j + 1}">0</span> deg</span></div>` +
+      `<div class="row"><span>${meta.joint_names[j]}</span><span><span id="theta${j + 1}">0</span> deg</span></div>` +
       `<div class="bar" title="${lim[0]} to ${lim[1]} deg"><span id="mark${j + 1}"></span></div>`);
   });
   state.limits = meta.limits_deg;
@@ -106,7 +108,10 @@ function applyFrame(f) {
   document.getElementById("force").textContent = f.force_n.toFixed(2);
   document.getElementById("active").textContent = f.active.length ? f.active.join(", ") : "-";
   const a = armLine.geometry.attributes.position;
-  f.joints.forEach((p, k) => { a.setXYZ(k, p[0], p[1], p[2]); jointBalls[k].position.set(p[0], p[1], p[2]); });
+  const shown = Math.min(f.joints.length, MAX_ARM_POINTS);
+  f.joints.slice(0, shown).forEach((p, k) => { a.setXYZ(k, p[0], p[1], p[2]); jointBalls[k].position.set(p[0], p[1], p[2]); });
+  jointBalls.forEach((b, k) => { b.visible = k < shown; });
+  armLine.geometry.setDrawRange(0, shown);
   a.needsUpdate = true;
   hip.position.set(...f.hip);
   proxy.position.set(...f.proxy);

@@ -209,7 +209,7 @@ fn toml_string(s: &str) -> String {
 }
 
 /// "line L, `text`" for an error span.
-fn describe_span(text: &str, span: std::ops::Range<usize>) -> String {
+pub(crate) fn describe_span(text: &str, span: std::ops::Range<usize>) -> String {
     let start = span.start.min(text.len());
     let line = text[..start].matches('\n').count() + 1;
     let snippet = text[start..span.end.min(text.len())].trim();

@@ -20,22 +20,14 @@
 
 use nalgebra::Point3;
 
-use super::joints::{Actuated, Interval, JointBox};
+use super::joints::{Actuated, JointBox};
 use super::limit::{Limit, Violations};
-use super::model::{Affine, ArmModel, IkSolution, RateLimit};
-use super::surface::{Side, Surface};
+use super::model::{Affine, ArmModel, IkSolution, JointColumn, RateLimit};
+use super::surface::{Side, Surface, SurfaceTable};
 use crate::{Error, Result};
 
-/// Distance within which a target at the arm's full reach counts as exactly stretched,
-/// metres. Near the stretched singularity the elbow angle is ill-conditioned (a 1e-16 m
-/// rounding error moves it by 1e-8 rad), so targets this close are solved as stretched;
-/// the position error that introduces is below this distance.
-pub const STRETCH_SNAP_M: f64 = 1e-12;
-
-/// Configurations whose command point is closer than this to the A1 axis are left out of
-/// the IK branch: on the axis theta1 is undefined, and this close to it a rounding error
-/// of the position turns into a visible error of theta1. Metres.
-pub const AXIS_CLEARANCE_M: f64 = 1e-6;
+use super::yaw_pitch::YawPitchPitch;
+pub use super::yaw_pitch::{AXIS_CLEARANCE_M, STRETCH_SNAP_M};
 
 /// Lengths and placement of the arm, metres, in the frame positions are given in.
 #[derive(Clone, Debug, PartialEq)]
@@ -82,6 +74,10 @@ pub struct LevelledArm {
     /// Driver angle of the fixed A5 (its paper angle is 0), radians.
     a5_driver_rad: f64,
     limits: Vec<Limit>,
+    surfaces: SurfaceTable,
+    columns: Vec<JointColumn>,
+    command: Vec<JointColumn>,
+    core: YawPitchPitch,
 }
 
 /// Joint names, in order.
@@ -223,7 +219,7 @@ impl LevelledArm {
         for (j, spec) in joints.iter().enumerate() {
             for (side, bound_rad) in [(Side::Min, spec.min_rad), (Side::Max, spec.max_rad)] {
                 limits.push(Limit {
-                    surface: Surface::of_joint(j, side).expect("four joints"),
+                    surface: Surface::YOUBOT[2 * j + usize::from(side == Side::Max)],
                     joint: j,
                     side,
                     bound_rad,
@@ -241,11 +237,63 @@ impl LevelledArm {
         Ok(LevelledArm {
             name: name.into(),
             frame: frame.into(),
-            geometry,
             joints,
             a5_driver_rad,
             limits,
-        })
+            surfaces: SurfaceTable::youbot(),
+            columns: Vec::new(),
+            command: Vec::new(),
+            core: YawPitchPitch {
+                axis_x_m: geometry.a1_axis_x_m,
+                axis_y_m: geometry.a1_axis_y_m,
+                shoulder_height_m: geometry.shoulder_height_m,
+                shoulder_offset_m: geometry.shoulder_offset_m,
+                lateral_m: 0.0,
+                link1_m: geometry.link1_m,
+                link2_m: geometry.link2_m,
+            },
+            geometry,
+        }
+        .with_columns())
+    }
+
+    /// The paper's theta1..theta4 and the driver's arm_joint_1..5 as columns.
+    fn with_columns(mut self) -> LevelledArm {
+        let theta: Vec<JointColumn> = (0..4)
+            .map(|j| JointColumn {
+                name: format!("theta{}", j + 1),
+                value: self.joint_affine(j),
+            })
+            .collect();
+        let mut command: Vec<JointColumn> = theta
+            .iter()
+            .zip(&self.joints)
+            .enumerate()
+            .map(|(j, (t, spec))| JointColumn {
+                name: format!("arm_joint_{}", j + 1),
+                value: Affine {
+                    coefficients: t.value.coefficients.map(|c| spec.driver_sign * c),
+                    offset_rad: spec.driver_sign * t.value.offset_rad + spec.driver_offset_rad,
+                },
+            })
+            .collect();
+        command.push(JointColumn {
+            name: "arm_joint_5".into(),
+            value: Affine {
+                coefficients: [0.0; 3],
+                offset_rad: self.a5_driver_rad,
+            },
+        });
+        self.columns = command
+            .iter()
+            .map(|c| JointColumn {
+                name: format!("q_{}", c.name),
+                value: c.value,
+            })
+            .chain(theta)
+            .collect();
+        self.command = command;
+        self
     }
 
     /// The arm's lengths and placement.
@@ -272,85 +320,6 @@ impl LevelledArm {
     pub fn inner_radius_m(&self) -> f64 {
         (self.geometry.link1_m - self.geometry.link2_m).abs()
     }
-
-    /// The two-link part: A4 relative to the A2 pivot as (outward, up), metres.
-    fn planar(&self, theta2: f64, theta3: f64) -> (f64, f64) {
-        let g = &self.geometry;
-        let (s2, c2) = theta2.sin_cos();
-        let (s23, c23) = (theta2 + theta3).sin_cos();
-        (
-            g.link1_m * s2 + g.link2_m * s23,
-            g.link1_m * c2 + g.link2_m * c23,
-        )
-    }
-
-    /// The outward component of where the inverse kinematics puts A4 (from A2) for a
-    /// target `outward` of A2 and `up` from it: the target itself where it is reachable,
-    /// else at the distance clamped to the reachable annulus, in the target's direction.
-    fn planar_outward(&self, outward: f64, up: f64) -> f64 {
-        let (reach, inner) = (self.reach_m(), self.inner_radius_m());
-        let d = outward.hypot(up);
-        let clamped = if reach - d < STRETCH_SNAP_M {
-            reach
-        } else if d < inner {
-            inner
-        } else {
-            return outward;
-        };
-        if d.is_finite() && d > 0.0 {
-            clamped * (outward / d)
-        } else {
-            clamped * outward.atan2(up).sin()
-        }
-    }
-
-    /// Elbow angle theta3 in [0, pi] that puts A4 at distance `d` from A2 (clamped to the
-    /// reachable annulus). Heron's form, accurate at both ends.
-    fn elbow_for_distance(&self, d: f64) -> f64 {
-        let (l1, l2) = (self.geometry.link1_m, self.geometry.link2_m);
-        let outer = ((l1 + l2) - d) * ((l1 + l2) + d);
-        let inner = (d - (l1 - l2)) * (d + (l1 - l2));
-        let twice_area = (outer.max(0.0) * inner.max(0.0)).sqrt();
-        twice_area.atan2(d * d - l1 * l1 - l2 * l2)
-    }
-
-    /// Angle at A2 between link 1 and the line to A4, for elbow angle theta3.
-    fn shoulder_angle(&self, theta3: f64) -> f64 {
-        let (l1, l2) = (self.geometry.link1_m, self.geometry.link2_m);
-        let (s3, c3) = theta3.sin_cos();
-        (l2 * s3).atan2(l1 + l2 * c3)
-    }
-}
-
-/// The range of `sin` over an interval.
-fn sin_range(x: Interval) -> Interval {
-    use std::f64::consts::{FRAC_PI_2, TAU};
-    if x.width().is_nan() || x.width() >= TAU {
-        return Interval::new(-1.0, 1.0);
-    }
-    let (a, b) = (x.lo.sin(), x.hi.sin());
-    let mut out = Interval::new(a.min(b), a.max(b));
-    // Does the interval contain a maximum (pi/2 + 2k pi) or a minimum (-pi/2 + 2k pi)?
-    let contains = |peak: f64| ((x.lo - peak) / TAU).ceil() <= ((x.hi - peak) / TAU).floor();
-    if contains(FRAC_PI_2) {
-        out.hi = 1.0;
-    }
-    if contains(-FRAC_PI_2) {
-        out.lo = -1.0;
-    }
-    out
-}
-
-/// `x` wrapped into (-pi, pi].
-pub(crate) fn wrap_angle(x: f64) -> f64 {
-    use std::f64::consts::{PI, TAU};
-    let mut y = x % TAU;
-    if y > PI {
-        y -= TAU;
-    } else if y <= -PI {
-        y += TAU;
-    }
-    y
 }
 
 impl ArmModel for LevelledArm {
@@ -364,6 +333,22 @@ impl ArmModel for LevelledArm {
 
     fn limits(&self) -> &[Limit] {
         &self.limits
+    }
+
+    fn surfaces(&self) -> &SurfaceTable {
+        &self.surfaces
+    }
+
+    fn joint_columns(&self) -> &[JointColumn] {
+        &self.columns
+    }
+
+    fn command_joints(&self) -> &[JointColumn] {
+        &self.command
+    }
+
+    fn joint_name(&self, joint: usize) -> &str {
+        JOINT_NAMES.get(joint).copied().unwrap_or("?")
     }
 
     fn joint_count(&self) -> usize {
@@ -392,15 +377,7 @@ impl ArmModel for LevelledArm {
     }
 
     fn forward(&self, q: &Actuated) -> Point3<f64> {
-        let g = &self.geometry;
-        let (outward, up) = self.planar(q[1], q[2]);
-        let rho = g.shoulder_offset_m + outward;
-        let (s1, c1) = q[0].sin_cos();
-        Point3::new(
-            g.a1_axis_x_m + rho * c1,
-            g.a1_axis_y_m + rho * s1,
-            g.shoulder_height_m + up,
-        )
+        self.core.forward(q)
     }
 
     fn inverse(&self, p: &Point3<f64>) -> Result<IkSolution> {
@@ -413,31 +390,13 @@ impl ArmModel for LevelledArm {
                 return Err(Error::NonFinite { what, value });
             }
         }
-        let g = &self.geometry;
-        let (dx, dy) = (p.x - g.a1_axis_x_m, p.y - g.a1_axis_y_m);
-        let theta1 = if dx == 0.0 && dy == 0.0 {
-            0.0
-        } else {
-            dy.atan2(dx)
-        };
-        let outward = dx.hypot(dy) - g.shoulder_offset_m;
-        let up = p.z - g.shoulder_height_m;
-        let d = outward.hypot(up);
-        let reach = self.reach_m();
-        let theta3 = if reach - d < STRETCH_SNAP_M {
-            0.0
-        } else {
-            self.elbow_for_distance(d)
-        };
-        // Direction of the target from A2, measured from vertical, positive outward.
-        let direction = if d == 0.0 { 0.0 } else { outward.atan2(up) };
-        let theta2 = wrap_angle(direction - self.shoulder_angle(theta3));
-        let q = [theta1, theta2, theta3];
-        let angles = self.angles(&q);
+        let solution = self.core.inverse(p);
+        let d = solution.shoulder_distance_m;
+        let angles = self.angles(&solution.theta);
         let mut violations = Violations::NONE;
         for limit in &self.limits {
             let amount = if limit.surface == Surface::Workspace {
-                (d - reach).min(f64::MAX)
+                (d - self.reach_m()).min(f64::MAX)
             } else {
                 -limit.slack(angles.theta_rad[limit.joint])
             };
@@ -446,136 +405,29 @@ impl ArmModel for LevelledArm {
         Ok(IkSolution {
             angles,
             violations,
-            shoulder_distance_m: d.min(f64::MAX),
+            shoulder_distance_m: d,
         })
     }
 
     fn jacobian(&self, q: &Actuated) -> [[f64; 3]; 3] {
-        let g = &self.geometry;
-        let (l1, l2) = (g.link1_m, g.link2_m);
-        let (s1, c1) = q[0].sin_cos();
-        let (s2, c2) = q[1].sin_cos();
-        let (s23, c23) = (q[1] + q[2]).sin_cos();
-        let rho = g.shoulder_offset_m + l1 * s2 + l2 * s23;
-        let (drho2, dup2) = (l1 * c2 + l2 * c23, -l1 * s2 - l2 * s23);
-        let (drho3, dup3) = (l2 * c23, -l2 * s23);
-        [
-            [-rho * s1, rho * c1, 0.0],
-            [drho2 * c1, drho2 * s1, dup2],
-            [drho3 * c1, drho3 * s1, dup3],
-        ]
+        self.core.jacobian(q)
     }
 
     fn branch_margin_m(&self, q: &Actuated) -> f64 {
         // The elbow branch (theta3 >= 0) is the workspace limit, a labelled `Limit`; what
         // is left is atan2's half-plane: the arm never leans behind the A1 axis.
-        let (outward, _) = self.planar(q[1], q[2]);
-        self.geometry.shoulder_offset_m + outward - AXIS_CLEARANCE_M
+        self.core.branch_margin_m(q)
     }
 
     fn base_angle(&self, p: &Point3<f64>) -> Option<f64> {
-        // What `inverse` and `branch_margin_m` give, without the rest of the inverse
-        // kinematics.
-        if !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()) {
-            return None;
-        }
-        let g = &self.geometry;
-        let (dx, dy) = (p.x - g.a1_axis_x_m, p.y - g.a1_axis_y_m);
-        let outward = dx.hypot(dy) - g.shoulder_offset_m;
-        // A target outward of A2 puts A4 outward of it too: on the branch.
-        let on_branch = (outward >= 0.0 && g.shoulder_offset_m >= AXIS_CLEARANCE_M)
-            || g.shoulder_offset_m + self.planar_outward(outward, p.z - g.shoulder_height_m)
-                - AXIS_CLEARANCE_M
-                >= 0.0;
-        on_branch.then(|| {
-            if dx == 0.0 && dy == 0.0 {
-                0.0
-            } else {
-                dy.atan2(dx)
-            }
-        })
+        self.core.base_angle(p)
     }
 
     fn speed_bound(&self, dq: &[f64; 3], within: &JointBox) -> f64 {
-        let g = &self.geometry;
-        let (l1, l2) = (g.link1_m, g.link2_m);
-        // The A2-A4 distance is largest where theta3 is closest to zero.
-        let theta3_nearest_zero = within[2].clamp(0.0);
-        let d_max = (l1 * l1 + l2 * l2 + 2.0 * l1 * l2 * theta3_nearest_zero.cos())
-            .max(0.0)
-            .sqrt();
-        // Distance from the A1 axis: offset + L1 sin(theta2) + L2 sin(theta2 + theta3),
-        // bounded termwise over the box.
-        let s2 = sin_range(within[1]);
-        let s23 = sin_range(Interval::new(
-            within[1].lo + within[2].lo,
-            within[1].hi + within[2].hi,
-        ));
-        let rho_lo = g.shoulder_offset_m + l1 * s2.lo + l2 * s23.lo;
-        let rho_hi = g.shoulder_offset_m + l1 * s2.hi + l2 * s23.hi;
-        let rho_max = rho_lo
-            .abs()
-            .max(rho_hi.abs())
-            .min(g.shoulder_offset_m + d_max);
-        let (a, b) = (dq[1].abs(), dq[2].abs());
-        // Two ways to sum the planar velocity: via A3 (link 1 and link 2 angular rates)
-        // or via A2 and A3 directly; both are upper bounds, take the smaller.
-        let planar = (l1 * a + l2 * (dq[1] + dq[2]).abs()).min(d_max * a + l2 * b);
-        (rho_max * dq[0]).hypot(planar)
+        self.core.speed_bound(dq, within)
     }
 
     fn preimage_box(&self, q: &Actuated, radius_m: f64) -> JointBox {
-        const MARGIN: f64 = 1e-9;
-        let g = &self.geometry;
-        let r = radius_m.max(0.0);
-        let (outward, up) = self.planar(q[1], q[2]);
-        let rho = g.shoulder_offset_m + outward;
-        let theta1 = if rho > r {
-            let half = (r / rho).asin() + MARGIN;
-            let (lo, hi) = (q[0] - half, q[0] + half);
-            // An interval that crosses theta1 = +-pi would need two index ranges; take all.
-            if lo > -std::f64::consts::PI && hi < std::f64::consts::PI {
-                Interval::new(lo, hi)
-            } else {
-                Interval::EVERYTHING
-            }
-        } else {
-            Interval::EVERYTHING
-        };
-        let d = outward.hypot(up);
-        let d_lo = (d - r).max(self.inner_radius_m());
-        let d_hi = (d + r).min(self.reach_m());
-        let theta3 = Interval::new(
-            self.elbow_for_distance(d_hi) - MARGIN,
-            self.elbow_for_distance(d_lo) + MARGIN,
-        );
-        let theta2 = if d > r {
-            // Shoulder angle as a function of distance: extremes at the ends of
-            // [d_lo, d_hi] and, when L1 > L2, a maximum at sqrt(L1^2 - L2^2).
-            let shoulder = |dist: f64| self.shoulder_angle(self.elbow_for_distance(dist));
-            let (mut s_lo, mut s_hi) = (shoulder(d_lo), shoulder(d_hi));
-            if s_lo > s_hi {
-                std::mem::swap(&mut s_lo, &mut s_hi);
-            }
-            let (l1, l2) = (g.link1_m, g.link2_m);
-            if l1 > l2 {
-                let d_star = (l1 * l1 - l2 * l2).sqrt();
-                if d_lo < d_star && d_star < d_hi {
-                    s_hi = s_hi.max(shoulder(d_star));
-                }
-            }
-            let direction = q[1] + self.shoulder_angle(q[2]);
-            let spread = (r / d).asin();
-            let lo = direction - spread - s_hi - MARGIN;
-            let hi = direction + spread - s_lo + MARGIN;
-            if hi - lo < std::f64::consts::PI {
-                Interval::new(lo, hi)
-            } else {
-                Interval::EVERYTHING
-            }
-        } else {
-            Interval::EVERYTHING
-        };
-        [theta1, theta2, theta3]
+        self.core.preimage_box(q, radius_m)
     }
 }

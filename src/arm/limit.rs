@@ -7,7 +7,7 @@ use super::surface::{Side, Surface};
 ///
 /// The workspace limit of an arm is also expressed as a `Limit` on the joint whose value
 /// is zero when the arm is stretched (theta3 for the youBot: the paper's inverse
-/// kinematics never returns theta3 < 0), labelled [`Surface::Workspace`].
+/// kinematics never returns theta3 < 0), labelled with a singular surface (`workspace`).
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub struct Limit {
     /// The surface this limit bounds.
@@ -37,13 +37,13 @@ impl Limit {
 /// A fixed array, so that computing it never allocates.
 #[derive(Copy, Clone, Debug, PartialEq, Default)]
 pub struct Violations {
-    amount: [f64; Surface::COUNT],
+    amount: [f64; Surface::MAX],
 }
 
 impl Violations {
     /// No limit violated.
     pub const NONE: Violations = Violations {
-        amount: [0.0; Surface::COUNT],
+        amount: [0.0; Surface::MAX],
     };
 
     /// Record that `surface` is violated by `amount` (ignored unless positive).
@@ -68,8 +68,7 @@ impl Violations {
 
     /// The violated surfaces with their amounts, in code order.
     pub fn iter(&self) -> impl Iterator<Item = (Surface, f64)> + '_ {
-        Surface::ALL
-            .into_iter()
+        Surface::all()
             .filter(|s| self.is_violated(*s))
             .map(|s| (s, self.amount(s)))
     }

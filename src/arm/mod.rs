@@ -3,6 +3,7 @@
 //! [`ArmModel`] is what the sampling and retrieval stages need; [`LevelledArm`] is the
 //! paper's 3-DOF-constrained youBot (and any arm of its shape), loadable from TOML.
 
+mod arm_file;
 mod chain;
 mod config;
 mod driver;
@@ -12,14 +13,22 @@ mod limit;
 mod model;
 mod projection;
 mod surface;
+mod urdf_arm;
+mod yaw_pitch;
 
+pub use arm_file::{DeviceDefaults, LoadedArm, YOUBOT_ARM_FILE, YOUBOT_URDF};
 pub use chain::{Chain, ChainJoint, JointMotion};
 pub use joints::{deg, Actuated, DriverAngles, Interval, JointAngles, JointBox};
 pub use levelled::{
     Geometry, JointSpec, LevelledArm, AXIS_CLEARANCE_M, JOINT_NAMES, STRETCH_SNAP_M,
 };
 pub use limit::{Limit, Violations};
-pub use model::{actuated_box, Affine, ArmModel, IkSolution, RateLimit};
+pub use model::{actuated_box, Affine, ArmModel, IkSolution, JointColumn, RateLimit};
 pub(crate) use projection::within_limits;
 pub use projection::{feasible_configuration_near, home_configuration, project_to_limits};
-pub use surface::{Side, Surface, SurfaceSet};
+pub use surface::{Side, Surface, SurfaceEntry, SurfaceKind, SurfaceSet, SurfaceTable};
+pub use urdf_arm::{
+    column_word, ArmSpec, Branch, Coupling, JointSettings, PaperJoint, UrdfArm, AXIS_TOLERANCE_RAD,
+    MAX_CHAIN_JOINTS, MAX_LIMITED_JOINTS,
+};
+pub use yaw_pitch::{PlanarSolution, YawPitchPitch};

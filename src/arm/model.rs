@@ -12,7 +12,7 @@ use nalgebra::Point3;
 
 use super::joints::{Actuated, Interval, JointAngles, JointBox};
 use super::limit::{Limit, Violations};
-use super::surface::Side;
+use super::surface::{Side, SurfaceTable};
 use crate::Result;
 
 /// A joint value as an affine function of the actuated joints:
@@ -33,6 +33,16 @@ impl Affine {
             + self.coefficients[1] * q[1]
             + self.coefficients[2] * q[2]
     }
+}
+
+/// One column of a file or a command: a named joint value as an affine function of the
+/// actuated joints (`q_elbow_joint`, `theta1`, the youBot driver's `arm_joint_3`).
+#[derive(Clone, Debug, PartialEq)]
+pub struct JointColumn {
+    /// Column name.
+    pub name: String,
+    /// The value, radians.
+    pub value: Affine,
 }
 
 /// How fast one joint may be commanded to move: the velocity and acceleration limits of
@@ -87,6 +97,41 @@ pub trait ArmModel: Sync {
     /// Every limit, including the workspace limit.
     fn limits(&self) -> &[Limit];
 
+    /// The names of the surfaces the limits are labelled with, by code.
+    fn surfaces(&self) -> &SurfaceTable;
+
+    /// Names of the limited joints (actuated, then derived), as in column headers.
+    fn joint_name(&self, joint: usize) -> &str;
+
+    /// The columns files carry for a configuration, in order: `q_` plus the URDF name of
+    /// every moving joint of the chain (held joints included), so that any URDF library
+    /// reproduces a sample's position, and the paper's `theta1..` where the arm has them.
+    fn joint_columns(&self) -> &[JointColumn];
+
+    /// The robot controller's joints, in its convention (`driver = sign * q + offset` per
+    /// joint): what a joint command sends, in order.
+    fn command_joints(&self) -> &[JointColumn];
+
+    /// Where the arm comes from, for file headers: the URDF, the chain and the point.
+    fn provenance(&self) -> Vec<String> {
+        Vec::new()
+    }
+
+    /// Whether the sampler thins its grid rows along actuated joint `actuated` counting from
+    /// the joint's upper end instead of its lower end. The grid points are the same either
+    /// way; the thinned rows keep every k-th point from one end. An arm whose joint runs
+    /// against the convention limen first sampled it in (the youBot's A1: theta1 = 170
+    /// degrees - q1) says so, and keeps the same samples. Default: the lower end.
+    fn sample_from_upper_end(&self, actuated: usize) -> bool {
+        let _ = actuated;
+        false
+    }
+
+    /// A configuration to start from: within every limit, the arm half raised.
+    fn home(&self) -> Actuated {
+        super::projection::project_to_limits(self, &[0.0, 0.3, 1.0])
+    }
+
     /// Joint `joint` (0-based, including derived joints) as an affine function of the
     /// actuated joints.
     fn joint_affine(&self, joint: usize) -> Affine;
@@ -139,16 +184,41 @@ pub trait ArmModel: Sync {
         JointAngles { theta_rad }
     }
 
+    /// The limited joints as the paper measures them (the arm's `theta1..` columns) where
+    /// the arm has that convention, as the youBot does; [`angles`](ArmModel::angles)
+    /// otherwise.
+    fn paper_angles(&self, q: &Actuated) -> JointAngles {
+        let mut theta_rad = [0.0; 4];
+        let mut n = 0;
+        for c in self
+            .joint_columns()
+            .iter()
+            .filter(|c| c.name.starts_with("theta"))
+        {
+            if n < theta_rad.len() {
+                theta_rad[n] = c.value.eval(q);
+            }
+            n += 1;
+        }
+        if n == self.joint_count() && n > 0 {
+            JointAngles { theta_rad }
+        } else {
+            self.angles(q)
+        }
+    }
+
     /// Slack of `limit` at `q`: positive inside, zero on the surface, negative beyond.
     fn slack(&self, limit: &Limit, q: &Actuated) -> f64 {
         limit.slack(self.joint_affine(limit.joint).eval(q))
     }
 }
 
-/// The box of actuated joint values allowed by the limits on single actuated joints.
+/// The box of actuated joint values allowed by the limits on single actuated joints; a
+/// joint without limits (continuous) spans one turn, `[-pi, pi]`, and one with a limit on
+/// one side only spans a turn from it. Ranges may exceed a turn (a UR5's +-360 degrees).
 pub fn actuated_box<A: ArmModel + ?Sized>(arm: &A) -> JointBox {
     let pi = std::f64::consts::PI;
-    let mut b = [Interval::new(-pi, pi); 3];
+    let mut b = [Interval::EVERYTHING; 3];
     for limit in arm.limits() {
         let a = arm.joint_affine(limit.joint);
         let unit = (0..3).find(|&k| {
@@ -161,6 +231,14 @@ pub fn actuated_box<A: ArmModel + ?Sized>(arm: &A) -> JointBox {
                 Side::Min => b[k].lo = b[k].lo.max(limit.bound_rad),
                 Side::Max => b[k].hi = b[k].hi.min(limit.bound_rad),
             }
+        }
+    }
+    for r in &mut b {
+        match (r.lo.is_finite(), r.hi.is_finite()) {
+            (false, false) => *r = Interval::new(-pi, pi),
+            (true, false) => r.hi = r.lo + 2.0 * pi,
+            (false, true) => r.lo = r.hi - 2.0 * pi,
+            (true, true) => {}
         }
     }
     b

@@ -85,7 +85,7 @@ pub fn feasible_configuration_near<A: ArmModel + ?Sized>(
 
 /// A configuration to start a proxy from: arm half raised, within the limits.
 pub fn home_configuration<A: ArmModel + ?Sized>(arm: &A) -> Actuated {
-    project_to_limits(arm, &[0.0, 0.3, 1.0])
+    project_to_limits(arm, &arm.home())
 }
 
 /// Whether `q` is finite and satisfies every limit of `arm` within `tolerance_rad`.

@@ -1,4 +1,12 @@
-//! The labels of the joint-limit cloud: which limit surface a sample lies on.
+//! The labels of the joint-limit cloud: which limit surface a sample lies on, and the
+//! table that names them.
+//!
+//! A [`Surface`] is a compact code (what PLY's `surface`, PCD's `label` and the tick logs
+//! carry); what it means belongs to the arm. Every arm has a [`SurfaceTable`]: one entry
+//! per code, named after the joint and its bound (`elbow_joint:max`) or, for the
+//! singular surfaces where the positioning Jacobian loses rank, `workspace`; and a label
+//! for display, which is the same name unless the arm file gives the joint a short name
+//! (the youBot keeps the paper's `A1min` ... `A4max`).
 
 use std::fmt;
 
@@ -11,11 +19,30 @@ pub enum Side {
     Max,
 }
 
-/// A surface of the boundary of the feasible command set V: a joint held at one end of its
-/// range, or the workspace limit (arm stretched).
+impl Side {
+    /// `min` or `max`.
+    pub fn name(self) -> &'static str {
+        match self {
+            Side::Min => "min",
+            Side::Max => "max",
+        }
+    }
+
+    /// The other side.
+    pub fn opposite(self) -> Side {
+        match self {
+            Side::Min => Side::Max,
+            Side::Max => Side::Min,
+        }
+    }
+}
+
+/// A surface of the boundary of an arm's feasible command set: a joint held at one end of
+/// its range, or a singular (workspace) surface. The code indexes the arm's
+/// [`SurfaceTable`].
 ///
-/// The numeric [`code`](Surface::code) is the one written to PLY (`surface`), PCD
-/// (`label`) and used everywhere a compact label is needed; the table is fixed:
+/// The associated constants are the codes of the youBot (the built-in arm and
+/// [`LevelledArm`](super::LevelledArm)), in the paper's names:
 ///
 /// | code | surface | meaning (paper convention) |
 /// |---|---|---|
@@ -29,34 +56,34 @@ pub enum Side {
 /// | 7 | A4max | theta4 (levelling joint) at its maximum |
 /// | 8 | workspace | arm stretched: distance from A2 equals L1 + L2 |
 #[derive(Copy, Clone, Debug, PartialEq, Eq, Hash, PartialOrd, Ord)]
-#[repr(u8)]
-pub enum Surface {
-    /// theta1 at its minimum.
-    A1Min = 0,
-    /// theta1 at its maximum.
-    A1Max = 1,
-    /// theta2 at its minimum.
-    A2Min = 2,
-    /// theta2 at its maximum.
-    A2Max = 3,
-    /// theta3 at its minimum.
-    A3Min = 4,
-    /// theta3 at its maximum.
-    A3Max = 5,
-    /// theta4 at its minimum.
-    A4Min = 6,
-    /// theta4 at its maximum.
-    A4Max = 7,
-    /// The workspace limit: the arm stretched out.
-    Workspace = 8,
-}
+pub struct Surface(u8);
 
+#[allow(non_upper_case_globals)]
 impl Surface {
-    /// Number of surface labels.
-    pub const COUNT: usize = 9;
+    /// The most surfaces an arm may have (the width of [`SurfaceSet`]).
+    pub const MAX: usize = 16;
 
-    /// Every surface, in code order.
-    pub const ALL: [Surface; Surface::COUNT] = [
+    /// youBot: theta1 at its minimum.
+    pub const A1Min: Surface = Surface(0);
+    /// youBot: theta1 at its maximum.
+    pub const A1Max: Surface = Surface(1);
+    /// youBot: theta2 at its minimum.
+    pub const A2Min: Surface = Surface(2);
+    /// youBot: theta2 at its maximum.
+    pub const A2Max: Surface = Surface(3);
+    /// youBot: theta3 at its minimum.
+    pub const A3Min: Surface = Surface(4);
+    /// youBot: theta3 at its maximum.
+    pub const A3Max: Surface = Surface(5);
+    /// youBot: theta4 at its minimum.
+    pub const A4Min: Surface = Surface(6);
+    /// youBot: theta4 at its maximum.
+    pub const A4Max: Surface = Surface(7);
+    /// youBot: the workspace limit, the arm stretched out.
+    pub const Workspace: Surface = Surface(8);
+
+    /// The youBot's nine surfaces, in code order.
+    pub const YOUBOT: [Surface; 9] = [
         Surface::A1Min,
         Surface::A1Max,
         Surface::A2Min,
@@ -68,60 +95,227 @@ impl Surface {
         Surface::Workspace,
     ];
 
-    /// The surface of joint `joint` (0-based: 0 is A1) at `side`, if there is such a label.
-    pub fn of_joint(joint: usize, side: Side) -> Option<Surface> {
-        let code = joint.checked_mul(2)? + usize::from(side == Side::Max);
-        if joint < 4 {
-            Surface::from_code(code as u8)
+    /// The surface with this code, if it is below [`Surface::MAX`].
+    pub const fn from_code(code: u8) -> Option<Surface> {
+        if (code as usize) < Surface::MAX {
+            Some(Surface(code))
         } else {
             None
         }
     }
 
-    /// Compact numeric label (see the table above).
+    /// Every possible code, in order (an arm uses the first [`SurfaceTable::len`]).
+    pub fn all() -> impl Iterator<Item = Surface> {
+        (0..Surface::MAX as u8).map(Surface)
+    }
+
+    /// Compact numeric label.
     pub fn code(self) -> u8 {
-        self as u8
+        self.0
     }
 
     /// Index into per-surface arrays (same as the code).
     pub fn index(self) -> usize {
-        self as usize
+        usize::from(self.0)
     }
+}
 
-    /// The surface with this code, if any.
-    pub fn from_code(code: u8) -> Option<Surface> {
-        Surface::ALL.get(usize::from(code)).copied()
+impl fmt::Display for Surface {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "surface {}", self.0)
     }
+}
 
-    /// Short name as printed and written to CSV: `A1min` ... `A4max`, `workspace`.
-    pub fn name(self) -> &'static str {
-        match self {
-            Surface::A1Min => "A1min",
-            Surface::A1Max => "A1max",
-            Surface::A2Min => "A2min",
-            Surface::A2Max => "A2max",
-            Surface::A3Min => "A3min",
-            Surface::A3Max => "A3max",
-            Surface::A4Min => "A4min",
-            Surface::A4Max => "A4max",
-            Surface::Workspace => "workspace",
+/// What one surface is.
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub enum SurfaceKind {
+    /// A joint (positioning or coupled) held at one end of its range.
+    Joint {
+        /// The joint's name (the URDF joint for arms loaded from a URDF).
+        joint: String,
+        /// Which end.
+        side: Side,
+    },
+    /// A singular surface: the positioning Jacobian loses rank (the arm stretched).
+    Singular,
+}
+
+/// One entry of a [`SurfaceTable`].
+#[derive(Clone, Debug, PartialEq, Eq)]
+pub struct SurfaceEntry {
+    /// Canonical name, as in file headers: `elbow_joint:max`, `workspace`.
+    pub name: String,
+    /// Display name, as in logs and plots: the same, or the arm file's short name
+    /// (`A1min`).
+    pub label: String,
+    /// What the surface is.
+    pub kind: SurfaceKind,
+}
+
+/// The names of an arm's surfaces, by code.
+#[derive(Clone, Debug, PartialEq, Eq, Default)]
+pub struct SurfaceTable {
+    entries: Vec<SurfaceEntry>,
+}
+
+impl SurfaceTable {
+    /// A table from its entries (code = position); None when there are more than
+    /// [`Surface::MAX`] or two share a name or a label.
+    pub fn new(entries: Vec<SurfaceEntry>) -> Option<SurfaceTable> {
+        if entries.len() > Surface::MAX {
+            return None;
         }
+        for (i, a) in entries.iter().enumerate() {
+            for b in &entries[i + 1..] {
+                let same = |x: &str, y: &str| x.eq_ignore_ascii_case(y);
+                if same(&a.name, &b.name) || same(&a.label, &b.label) {
+                    return None;
+                }
+            }
+        }
+        Some(SurfaceTable { entries })
     }
 
-    /// The surface with this [`name`](Surface::name) (case-insensitive).
-    pub fn from_name(name: &str) -> Option<Surface> {
-        Surface::ALL
-            .into_iter()
-            .find(|s| s.name().eq_ignore_ascii_case(name.trim()))
+    /// The youBot's table: paper labels, URDF joint names (`arm_joint_1` ...). The paper's
+    /// theta1 runs against the URDF's first joint, so `A1min` is `arm_joint_1:max`.
+    pub fn youbot() -> SurfaceTable {
+        let joint = |label: &str, n: usize, side: Side| SurfaceEntry {
+            name: format!("arm_joint_{n}:{}", side.name()),
+            label: label.to_string(),
+            kind: SurfaceKind::Joint {
+                joint: format!("arm_joint_{n}"),
+                side,
+            },
+        };
+        let mut entries = vec![joint("A1min", 1, Side::Max), joint("A1max", 1, Side::Min)];
+        for n in 2..=4 {
+            entries.push(joint(&format!("A{n}min"), n, Side::Min));
+            entries.push(joint(&format!("A{n}max"), n, Side::Max));
+        }
+        entries.push(SurfaceEntry {
+            name: "workspace".into(),
+            label: "workspace".into(),
+            kind: SurfaceKind::Singular,
+        });
+        SurfaceTable { entries }
     }
 
-    /// The code table as `"0 A1min, 1 A1max, ..."`, for file headers.
-    pub fn code_table() -> String {
-        Surface::ALL
+    /// Number of surfaces.
+    pub fn len(&self) -> usize {
+        self.entries.len()
+    }
+
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.entries.is_empty()
+    }
+
+    /// Every surface, in code order.
+    pub fn surfaces(&self) -> impl Iterator<Item = Surface> + '_ {
+        (0..self.entries.len() as u8).map(Surface)
+    }
+
+    /// The entry of `s`, if the table has it.
+    pub fn entry(&self, s: Surface) -> Option<&SurfaceEntry> {
+        self.entries.get(s.index())
+    }
+
+    /// The display label of `s` (`?` for a code the table does not have).
+    pub fn label(&self, s: Surface) -> &str {
+        self.entry(s).map_or("?", |e| e.label.as_str())
+    }
+
+    /// The canonical name of `s` (`?` for a code the table does not have).
+    pub fn name(&self, s: Surface) -> &str {
+        self.entry(s).map_or("?", |e| e.name.as_str())
+    }
+
+    /// The surface with this label, name or code number (case-insensitive).
+    pub fn find(&self, text: &str) -> Option<Surface> {
+        let t = text.trim();
+        self.entries
             .iter()
-            .map(|s| format!("{} {}", s.code(), s.name()))
+            .position(|e| e.label.eq_ignore_ascii_case(t) || e.name.eq_ignore_ascii_case(t))
+            .map(|k| Surface(k as u8))
+            .or_else(|| {
+                t.parse::<u8>()
+                    .ok()
+                    .filter(|&c| usize::from(c) < self.entries.len())
+                    .map(Surface)
+            })
+    }
+
+    /// The table as `"0 A1min (arm_joint_1:max), 1 A1max (...), ..."`, for file headers;
+    /// an entry whose label is its name is written once.
+    pub fn code_table(&self) -> String {
+        self.entries
+            .iter()
+            .enumerate()
+            .map(|(k, e)| {
+                if e.label == e.name {
+                    format!("{k} {}", e.name)
+                } else {
+                    format!("{k} {} ({})", e.label, e.name)
+                }
+            })
             .collect::<Vec<_>>()
             .join(", ")
+    }
+
+    /// Read back a [`code_table`](SurfaceTable::code_table) line (joint names and sides
+    /// are recovered from the canonical names).
+    pub fn from_code_table(text: &str) -> Option<SurfaceTable> {
+        let mut entries = Vec::new();
+        for (k, item) in text.split(", ").enumerate() {
+            let mut words = item.trim().splitn(2, ' ');
+            let code: usize = words.next()?.parse().ok()?;
+            if code != k {
+                return None;
+            }
+            let rest = words.next()?.trim();
+            let (label, name) = match rest.split_once(" (") {
+                Some((label, name)) => (label.to_string(), name.strip_suffix(')')?.to_string()),
+                None => (rest.to_string(), rest.to_string()),
+            };
+            let kind = match name.rsplit_once(':') {
+                Some((joint, "min")) => SurfaceKind::Joint {
+                    joint: joint.into(),
+                    side: Side::Min,
+                },
+                Some((joint, "max")) => SurfaceKind::Joint {
+                    joint: joint.into(),
+                    side: Side::Max,
+                },
+                _ => SurfaceKind::Singular,
+            };
+            entries.push(SurfaceEntry { name, label, kind });
+        }
+        SurfaceTable::new(entries)
+    }
+
+    /// `A1max+workspace`, or `-` for the empty set.
+    pub fn set_label(&self, set: SurfaceSet) -> String {
+        if set.is_empty() {
+            return "-".into();
+        }
+        set.iter()
+            .map(|s| self.label(s))
+            .collect::<Vec<_>>()
+            .join("+")
+    }
+
+    /// The set a [`set_label`](SurfaceTable::set_label) names; None when a part is not a
+    /// surface of this table.
+    pub fn parse_set(&self, label: &str) -> Option<SurfaceSet> {
+        let mut set = SurfaceSet::EMPTY;
+        let label = label.trim();
+        if label == "-" || label.is_empty() {
+            return Some(set);
+        }
+        for part in label.split('+') {
+            set.insert(self.find(part)?);
+        }
+        Some(set)
     }
 }
 
@@ -155,26 +349,22 @@ impl SurfaceSet {
 
     /// The surfaces, in code order.
     pub fn iter(&self) -> impl Iterator<Item = Surface> + '_ {
-        Surface::ALL.into_iter().filter(|s| self.contains(*s))
+        Surface::all().filter(|s| self.contains(*s))
     }
 
     /// The bit mask (bit `code` set for each surface).
     pub fn bits(&self) -> u16 {
         self.0
     }
-
-    /// `A1max+workspace`, or `-` when empty.
-    pub fn to_label(&self) -> String {
-        if self.is_empty() {
-            return "-".into();
-        }
-        self.iter().map(Surface::name).collect::<Vec<_>>().join("+")
-    }
 }
 
-impl fmt::Display for Surface {
-    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
-        f.write_str(self.name())
+impl FromIterator<Surface> for SurfaceSet {
+    fn from_iter<I: IntoIterator<Item = Surface>>(iter: I) -> Self {
+        let mut set = SurfaceSet::EMPTY;
+        for s in iter {
+            set.insert(s);
+        }
+        set
     }
 }
 
@@ -183,14 +373,25 @@ mod tests {
     use super::*;
 
     #[test]
-    fn codes_names_and_joint_sides_agree() {
-        for s in Surface::ALL {
-            assert_eq!(Surface::from_code(s.code()), Some(s));
-            assert_eq!(Surface::from_name(s.name()), Some(s));
-        }
-        assert_eq!(Surface::of_joint(0, Side::Min), Some(Surface::A1Min));
-        assert_eq!(Surface::of_joint(3, Side::Max), Some(Surface::A4Max));
-        assert_eq!(Surface::of_joint(4, Side::Min), None);
-        assert_eq!(Surface::from_code(9), None);
+    fn the_youbot_table_names_and_reads_back() {
+        let t = SurfaceTable::youbot();
+        assert_eq!(t.len(), 9);
+        assert_eq!(t.label(Surface::A1Min), "A1min");
+        assert_eq!(t.name(Surface::A1Min), "arm_joint_1:max");
+        assert_eq!(t.find("a4MAX"), Some(Surface::A4Max));
+        assert_eq!(t.find("arm_joint_1:min"), Some(Surface::A1Max));
+        assert_eq!(t.find("8"), Some(Surface::Workspace));
+        assert_eq!(t.find("9"), None);
+        assert_eq!(
+            SurfaceTable::from_code_table(&t.code_table()),
+            Some(t.clone())
+        );
+        let mut set = SurfaceSet::EMPTY;
+        set.insert(Surface::A1Max);
+        set.insert(Surface::Workspace);
+        assert_eq!(t.set_label(set), "A1max+workspace");
+        assert_eq!(t.parse_set("A1max+workspace"), Some(set));
+        assert_eq!(t.parse_set("A1max+elbow"), None);
+        assert_eq!(Surface::from_code(16), None);
     }
 }

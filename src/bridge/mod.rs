@@ -6,4 +6,4 @@
 pub mod protocol;
 mod server;
 
-pub use server::{run, BridgeConfig, Stats, STATS_NAMES};
+pub use server::{run, BridgeConfig, Stats, COMMAND_JOINTS, STATS_NAMES};

@@ -14,6 +14,10 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use super::protocol::*;
+use crate::arm::ArmModel;
+
+/// Joints in a reply and a robot command (protocol version 2).
+pub const COMMAND_JOINTS: usize = 5;
 use crate::haptics::{ProxyState, Renderer, Teleoperator, TickOutput};
 
 /// How the bridge behaves.
@@ -156,9 +160,9 @@ struct Device {
 /// Run the bridge on `socket` until `stop` is set; returns the statistics. The last
 /// datagram to the device is a zero-force reply flagged [`FLAG_SHUTDOWN`], and the robot's
 /// last command says hold.
-pub fn run<R: Renderer>(
+pub fn run<A: ArmModel + ?Sized, R: Renderer>(
     socket: &UdpSocket,
-    teleop: &mut Teleoperator<'_, R>,
+    teleop: &mut Teleoperator<'_, A, R>,
     config: &BridgeConfig,
     stop: &AtomicBool,
 ) -> std::io::Result<Stats> {
@@ -235,6 +239,7 @@ pub fn run<R: Renderer>(
                         held.force_in_device_n = out.force_in_device_n;
                         held.force_scale = out.force_scale;
                         let reply = reply_of(
+                            teleop.arm(),
                             &held,
                             d.last_seq,
                             d.last_t_us,
@@ -326,6 +331,7 @@ pub fn run<R: Renderer>(
                 0
             };
             let reply = reply_of(
+                teleop.arm(),
                 &out,
                 state.seq,
                 state.t_us,
@@ -356,7 +362,16 @@ pub fn run<R: Renderer>(
                 .map_or((0, 0), |d| (d.last_seq, d.last_t_us));
             let flags = FLAG_SHUTDOWN | FLAG_WATCHDOG;
             let mut held = teleop.hold();
-            let reply = reply_of(&held, seq, t_us, micros(Instant::now()), 0.0, flags, 3);
+            let reply = reply_of(
+                teleop.arm(),
+                &held,
+                seq,
+                t_us,
+                micros(Instant::now()),
+                0.0,
+                flags,
+                3,
+            );
             if let Some(to) = device.as_ref().map(|d| d.addr) {
                 if socket.send_to(&encode_reply(&reply), to).is_ok() {
                     stats.bump(2);
@@ -396,7 +411,17 @@ fn state_code(s: ProxyState) -> u8 {
     }
 }
 
-fn reply_of(
+/// The joints protocol version 2 carries: the first five of the command (the bridge
+/// refuses arms that command more, [`COMMAND_JOINTS`]).
+fn first_five(q: &[f64]) -> [f64; COMMAND_JOINTS] {
+    let mut out = [0.0; COMMAND_JOINTS];
+    out.copy_from_slice(&q[..COMMAND_JOINTS]);
+    out
+}
+
+#[allow(clippy::too_many_arguments)]
+fn reply_of<A: ArmModel + ?Sized>(
+    arm: &A,
     out: &TickOutput,
     seq: u32,
     t_us: u64,
@@ -411,8 +436,8 @@ fn reply_of(
         t_us,
         server_time_us,
         force_n: [f.x, f.y, f.z],
-        theta_rad: out.command.theta_rad,
-        q_rad: out.command_driver.q_rad,
+        theta_rad: arm.paper_angles(&out.command.actuated()).theta_rad,
+        q_rad: first_five(&out.command_joints_rad),
         active: out.active.bits(),
         state,
         flags,
@@ -462,8 +487,8 @@ fn send_robot(
         let c = RobotCommand {
             seq,
             server_time_us: t,
-            q_rad: out.command_driver.q_rad,
-            qd_rad_s: out.command_driver_velocity_rad_s,
+            q_rad: first_five(&out.command_joints_rad),
+            qd_rad_s: first_five(&out.command_joints_velocity_rad_s),
             flags,
         };
         if socket.send_to(&encode_robot_command(&c), robot).is_ok() {

@@ -23,15 +23,16 @@ pub struct FiguresArgs {
 }
 
 pub fn run_figures(args: FiguresArgs) -> Result<()> {
-    let arm = load_arm(args.arm.as_ref())?;
+    let loaded = load_arm(args.arm.as_ref())?;
+    let arm = &loaded.arm;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
     let mut bar = ProgressLine::new("sampling");
-    let cloud = sample_boundary_with(&arm, &SamplingOptions::new(args.spacing), &mut |p| {
+    let cloud = sample_boundary_with(arm, &SamplingOptions::new(args.spacing), &mut |p| {
         bar.update(p.done, p.total)
     })?;
     bar.finish();
-    let set = paper_figures(&arm, &cloud, &args.out)?;
+    let set = paper_figures(arm, &cloud, &args.out)?;
     for f in &set.files {
         println!("wrote {}", f.display());
     }

@@ -36,8 +36,9 @@ pub struct SimulateArgs {
 }
 
 pub fn run_simulate(args: SimulateArgs) -> Result<()> {
-    let arm = load_arm(args.haptic.arm.as_ref())?;
-    let config = args.haptic.config()?;
+    let loaded = load_arm(args.haptic.arm.as_ref())?;
+    let arm = &loaded.arm;
+    let config = args.haptic.config(&loaded)?;
     let text = std::fs::read_to_string(&args.input)
         .with_context(|| format!("cannot read {}", args.input.display()))?;
     let rows = read_rows(&text, &[&["t", "t_s"], &["x"], &["y"], &["z"]])?;
@@ -52,15 +53,17 @@ pub fn run_simulate(args: SimulateArgs) -> Result<()> {
         .map(|(_, v)| Point3::new(v[1], v[2], v[3]))
         .collect();
     let period = config.period_s;
-    let cloud = args.haptic.sample_for(&arm, args.renderer)?;
+    let cloud = args.haptic.sample_for(arm, args.renderer)?;
     let renderer = args
         .renderer
-        .build(&arm, cloud.as_ref(), &args.haptic.proxy_params())?;
-    let ticks = replay(Teleoperator::new(&arm, renderer, config)?, &hips);
-    write_atomically(&args.output, |out| write_ticks_csv(out, &ticks, period))?;
+        .build(arm, cloud.as_ref(), &args.haptic.proxy_params())?;
+    let ticks = replay(Teleoperator::new(arm, renderer, config)?, &hips);
+    write_atomically(&args.output, |out| {
+        write_ticks_csv(out, arm, &ticks, period)
+    })?;
     let mut motion = CommandMotion::default();
     for t in &ticks {
-        motion.observe(&arm, t, period);
+        motion.observe(arm, t, period);
     }
     let contact = ticks.iter().filter(|t| !t.active.is_empty()).count();
     let peak = ticks
@@ -90,7 +93,10 @@ pub fn run_simulate(args: SimulateArgs) -> Result<()> {
 }
 
 /// Replay `hips` with the robot starting at rest lined up with the first usable sample.
-fn replay<R: Renderer>(mut teleop: Teleoperator<'_, R>, hips: &[Point3<f64>]) -> Vec<TickOutput> {
+fn replay<A: ArmModel + ?Sized, R: Renderer>(
+    mut teleop: Teleoperator<'_, A, R>,
+    hips: &[Point3<f64>],
+) -> Vec<TickOutput> {
     let mapping = teleop.config().mapping.clone();
     if let Some(first) = hips
         .iter()
@@ -112,11 +118,15 @@ pub struct DemoArgs {
 }
 
 pub fn run_demo(args: DemoArgs) -> Result<()> {
-    let arm = load_arm(args.haptic.arm.as_ref())?;
-    let config = args.haptic.config()?;
+    let loaded = load_arm(args.haptic.arm.as_ref())?;
+    let arm = &loaded.arm;
+    let config = args.haptic.config(&loaded)?;
     std::fs::create_dir_all(&args.out)
         .with_context(|| format!("cannot create {}", args.out.display()))?;
-    println!("limen demo: feel the youBot's joint limits through a haptic device.");
+    println!(
+        "limen demo: feel the joint limits of the {} through a haptic device.",
+        arm.name()
+    );
     println!(
         "  1. sample each joint-limit surface as a point cloud (w = {} mm)",
         args.haptic.spacing * 1e3
@@ -129,8 +139,13 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
     println!("A simulated hand pushes into every limit surface, holds, slides, crosses an edge and backs out, at 1 kHz,");
     println!("with the sampled renderer (cloud) and the exact one (no samples) for comparison.\n");
     let started = Instant::now();
-    let cloud = args.haptic.sample(&arm)?;
-    let cloud_path = args.out.join("youbot-joint-limits.ply");
+    let cloud = args.haptic.sample(arm)?;
+    let stem = loaded
+        .path
+        .as_ref()
+        .and_then(|p| p.file_stem())
+        .map_or("youbot".to_string(), |s| s.to_string_lossy().into_owned());
+    let cloud_path = args.out.join(format!("{stem}-joint-limits.ply"));
     write_cloud(&cloud_path, &cloud, Encoding::Binary)?;
     println!(
         "sampled {} points in {:.0} ms; {}",
@@ -139,22 +154,31 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
         cloud
             .unreachable()
             .iter()
-            .map(|u| format!("{} never reached by the IK", u.surface))
+            .map(|u| format!(
+                "{} never reached by the IK",
+                cloud.surface_table().label(u.surface)
+            ))
             .collect::<Vec<_>>()
             .join(", ")
     );
-    let sessions = scripts(&arm, &cloud);
+    let sessions = scripts(arm, &cloud);
     let choices = [
         RendererChoice::Cloud(Neighbourhood::Table),
         RendererChoice::Exact,
     ];
     let mut renderers = Vec::new();
     for choice in choices {
-        renderers.push(choice.build(&arm, Some(&cloud), &args.haptic.proxy_params())?);
+        renderers.push(choice.build(arm, Some(&cloud), &args.haptic.proxy_params())?);
     }
     println!();
+    let width = sessions
+        .iter()
+        .map(|s| s.name.len())
+        .max()
+        .unwrap_or(7)
+        .max(10);
     println!(
-        "{:<10} {:<6} {:>9} {:>8} {:>9} {:>11} {:>8} {:>10} {:>7} {:>7} {:>7}",
+        "{:<width$} {:<6} {:>9} {:>8} {:>9} {:>11} {:>8} {:>10} {:>7} {:>7} {:>7}",
         "session",
         "render",
         "depth mm",
@@ -173,16 +197,19 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
     for script in &sessions {
         for renderer in renderers.iter_mut() {
             let (log, summary) = run(
-                &mut Teleoperator::new(&arm, renderer, config.clone())?,
+                &mut Teleoperator::new(arm, renderer, config.clone())?,
                 script,
             );
-            print_row(&summary);
+            print_row(&summary, width);
             let path = args
                 .out
                 .join(format!("ticks-{}-{}.csv", script.name, summary.renderer));
-            write_atomically(&path, |out| write_ticks_csv(out, &log, config.period_s))?;
+            write_atomically(&path, |out| {
+                write_ticks_csv(out, arm, &log, config.period_s)
+            })?;
             #[cfg(feature = "figures")]
             plots.extend(session_figures(
+                arm,
                 &log,
                 &args.out,
                 &format!("{}-{}", script.name, summary.renderer),
@@ -196,7 +223,7 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
         paths: 10,
         ..AccuracyOptions::default()
     };
-    let acc = measure(&arm, &cloud, &options)?;
+    let acc = measure(arm, &cloud, &options)?;
     println!(
         "depth: how far the stylus went beyond the felt surface (robot frame); losses: contact lost while pushing;\novershoot: peak force over the settled force while pushing in (oscillation after contact);\nvel %, acc %: the robot command's fastest joint against its velocity ({:.0} deg/s) and acceleration ({:.0} deg/s^2) limit;\nlag: how far the arm trailed the proxy's configuration",
         arm.rate_limit(0).max_velocity_rad_s.to_degrees(),
@@ -230,7 +257,7 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
     {
         let figures = args.out.join("figures");
         std::fs::create_dir_all(&figures)?;
-        let set = limen::figures::paper_figures(&arm, &cloud, &figures)?;
+        let set = limen::figures::paper_figures(arm, &cloud, &figures)?;
         println!(
             "\nwrote the paper's Figs. 8 to 16 ({} files) to {} and {} session plots to {}",
             set.files.len(),
@@ -254,9 +281,9 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
     Ok(())
 }
 
-fn print_row(s: &SessionSummary) {
+fn print_row(s: &SessionSummary, width: usize) {
     println!(
-        "{:<10} {:<6} {:>9.2} {:>8.2} {:>8.2}s {:>11} {:>8} {:>9.1}% {:>7.1} {:>7.1} {:>7.2}",
+        "{:<width$} {:<6} {:>9.2} {:>8.2} {:>8.2}s {:>11} {:>8} {:>9.1}% {:>7.1} {:>7.1} {:>7.2}",
         s.name,
         s.renderer,
         s.peak_penetration_m * 1e3,
@@ -305,11 +332,12 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
     if args.bridge {
         return super::serve::run_bridge_bench(args.seconds);
     }
-    let arm = load_arm(args.haptic.arm.as_ref())?;
-    let config = args.haptic.config()?;
-    let cloud = args.haptic.sample(&arm)?;
+    let loaded = load_arm(args.haptic.arm.as_ref())?;
+    let arm = &loaded.arm;
+    let config = args.haptic.config(&loaded)?;
+    let cloud = args.haptic.sample(arm)?;
     // The HIP stream: the demo's sessions, recorded once with the exact renderer.
-    let stream = session_stream(&arm, &cloud, &config)?;
+    let stream = session_stream(arm, &cloud, &config)?;
     if stream.is_empty() {
         bail!("no sessions to replay");
     }
@@ -323,11 +351,11 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
     // Baseline measured in the same run: one inverse kinematics call per tick.
     rows.push(time_ticks("baseline: IK only", n, &stream, |h| {
         let p = config.mapping.robot_from_device(h);
-        std::hint::black_box(limen::arm::ArmModel::inverse(&arm, &p).is_ok());
+        std::hint::black_box(limen::arm::ArmModel::inverse(arm, &p).is_ok());
     }));
     for choice in RendererChoice::ALL {
-        let renderer = choice.build(&arm, Some(&cloud), &args.haptic.proxy_params())?;
-        let mut t = Teleoperator::new(&arm, renderer, config.clone())?;
+        let renderer = choice.build(arm, Some(&cloud), &args.haptic.proxy_params())?;
+        let mut t = Teleoperator::new(arm, renderer, config.clone())?;
         rows.push(time_ticks(choice.label(), n, &stream, |h| {
             std::hint::black_box(t.tick(h));
         }));
@@ -388,7 +416,8 @@ fn time_ticks(
 
 /// Force and path plots of one session, into `out/plots`.
 #[cfg(feature = "figures")]
-fn session_figures(
+fn session_figures<A: ArmModel + ?Sized>(
+    arm: &A,
     log: &[TickOutput],
     out: &std::path::Path,
     stem: &str,
@@ -397,13 +426,18 @@ fn session_figures(
     use limen::figures::{session_plots, TickRow};
     let dir = out.join("plots");
     std::fs::create_dir_all(&dir)?;
+    let table = arm.surfaces();
     let rows: Vec<TickRow> = log
         .iter()
         .map(|t| TickRow {
             t_s: t.tick as f64 * period_s,
             force_n: t.force_in_device_n.norm(),
             penetration_m: t.penetration_m,
-            active: t.active.iter().collect(),
+            active: t
+                .active
+                .iter()
+                .map(|s| table.label(s).to_string())
+                .collect(),
             hip_in_robot: [t.hip_in_robot.x, t.hip_in_robot.y, t.hip_in_robot.z],
             proxy_in_robot: [t.proxy_in_robot.x, t.proxy_in_robot.y, t.proxy_in_robot.z],
         })

@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use limen::arm::{ArmModel, DriverAngles, JointAngles, LevelledArm, Surface};
+use limen::arm::{Actuated, ArmModel, JointColumn, SurfaceKind};
 use nalgebra::Point3;
 
 use super::{load_arm, table::read_rows, Convention};
@@ -13,7 +13,7 @@ use super::{load_arm, table::read_rows, Convention};
 /// Arguments shared by `fk` and `ik`.
 #[derive(Args, Debug)]
 pub struct KinematicsArgs {
-    /// Arm model file (TOML, as `limen info` prints); default: the built-in youBot.
+    /// Arm file (TOML, docs/ARMS.md); default: the built-in youBot.
     #[arg(long, value_name = "FILE")]
     arm: Option<PathBuf>,
     /// CSV to read; `-` or absent: standard input. A header row is optional.
@@ -22,9 +22,10 @@ pub struct KinematicsArgs {
     /// CSV to write; absent: standard output.
     #[arg(long, short, value_name = "FILE")]
     output: Option<PathBuf>,
-    /// Joint angle convention of the angle columns.
-    #[arg(long, value_enum, default_value_t = Convention::Paper)]
-    convention: Convention,
+    /// Joint angle convention of the angle columns; default: the paper's where the arm has
+    /// one (the youBot), else the URDF's.
+    #[arg(long, value_enum)]
+    convention: Option<Convention>,
     /// Angles in degrees instead of radians.
     #[arg(long)]
     degrees: bool,
@@ -69,70 +70,148 @@ impl KinematicsArgs {
     }
 }
 
-/// Paper angles of an input row of three angles in the chosen convention and unit.
-fn paper_angles(arm: &LevelledArm, args: &KinematicsArgs, v: &[f64]) -> JointAngles {
-    let to_rad = |x: f64| x / args.angle_unit();
-    let actuated = [to_rad(v[0]), to_rad(v[1]), to_rad(v[2])];
-    match args.convention {
-        Convention::Paper => arm.angles(&actuated),
-        Convention::Driver => {
-            // Only q1..q3 are free; q4 follows from levelling and q5 is fixed.
-            let mut q_rad = [0.0; 5];
-            q_rad[..3].copy_from_slice(&actuated);
-            let partial = arm.from_driver(&DriverAngles { q_rad });
-            arm.angles(&partial.actuated())
-        }
+/// The columns of `convention` for `arm`: what `ik` writes, in order.
+fn output_columns<A: ArmModel + ?Sized>(
+    arm: &A,
+    convention: Convention,
+) -> Result<Vec<JointColumn>> {
+    let columns: Vec<JointColumn> = match convention {
+        Convention::Paper => arm
+            .joint_columns()
+            .iter()
+            .filter(|c| c.name.starts_with("theta"))
+            .cloned()
+            .collect(),
+        Convention::Urdf => arm
+            .joint_columns()
+            .iter()
+            .filter(|c| c.name.starts_with("q_"))
+            .cloned()
+            .collect(),
+        Convention::Driver => arm.command_joints().to_vec(),
+    };
+    if columns.is_empty() {
+        bail!(
+            "the arm `{}` has no {convention:?} convention; use --convention urdf",
+            arm.name()
+        );
     }
+    Ok(columns)
+}
+
+/// The three input columns of `convention`: the positioning joints' values.
+fn input_columns<A: ArmModel + ?Sized>(
+    arm: &A,
+    convention: Convention,
+) -> Result<Vec<JointColumn>> {
+    let all = output_columns(arm, convention)?;
+    let positioning: Vec<JointColumn> = match convention {
+        Convention::Paper => all.into_iter().take(3).collect(),
+        Convention::Urdf => (0..3)
+            .filter_map(|k| {
+                let name = format!("q_{}", limen::arm::column_word(arm.joint_name(k)));
+                all.iter().find(|c| c.name == name).cloned()
+            })
+            .collect(),
+        Convention::Driver => (0..3)
+            .filter_map(|k| all.iter().find(|c| c.name == arm.joint_name(k)).cloned())
+            .collect(),
+    };
+    if positioning.len() != 3 {
+        bail!("cannot find the three positioning joints among the {convention:?} columns");
+    }
+    Ok(positioning)
+}
+
+/// The configuration whose three `columns` take the values `v` (radians).
+fn actuated_of(columns: &[JointColumn], v: &[f64]) -> Result<Actuated> {
+    let m = nalgebra::Matrix3::from_fn(|i, j| columns[i].value.coefficients[j]);
+    let b = nalgebra::Vector3::from_fn(|i, _| v[i] - columns[i].value.offset_rad);
+    let q = m
+        .lu()
+        .solve(&b)
+        .context("the convention's columns do not determine the positioning joints")?;
+    Ok([q[0], q[1], q[2]])
 }
 
 pub fn run_fk(args: KinematicsArgs) -> Result<()> {
-    let arm = load_arm(args.arm.as_ref())?;
-    let names: [&[&str]; 3] = match args.convention {
-        Convention::Paper => [&["theta1"], &["theta2"], &["theta3"]],
-        Convention::Driver => [&["q1"], &["q2"], &["q3"]],
-    };
+    let loaded = load_arm(args.arm.as_ref())?;
+    let arm = &loaded.arm;
+    let convention = args.convention.unwrap_or(default_convention(arm));
+    let columns = input_columns(arm, convention)?;
+    let aliases: Vec<Vec<String>> = columns
+        .iter()
+        .enumerate()
+        .map(|(k, c)| {
+            let mut names = vec![c.name.clone()];
+            if convention == Convention::Driver {
+                names.push(format!("q{}", k + 1));
+            }
+            names
+        })
+        .collect();
+    let names: Vec<Vec<&str>> = aliases
+        .iter()
+        .map(|a| a.iter().map(String::as_str).collect())
+        .collect();
+    let names: Vec<&[&str]> = names.iter().map(Vec::as_slice).collect();
     let rows = read_rows(&args.read_input()?, &names)?;
     let mut out = String::from("x,y,z\n");
     for (line, v) in rows {
         if let Some(bad) = v.iter().find(|x| !x.is_finite()) {
             bail!("line {line}: angle {bad} is not finite");
         }
-        let angles = paper_angles(&arm, &args, &v);
-        let p = arm.forward(&angles.actuated());
+        let radians: Vec<f64> = v.iter().map(|x| x / args.angle_unit()).collect();
+        let q = actuated_of(&columns, &radians)?;
+        let p = arm.forward(&q);
         out.push_str(&format!("{:?},{:?},{:?}\n", p.x, p.y, p.z));
     }
     args.write_output(&out)
 }
 
+/// The paper's convention where the arm has one, else the URDF's.
+fn default_convention<A: ArmModel + ?Sized>(arm: &A) -> Convention {
+    if arm
+        .joint_columns()
+        .iter()
+        .any(|c| c.name.starts_with("theta"))
+    {
+        Convention::Paper
+    } else {
+        Convention::Urdf
+    }
+}
+
 pub fn run_ik(args: KinematicsArgs) -> Result<()> {
-    let arm = load_arm(args.arm.as_ref())?;
+    let loaded = load_arm(args.arm.as_ref())?;
+    let arm = &loaded.arm;
+    let convention = args.convention.unwrap_or(default_convention(arm));
+    let columns = output_columns(arm, convention)?;
     let rows = read_rows(&args.read_input()?, &[&["x"], &["y"], &["z"]])?;
     let unit = args.angle_unit();
-    let mut out = String::from(match args.convention {
-        Convention::Paper => "theta1,theta2,theta3,theta4,reachable,violated\n",
-        Convention::Driver => "q1,q2,q3,q4,q5,reachable,violated\n",
-    });
+    let mut out = String::new();
+    for c in &columns {
+        out.push_str(&c.name);
+        out.push(',');
+    }
+    out.push_str("reachable,violated\n");
+    let table = arm.surfaces();
     for (line, v) in rows {
         let ik = arm
             .inverse(&Point3::new(v[0], v[1], v[2]))
             .with_context(|| format!("line {line}"))?;
-        let angles: Vec<f64> = match args.convention {
-            Convention::Paper => ik.angles.theta_rad.to_vec(),
-            Convention::Driver => arm.to_driver(&ik.angles).q_rad.to_vec(),
-        };
-        for a in &angles {
-            out.push_str(&format!("{:?},", a * unit));
+        let q = ik.angles.actuated();
+        for c in &columns {
+            out.push_str(&format!("{:?},", c.value.eval(&q) * unit));
         }
         let violated: Vec<String> = ik
             .violations
             .iter()
             .map(|(s, amount)| {
-                let amount = if s == Surface::Workspace {
-                    amount
-                } else {
-                    amount * unit
-                };
-                format!("{s}={amount:.6}")
+                let singular =
+                    matches!(table.entry(s).map(|e| &e.kind), Some(SurfaceKind::Singular));
+                let amount = if singular { amount } else { amount * unit };
+                format!("{}={amount:.6}", table.label(s))
             })
             .collect();
         out.push_str(&format!("{},{}\n", ik.is_reachable(), violated.join(";")));

@@ -1,5 +1,6 @@
 //! Command-line interface: argument definitions and dispatch.
 
+mod arm_init;
 #[cfg(feature = "figures")]
 mod figures;
 mod haptics;
@@ -16,7 +17,7 @@ use std::path::PathBuf;
 
 use anyhow::{Context, Result};
 use clap::{Parser, Subcommand, ValueEnum};
-use limen::arm::LevelledArm;
+use limen::arm::{ArmModel, LoadedArm};
 
 /// Feel a teleoperated arm's joint limits: sample its joint-limit surfaces, retrieve the
 /// part near the current command, and render it as a force on a haptic device.
@@ -69,29 +70,96 @@ enum Command {
     ///
     /// The protocol is specified in docs/protocol.md (C header: include/limen_protocol.h).
     Serve(serve::ServeArgs),
-    /// Print the arm model as TOML that `--arm FILE` loads.
+    /// Describe an arm: its chain, joints, limits, surfaces and kinematics.
     Info {
-        /// Arm model file (TOML, as `limen info` prints); default: the built-in youBot.
+        /// Arm file (TOML, docs/ARMS.md); default: the built-in youBot.
         #[arg(long, value_name = "FILE")]
         arm: Option<PathBuf>,
     },
+    /// Arm files: `limen arm init ROBOT.urdf --tip LINK` writes a starting one.
+    #[command(subcommand)]
+    Arm(ArmCommand),
+}
+
+#[derive(Subcommand, Debug)]
+enum ArmCommand {
+    /// Write a starting arm file for a URDF: the chain, a proposed set of positioning
+    /// joints, the others held, a device mapping over the reachable region, with comments
+    /// saying what to check.
+    Init(arm_init::InitArgs),
+}
+
+/// What `limen info` prints.
+fn describe_arm(loaded: &LoadedArm) -> String {
+    let arm = &loaded.arm;
+    let chain = arm.chain();
+    let mut out = format!(
+        "{}\narm file: {}\nchain: {} -> {} ({} moving joints), point {:?} m in {}\n",
+        arm.name(),
+        loaded
+            .path
+            .as_ref()
+            .map_or("built in (arms/youbot.toml)".to_string(), |p| p
+                .display()
+                .to_string()),
+        chain.root_link,
+        chain.tip_link,
+        chain.dof(),
+        arm.point_in_tip().coords.as_slice(),
+        chain.tip_link,
+    );
+    out.push_str(&format!(
+        "inverse kinematics: {}\n",
+        if arm.is_closed_form() {
+            "closed form (yaw and two parallel pitch joints)"
+        } else {
+            "numerical (damped Newton on the chain)"
+        }
+    ));
+    for p in arm.provenance() {
+        out.push_str(&format!("{p}\n"));
+    }
+    out.push_str("positioning joints:");
+    for k in 0..3 {
+        out.push_str(&format!(" {}", arm.joint_name(k)));
+    }
+    out.push_str("\nsurfaces:\n");
+    let table = arm.surfaces();
+    for l in arm.limits() {
+        out.push_str(&format!(
+            "  {:>2} {:<22} {:<28} bound {:.4} deg\n",
+            l.surface.code(),
+            table.label(l.surface),
+            table.name(l.surface),
+            l.bound_rad.to_degrees()
+        ));
+    }
+    out.push_str("columns:");
+    for c in arm.joint_columns() {
+        out.push_str(&format!(" {}", c.name));
+    }
+    out.push('\n');
+    out
 }
 
 /// Joint angle convention for CSV input and output.
 #[derive(Copy, Clone, Debug, PartialEq, Eq, ValueEnum)]
 pub enum Convention {
-    /// The paper's: zero with the arm straight up, columns theta1..theta4.
+    /// The paper's (the youBot's): zero with the arm straight up, columns theta1..theta4.
     Paper,
-    /// youbot_driver / ROS: zero at each joint's mechanical stop, columns q1..q5.
+    /// The URDF's joint values, columns `q_` + joint name.
+    Urdf,
+    /// The robot controller's (the arm file's driver_sign and driver_offset_deg), columns
+    /// named by URDF joint; for the youBot the youbot_driver's, zero at each mechanical stop.
     Driver,
 }
 
-/// Load the arm model named on the command line, or the built-in youBot.
-pub fn load_arm(path: Option<&PathBuf>) -> Result<LevelledArm> {
+/// Load the arm file named on the command line, or the built-in youBot.
+pub fn load_arm(path: Option<&PathBuf>) -> Result<LoadedArm> {
     match path {
-        None => Ok(LevelledArm::youbot()),
-        Some(p) => LevelledArm::from_toml_file(p)
-            .with_context(|| format!("cannot load the arm model {}", p.display())),
+        None => Ok(LoadedArm::youbot()),
+        Some(p) => LoadedArm::from_file(p)
+            .with_context(|| format!("cannot load the arm file {}", p.display())),
     }
 }
 
@@ -112,9 +180,10 @@ pub fn run(cli: Cli) -> Result<()> {
         #[cfg(feature = "figures")]
         Command::View(args) => view::run_view(args),
         Command::Info { arm } => {
-            print!("{}", load_arm(arm.as_ref())?.to_toml());
+            print!("{}", describe_arm(&load_arm(arm.as_ref())?));
             Ok(())
         }
+        Command::Arm(ArmCommand::Init(args)) => arm_init::run(args),
     }
 }
 

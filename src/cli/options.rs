@@ -5,7 +5,7 @@ use std::path::PathBuf;
 
 use anyhow::{anyhow, Result};
 use clap::Args;
-use limen::arm::LevelledArm;
+use limen::arm::{ArmModel, LoadedArm};
 use limen::haptics::{DeviceMapping, DevicePreset, ProxyParams, RendererChoice, TickConfig};
 use limen::sampling::{sample_boundary_with, JointLimitCloud, SamplingOptions};
 
@@ -29,7 +29,7 @@ pub fn parse_renderer(name: &str) -> Result<RendererChoice> {
 /// Options shared by the haptic commands.
 #[derive(Args, Debug, Clone)]
 pub struct HapticArgs {
-    /// Arm model file (TOML, as `limen info` prints); default: the built-in youBot.
+    /// Arm file (TOML, docs/ARMS.md); default: the built-in youBot.
     #[arg(long, value_name = "FILE")]
     pub arm: Option<PathBuf>,
     /// Cloud spacing w for the cloud renderer: metres or with a unit.
@@ -42,8 +42,8 @@ pub struct HapticArgs {
     /// Spring stiffness, N/m of stylus motion (default: half the device's maximum).
     #[arg(long, value_name = "N_PER_M")]
     stiffness: Option<f64>,
-    /// Robot metres per device metre (default 5, which puts the Omni's workspace over
-    /// the youBot's reachable region in front of it).
+    /// Robot metres per device metre (default: the arm file's `device.scale`; the
+    /// youBot's 5 puts the Omni's workspace over its reachable region in front of it).
     #[arg(long, value_name = "S")]
     scale: Option<f64>,
     /// Friction coefficient of the cloud proxy (default 0.1; 0 turns it off).
@@ -52,14 +52,18 @@ pub struct HapticArgs {
 }
 
 impl HapticArgs {
-    /// The tick's configuration.
-    pub fn config(&self) -> Result<TickConfig> {
+    /// The tick's configuration, with `loaded`'s device mapping.
+    pub fn config(&self, loaded: &LoadedArm) -> Result<TickConfig> {
         let mut c = TickConfig::for_device(self.device.clone());
+        c.mapping = DeviceMapping::from_defaults(&loaded.device)?;
         if let Some(k) = self.stiffness {
             c.stiffness_n_per_m = k;
         }
         if let Some(s) = self.scale {
-            c.mapping = DeviceMapping::with_scale(s)?;
+            c.mapping = DeviceMapping {
+                scale: s,
+                ..c.mapping
+            };
         }
         c.validate()?;
         Ok(c)
@@ -75,7 +79,7 @@ impl HapticArgs {
     }
 
     /// Sample `arm`'s boundary at `--spacing`, with a progress line.
-    pub fn sample(&self, arm: &LevelledArm) -> Result<JointLimitCloud> {
+    pub fn sample<A: ArmModel + ?Sized>(&self, arm: &A) -> Result<JointLimitCloud> {
         let mut bar = ProgressLine::new("sampling");
         let cloud = sample_boundary_with(arm, &SamplingOptions::new(self.spacing), &mut |p| {
             bar.update(p.done, p.total)
@@ -85,9 +89,9 @@ impl HapticArgs {
     }
 
     /// The cloud when `choice` renders one.
-    pub fn sample_for(
+    pub fn sample_for<A: ArmModel + ?Sized>(
         &self,
-        arm: &LevelledArm,
+        arm: &A,
         choice: RendererChoice,
     ) -> Result<Option<JointLimitCloud>> {
         choice.needs_cloud().then(|| self.sample(arm)).transpose()

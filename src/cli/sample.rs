@@ -5,7 +5,6 @@ use std::time::Instant;
 
 use anyhow::Result;
 use clap::Args;
-use limen::arm::Surface;
 use limen::io::{write_cloud, CloudFormat, Encoding};
 use limen::sampling::{gap::measure_gaps, sample_boundary_with, SamplingOptions};
 
@@ -31,7 +30,8 @@ pub struct SampleArgs {
 }
 
 pub fn run(args: SampleArgs) -> Result<()> {
-    let arm = load_arm(args.arm.as_ref())?;
+    let loaded = load_arm(args.arm.as_ref())?;
+    let arm = &loaded.arm;
     // Check the output name before the work, so a typo costs nothing.
     if let Some(out) = &args.out {
         CloudFormat::from_path(out)?;
@@ -46,7 +46,7 @@ pub fn run(args: SampleArgs) -> Result<()> {
     }
     let started = Instant::now();
     let mut bar = ProgressLine::new("sampling");
-    let cloud = sample_boundary_with(&arm, &SamplingOptions::new(args.spacing), &mut |p| {
+    let cloud = sample_boundary_with(arm, &SamplingOptions::new(args.spacing), &mut |p| {
         bar.update(p.done, p.total)
     })?;
     bar.finish();
@@ -54,7 +54,7 @@ pub fn run(args: SampleArgs) -> Result<()> {
 
     let gaps = if args.gap_probes > 0 {
         let mut bar = ProgressLine::new("measuring gaps");
-        let g = measure_gaps(&arm, &cloud, args.gap_probes, 1, &mut |p| {
+        let g = measure_gaps(arm, &cloud, args.gap_probes, 1, &mut |p| {
             bar.update(p.done, p.total)
         });
         bar.finish();
@@ -71,16 +71,28 @@ pub fn run(args: SampleArgs) -> Result<()> {
         sampled_in.as_secs_f64() * 1e3
     );
     println!();
+    let table = cloud.surface_table();
+    let width = table
+        .surfaces()
+        .map(|s| table.label(s).len())
+        .max()
+        .unwrap_or(7)
+        .max(7);
     println!(
-        "{:<10} {:>10} {:>16}",
+        "{:<width$} {:>10} {:>16}",
         "surface", "samples", "largest gap (mm)"
     );
-    for s in Surface::ALL {
+    for s in table.surfaces() {
         let gap = gaps
             .as_ref()
             .and_then(|g| g.surfaces.iter().find(|x| x.surface == s))
             .map_or("-".to_string(), |x| format!("{:.3}", x.largest_m * 1e3));
-        println!("{:<10} {:>10} {:>16}", s.name(), cloud.count(s), gap);
+        println!(
+            "{:<width$} {:>10} {:>16}",
+            table.label(s),
+            cloud.count(s),
+            gap
+        );
     }
     if let Some(g) = &gaps {
         println!(
@@ -93,7 +105,7 @@ pub fn run(args: SampleArgs) -> Result<()> {
     if !cloud.unreachable().is_empty() {
         println!("\nnever reached by the IK branch, so not part of the boundary:");
         for u in cloud.unreachable() {
-            println!("  {}: {}", u.surface, u.reason());
+            println!("  {}: {}", table.label(u.surface), u.reason(table));
         }
     }
     if let Some(out) = &args.out {

@@ -8,7 +8,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use limen::arm::LevelledArm;
+use limen::arm::{LoadedArm, UrdfArm};
 use limen::bridge::protocol::{
     decode_reply, decode_stats_reply, encode_device_state, encode_stats_request, DeviceState,
     REPLY_LEN,
@@ -49,8 +49,25 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
             args.watchdog_ms
         );
     }
-    let arm: &'static LevelledArm = Box::leak(Box::new(load_arm(args.haptic.arm.as_ref())?));
-    let config = args.haptic.config()?;
+    let loaded: &'static LoadedArm = Box::leak(Box::new(load_arm(args.haptic.arm.as_ref())?));
+    let arm: &'static UrdfArm = &loaded.arm;
+    let config = args.haptic.config(loaded)?;
+    let joints = limen::arm::ArmModel::command_joints(arm);
+    if joints.len() > limen::bridge::COMMAND_JOINTS {
+        bail!(
+            "the bridge's protocol (version {}) carries {} joints, and {} commands {} ({}); \
+             choose a tip nearer the base in the arm file, or drive this arm with `limen simulate`",
+            limen::bridge::protocol::VERSION,
+            limen::bridge::COMMAND_JOINTS,
+            limen::arm::ArmModel::name(arm),
+            joints.len(),
+            joints
+                .iter()
+                .map(|j| j.name.as_str())
+                .collect::<Vec<_>>()
+                .join(", ")
+        );
+    }
     let cloud: Option<&'static JointLimitCloud> = args
         .haptic
         .sample_for(arm, args.renderer)?

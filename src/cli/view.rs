@@ -13,7 +13,7 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use limen::arm::{ArmModel, LevelledArm, Surface};
+use limen::arm::{ArmModel, LoadedArm, Side, Surface, UrdfArm};
 use limen::haptics::{
     Neighbourhood, ProxyParams, RendererChoice, Teleoperator, TickConfig, TickOutput,
 };
@@ -53,7 +53,8 @@ struct Static {
 }
 
 pub fn run_view(args: ViewArgs) -> Result<()> {
-    let arm: &'static LevelledArm = Box::leak(Box::new(load_arm(args.arm.as_ref())?));
+    let loaded: &'static LoadedArm = Box::leak(Box::new(load_arm(args.arm.as_ref())?));
+    let arm: &'static UrdfArm = &loaded.arm;
     let web = args
         .web
         .clone()
@@ -122,7 +123,7 @@ pub fn run_view(args: ViewArgs) -> Result<()> {
 
 /// The scripted sessions, closed loop with a simulated hand, at real time; the latest
 /// state as JSON in `frame`, about 60 times a second.
-fn simulate(arm: &'static LevelledArm, cloud: &'static JointLimitCloud, frame: &Mutex<String>) {
+fn simulate(arm: &'static UrdfArm, cloud: &'static JointLimitCloud, frame: &Mutex<String>) {
     let config = TickConfig::for_device(limen::haptics::DevicePreset::OMNI);
     let choice = RendererChoice::Cloud(Neighbourhood::Table);
     let params = ProxyParams::for_spacing(cloud.spacing_m());
@@ -169,37 +170,45 @@ fn hex(s: Surface) -> String {
     format!("#{:02x}{:02x}{:02x}", c.0, c.1, c.2)
 }
 
-fn meta_json(arm: &LevelledArm, cloud: &JointLimitCloud) -> String {
-    let surfaces: Vec<String> = Surface::ALL
-        .iter()
+fn meta_json(arm: &UrdfArm, cloud: &JointLimitCloud) -> String {
+    let table = cloud.surface_table();
+    let surfaces: Vec<String> = table
+        .surfaces()
         .map(|s| {
             format!(
                 "{{\"code\":{},\"name\":\"{}\",\"colour\":\"{}\",\"count\":{}}}",
                 s.code(),
-                s.name(),
-                hex(*s),
-                cloud.count(*s)
+                table.label(s),
+                hex(s),
+                cloud.count(s)
             )
         })
         .collect();
-    let limits: Vec<String> = arm
-        .joints()
-        .iter()
+    // Each limited joint's range, degrees, in the arm's joint values (URDF).
+    let limits: Vec<String> = (0..arm.joint_count())
         .map(|j| {
-            format!(
-                "[{:.3},{:.3}]",
-                j.min_rad.to_degrees(),
-                j.max_rad.to_degrees()
-            )
+            let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
+            for l in arm.limits().iter().filter(|l| l.joint == j) {
+                match l.side {
+                    Side::Min => lo = lo.max(l.bound_rad),
+                    Side::Max => hi = hi.min(l.bound_rad),
+                }
+            }
+            let finite = |x: f64, d: f64| if x.is_finite() { x.to_degrees() } else { d };
+            format!("[{:.3},{:.3}]", finite(lo, -180.0), finite(hi, 180.0))
         })
+        .collect();
+    let names: Vec<String> = (0..arm.joint_count())
+        .map(|j| format!("\"{}\"", arm.joint_name(j)))
         .collect();
     format!(
-        "{{\"frame\":\"{}\",\"spacing_m\":{},\"points\":{},\"surfaces\":[{}],\"limits_deg\":[{}]}}",
+        "{{\"frame\":\"{}\",\"spacing_m\":{},\"points\":{},\"surfaces\":[{}],\"limits_deg\":[{}],\"joint_names\":[{}]}}",
         cloud.frame(),
         cloud.spacing_m(),
         cloud.len(),
         surfaces.join(","),
-        limits.join(",")
+        limits.join(","),
+        names.join(",")
     )
 }
 
@@ -217,36 +226,14 @@ fn cloud_bin(cloud: &JointLimitCloud) -> Vec<u8> {
     out
 }
 
-/// The arm as a chain of points: base, A2 pivot height, A2, A3, A4, A5 (metres).
-fn arm_points(arm: &LevelledArm, theta: &[f64; 4]) -> [[f64; 3]; 6] {
-    let g = arm.geometry();
-    let (s1, c1) = theta[0].sin_cos();
-    let base = [g.a1_axis_x_m, g.a1_axis_y_m, 0.0];
-    let top = [g.a1_axis_x_m, g.a1_axis_y_m, g.shoulder_height_m];
-    let out = |r: f64, z: f64| {
-        [
-            g.a1_axis_x_m + r * c1,
-            g.a1_axis_y_m + r * s1,
-            g.shoulder_height_m + z,
-        ]
-    };
-    let a2 = out(g.shoulder_offset_m, 0.0);
-    let r3 = g.shoulder_offset_m + g.link1_m * theta[1].sin();
-    let a3 = out(r3, g.link1_m * theta[1].cos());
-    let p4 = arm.forward(&[theta[0], theta[1], theta[2]]);
-    let a4 = [p4.x, p4.y, p4.z];
-    let a5 = [p4.x + 0.13 * c1, p4.y + 0.13 * s1, p4.z];
-    [base, top, a2, a3, a4, a5]
-}
-
 fn v3(p: &[f64; 3]) -> String {
     format!("[{:.5},{:.5},{:.5}]", p[0], p[1], p[2])
 }
 
 fn frame_json(
-    arm: &LevelledArm,
+    arm: &UrdfArm,
     cloud: &JointLimitCloud,
-    retrieval: &LocalRetrieval<'_, LevelledArm>,
+    retrieval: &LocalRetrieval<'_, UrdfArm>,
     config: &TickConfig,
     out: &TickOutput,
     session: &str,
@@ -265,23 +252,29 @@ fn frame_json(
         }
     }
     let force_robot = config.mapping.rotation * out.force_in_device_n;
-    let joints: Vec<String> = arm_points(arm, &out.command.theta_rad)
+    // The arm drawn from its chain: every joint origin and the commanded point.
+    let joints: Vec<String> = arm
+        .link_points(&q)
         .iter()
-        .map(v3)
+        .map(|p| v3(&[p.x, p.y, p.z]))
         .collect();
-    let active: Vec<String> = out.active.iter().map(|s| format!("\"{s}\"")).collect();
-    let _ = q;
+    let table = arm.surfaces();
+    let active: Vec<String> = out
+        .active
+        .iter()
+        .map(|s| format!("\"{}\"", table.label(s)))
+        .collect();
+    let theta: Vec<String> = (0..arm.joint_count())
+        .map(|j| format!("{:.2}", out.command.theta_rad[j].to_degrees()))
+        .collect();
     format!(
-        "{{\"tick\":{ticks},\"session\":\"{session}\",\"state\":\"{}\",\"hip\":{},\"proxy\":{},\"force_n\":{:.4},\"force_robot\":{},\"theta_deg\":[{:.2},{:.2},{:.2},{:.2}],\"active\":[{}],\"joints\":[{}],\"local\":[{}]}}",
+        "{{\"tick\":{ticks},\"session\":\"{session}\",\"state\":\"{}\",\"hip\":{},\"proxy\":{},\"force_n\":{:.4},\"force_robot\":{},\"theta_deg\":[{}],\"active\":[{}],\"joints\":[{}],\"local\":[{}]}}",
         out.state.name(),
         v3(&[out.hip_in_robot.x, out.hip_in_robot.y, out.hip_in_robot.z]),
         v3(&[proxy.x, proxy.y, proxy.z]),
         out.force_in_device_n.norm(),
         v3(&[force_robot.x, force_robot.y, force_robot.z]),
-        out.command.theta_rad[0].to_degrees(),
-        out.command.theta_rad[1].to_degrees(),
-        out.command.theta_rad[2].to_degrees(),
-        out.command.theta_rad[3].to_degrees(),
+        theta.join(","),
         active.join(","),
         joints.join(","),
         local.join(",")

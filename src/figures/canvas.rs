@@ -16,19 +16,28 @@ pub const FIGURE_SIZE: (u32, u32) = (960, 720);
 /// The font every PNG is drawn with (DejaVu Sans, bundled: see assets/fonts/LICENSE).
 static FONT: &[u8] = include_bytes!("../../assets/fonts/DejaVuSans.ttf");
 
-/// The colour of each surface in every figure and in the live view.
+/// The colour of each surface code in every figure and in the live view (the youBot's
+/// nine keep the colours of the paper's figures; codes past them take the next ones).
 pub fn surface_colour(surface: Surface) -> RGBColor {
-    match surface {
-        Surface::A1Min => RGBColor(31, 119, 180),
-        Surface::A1Max => RGBColor(255, 127, 14),
-        Surface::A2Min => RGBColor(44, 160, 44),
-        Surface::A2Max => RGBColor(214, 39, 40),
-        Surface::A3Min => RGBColor(140, 86, 75),
-        Surface::A3Max => RGBColor(148, 103, 189),
-        Surface::A4Min => RGBColor(227, 119, 194),
-        Surface::A4Max => RGBColor(188, 189, 34),
-        Surface::Workspace => RGBColor(23, 190, 207),
-    }
+    const PALETTE: [RGBColor; Surface::MAX] = [
+        RGBColor(31, 119, 180),
+        RGBColor(255, 127, 14),
+        RGBColor(44, 160, 44),
+        RGBColor(214, 39, 40),
+        RGBColor(140, 86, 75),
+        RGBColor(148, 103, 189),
+        RGBColor(227, 119, 194),
+        RGBColor(188, 189, 34),
+        RGBColor(23, 190, 207),
+        RGBColor(127, 127, 127),
+        RGBColor(174, 199, 232),
+        RGBColor(255, 187, 120),
+        RGBColor(152, 223, 138),
+        RGBColor(255, 152, 150),
+        RGBColor(197, 176, 213),
+        RGBColor(196, 156, 148),
+    ];
+    PALETTE[surface.index() % Surface::MAX]
 }
 
 /// Millimetre ranges covering `points` (metres), padded, with one span for all three

@@ -9,7 +9,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::canvas::{cube_ranges_mm, surface_colour, write_figure};
-use crate::arm::{ArmModel, Surface};
+use crate::arm::{Actuated, ArmModel, Side, Surface, SurfaceKind};
 use crate::retrieval::LocalRetrieval;
 use crate::sampling::JointLimitCloud;
 use crate::Result;
@@ -49,12 +49,13 @@ pub fn paper_figures<A: ArmModel + ?Sized>(
     cloud: &JointLimitCloud,
     dir: &Path,
 ) -> Result<FigureSet> {
+    let table = cloud.surface_table();
     let of = |surfaces: &[Surface]| -> Vec<Layer> {
         surfaces
             .iter()
             .filter(|s| cloud.count(**s) > 0)
             .map(|&s| Layer {
-                label: s.name().to_string(),
+                label: table.label(s).to_string(),
                 colour: surface_colour(s),
                 radius: 1,
                 points: (0..cloud.len())
@@ -65,78 +66,132 @@ pub fn paper_figures<A: ArmModel + ?Sized>(
             .collect()
     };
     let w = cloud.spacing_m() * 1e3;
-    let mut figures = vec![
-        (
-            "fig08-a1-limit",
-            format!("Fig. 8: joint A1 limit surfaces (w = {w} mm)"),
-            of(&[Surface::A1Min, Surface::A1Max]),
-            (2.2, 0.25),
-        ),
-        (
-            "fig09-a2-limit",
-            format!("Fig. 9: joint A2 limit surfaces (w = {w} mm)"),
-            of(&[Surface::A2Min, Surface::A2Max]),
+    // One figure per limited joint (both its ends), one for the singular surfaces, and the
+    // union: for the youBot, the paper's Figs. 8 to 13.
+    let mut groups: Vec<(String, Vec<Surface>)> = Vec::new();
+    let mut singular = Vec::new();
+    for s in table.surfaces() {
+        match table.entry(s).map(|e| &e.kind) {
+            Some(SurfaceKind::Joint { .. }) => {
+                let name = joint_label(table.label(s));
+                match groups.iter_mut().find(|(n, _)| *n == name) {
+                    Some((_, members)) => members.push(s),
+                    None => groups.push((name, vec![s])),
+                }
+            }
+            _ => singular.push(s),
+        }
+    }
+    let unreached = |members: &[Surface]| {
+        let never: Vec<&str> = members
+            .iter()
+            .filter(|s| cloud.count(**s) == 0)
+            .map(|s| table.label(*s))
+            .collect();
+        if never.is_empty() {
+            format!(" (w = {w} mm)")
+        } else {
+            format!(" ({} never reached by the IK)", never.join(", "))
+        }
+    };
+    let mut figures = Vec::new();
+    let mut number = 8;
+    for (name, members) in &groups {
+        figures.push((
+            format!("fig{number:02}-{}-limit", stem_word(name)),
+            format!(
+                "Fig. {number}: joint {name} limit surfaces{}",
+                unreached(members)
+            ),
+            of(members),
             (0.6, 0.3),
-        ),
-        (
-            "fig10-a3-limit",
-            "Fig. 10: joint A3 limit surface (A3min is never reached by the IK)".to_string(),
-            of(&[Surface::A3Min, Surface::A3Max]),
-            (0.6, 0.3),
-        ),
-        (
-            "fig11-a4-limit",
-            "Fig. 11: joint A4 limit surface (A4max is never reached by the IK)".to_string(),
-            of(&[Surface::A4Min, Surface::A4Max]),
-            (0.6, 0.15),
-        ),
-        (
-            "fig12-workspace-limit",
-            format!("Fig. 12: workspace limit (arm stretched, w = {w} mm)"),
-            of(&[Surface::Workspace]),
+        ));
+        number += 1;
+    }
+    if !singular.is_empty() {
+        figures.push((
+            format!("fig{number:02}-workspace-limit"),
+            format!("Fig. {number}: workspace limit (arm stretched, w = {w} mm)"),
+            of(&singular),
             (0.6, 0.4),
-        ),
-        (
-            "fig13-union",
-            "Fig. 13: union of the joint-limit surfaces and the workspace limit".to_string(),
-            of(&Surface::ALL),
-            (0.6, 0.3),
-        ),
-    ]
-    .into_iter()
-    .map(|(stem, title, layers, view)| {
-        (
-            stem.to_string(),
-            Scatter {
-                title,
-                layers,
-                view,
-                command: None,
-            },
-        )
-    })
-    .collect::<Vec<_>>();
-    let d = f64::to_radians;
-    let local = [
-        (
-            "fig14-local-a1-a2",
-            "Fig. 14: local cloud, command beyond A1 and A2",
-            [d(175.0), d(-70.0), d(140.0)],
-            (2.4, 0.3),
-        ),
-        (
-            "fig15-local-a4",
-            "Fig. 15: local cloud, command beyond A4",
-            [d(30.0), d(80.0), d(125.0)],
-            (0.6, 0.3),
-        ),
-        (
-            "fig16-local-a1-a2-a3",
-            "Fig. 16: local cloud, command at the A1, A2 and A3 inner limits",
-            [d(-172.0), d(-67.0), d(152.0)],
-            (2.4, 0.3),
-        ),
+        ));
+        number += 1;
+    }
+    let all: Vec<Surface> = table.surfaces().collect();
+    figures.push((
+        format!("fig{number:02}-union"),
+        format!("Fig. {number}: union of the joint-limit surfaces and the workspace limit"),
+        of(&all),
+        (0.6, 0.3),
+    ));
+    number += 1;
+    let mut figures = figures
+        .into_iter()
+        .map(|(stem, title, layers, view)| {
+            (
+                stem,
+                Scatter {
+                    title,
+                    layers,
+                    view,
+                    command: None,
+                },
+            )
+        })
+        .collect::<Vec<_>>();
+    // Local retrievals at commands beyond two limits, one (coupled) limit, and three: for
+    // the youBot, the paper's Figs. 14 to 16.
+    let labels = |wanted: &[&str]| -> Option<Vec<Surface>> {
+        wanted.iter().map(|l| table.find(l)).collect()
+    };
+    // The youBot's: the paper's commands (paper angles, degrees).
+    let youbot_local = [
+        (labels(&["A1max", "A2min"]), [175.0, -70.0, 140.0]),
+        (labels(&["A4min"]), [30.0, 80.0, 125.0]),
+        (labels(&["A1min", "A2min", "A3max"]), [-172.0, -67.0, 152.0]),
     ];
+    let paper: Vec<(Vec<Surface>, Actuated)> = youbot_local
+        .iter()
+        .filter_map(|(s, theta)| Some((s.clone()?, from_paper(arm, &theta.map(f64::to_radians))?)))
+        .collect();
+    let local: Vec<(Vec<Surface>, Actuated)> = if paper.len() == youbot_local.len() {
+        paper
+    } else {
+        let joints: Vec<&Vec<Surface>> = groups.iter().map(|(_, m)| m).collect();
+        let first = |k: usize| joints.get(k).and_then(|m| m.first().copied());
+        let last = joints.len().saturating_sub(1);
+        [
+            vec![first(0), first(1)],
+            vec![first(last)],
+            vec![first(0), first(1), first(2)],
+        ]
+        .into_iter()
+        .map(|v| v.into_iter().flatten().collect::<Vec<_>>())
+        .filter(|v| !v.is_empty())
+        .map(|v| {
+            let q = beyond_limits(arm, &v);
+            (v, q)
+        })
+        .collect()
+    };
+    let local: Vec<(String, String, Actuated, (f64, f64))> = local
+        .iter()
+        .enumerate()
+        .map(|(k, (beyond, q))| {
+            let n = number + k;
+            let names: Vec<&str> = beyond.iter().map(|s| table.label(*s)).collect();
+            let stem: Vec<String> = names.iter().map(|l| stem_word(l)).collect();
+            (
+                format!("fig{n:02}-local-{}", stem.join("-")),
+                format!(
+                    "Fig. {n}: local cloud, command beyond {}",
+                    names.join(" and ")
+                ),
+                *q,
+                (2.4, 0.3),
+            )
+        })
+        .collect();
     let retrieval = LocalRetrieval::new(arm, cloud, FIGURE_CONTACT_RADIUS_M)?;
     for (stem, title, q, view) in local {
         let command = arm.forward(&q);
@@ -161,16 +216,16 @@ pub fn paper_figures<A: ArmModel + ?Sized>(
                 .filter(|p| (Point3::from(*p) - w.clamped_point).norm() <= FIGURE_CONTACT_RADIUS_M)
                 .collect();
             layers.push(Layer {
-                label: format!("local {}", w.surface),
+                label: format!("local {}", table.label(w.surface)),
                 colour: surface_colour(w.surface),
                 radius: 2,
                 points,
             });
         }
         figures.push((
-            stem.to_string(),
+            stem,
             Scatter {
-                title: title.to_string(),
+                title,
                 layers,
                 view,
                 command: Some(command),
@@ -187,6 +242,77 @@ pub fn paper_figures<A: ArmModel + ?Sized>(
         )?);
     }
     Ok(FigureSet { files })
+}
+
+/// The joint part of a surface label: `A1` of `A1min`, `elbow_joint` of `elbow_joint:max`.
+fn joint_label(label: &str) -> String {
+    let l = label
+        .strip_suffix("min")
+        .or_else(|| label.strip_suffix("max"))
+        .unwrap_or(label);
+    l.strip_suffix(':').unwrap_or(l).to_string()
+}
+
+/// A label as a word of a file name: lower case, other characters as `-`.
+fn stem_word(label: &str) -> String {
+    label
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '-'
+            }
+        })
+        .collect()
+}
+
+/// The configuration at paper angles `theta` (the arm's `theta1..theta3` columns), if the
+/// arm has them.
+fn from_paper<A: ArmModel + ?Sized>(arm: &A, theta: &Actuated) -> Option<Actuated> {
+    let columns: Vec<_> = arm
+        .joint_columns()
+        .iter()
+        .filter(|c| c.name.starts_with("theta"))
+        .take(3)
+        .collect();
+    if columns.len() < 3 {
+        return None;
+    }
+    let m = nalgebra::Matrix3::from_fn(|i, j| columns[i].value.coefficients[j]);
+    let b = nalgebra::Vector3::from_fn(|i, _| theta[i] - columns[i].value.offset_rad);
+    let q = m.lu().solve(&b)?;
+    Some([q[0], q[1], q[2]])
+}
+
+/// A configuration 5 degrees beyond each of `surfaces` (joint limits), starting from the
+/// arm's home: a command where the local cloud shows those surfaces meeting.
+fn beyond_limits<A: ArmModel + ?Sized>(arm: &A, surfaces: &[Surface]) -> Actuated {
+    let beyond = 5f64.to_radians();
+    let mut q = arm.home();
+    for _ in 0..50 {
+        for limit in arm
+            .limits()
+            .iter()
+            .filter(|l| surfaces.contains(&l.surface))
+        {
+            let a = arm.joint_affine(limit.joint);
+            let norm_sq: f64 = a.coefficients.iter().map(|c| c * c).sum();
+            if norm_sq == 0.0 {
+                continue;
+            }
+            // slack = -beyond: move along the joint value's gradient.
+            let change = -beyond - arm.slack(limit, &q);
+            let sign = match limit.side {
+                Side::Min => 1.0,
+                Side::Max => -1.0,
+            };
+            for (x, c) in q.iter_mut().zip(a.coefficients) {
+                *x += sign * change * c / norm_sq;
+            }
+        }
+    }
+    q
 }
 
 fn draw<DB: DrawingBackend>(

@@ -7,7 +7,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::canvas::{cube_ranges_mm, surface_colour, write_figure};
-use crate::arm::Surface;
+use crate::arm::{Surface, SurfaceTable};
 use crate::{Error, Result};
 
 /// The columns of a tick log the plots use.
@@ -19,8 +19,8 @@ pub struct TickRow {
     pub force_n: f64,
     /// HIP depth beyond the proxy, metres.
     pub penetration_m: f64,
-    /// Surfaces in contact.
-    pub active: Vec<Surface>,
+    /// Labels of the surfaces in contact (`A1max`, `elbow_joint:min`).
+    pub active: Vec<String>,
     /// HIP, robot frame, metres.
     pub hip_in_robot: [f64; 3],
     /// Proxy, robot frame, metres.
@@ -78,7 +78,11 @@ pub fn read_ticks_csv(path: &Path) -> Result<Vec<TickRow>> {
             t_s: num(0)?,
             force_n: (f[0] * f[0] + f[1] * f[1] + f[2] * f[2]).sqrt(),
             penetration_m: num(4)?,
-            active: active.split('+').filter_map(Surface::from_name).collect(),
+            active: active
+                .split('+')
+                .filter(|l| !l.is_empty() && *l != "-")
+                .map(str::to_string)
+                .collect(),
             hip_in_robot: [num(6)?, num(7)?, num(8)?],
             proxy_in_robot: [num(9)?, num(10)?, num(11)?],
         });
@@ -148,21 +152,35 @@ fn forces<DB: DrawingBackend>(
             ))
             .map_err(e)?;
     }
-    // Active limits: one band per surface, lit while in contact.
+    // Active limits: one band per surface that was ever in contact, lit while it is; the
+    // youBot's keep the colours of the cloud figures.
+    let mut bands: Vec<&str> = Vec::new();
+    for r in rows {
+        for a in &r.active {
+            if !bands.contains(&a.as_str()) {
+                bands.push(a);
+            }
+        }
+    }
+    let youbot = SurfaceTable::youbot();
+    bands.sort_by_key(|l| youbot.find(l).map_or(usize::MAX, Surface::index));
+    let band_count = bands.len().max(1);
     let mut chart = ChartBuilder::on(&parts[2])
         .margin(8)
         .x_label_area_size(30)
-        .y_label_area_size(60)
-        .build_cartesian_2d(0.0..t_end, -0.5..Surface::COUNT as f64 - 0.5)
+        .y_label_area_size(90)
+        .build_cartesian_2d(0.0..t_end, -0.5..band_count as f64 - 0.5)
         .map_err(e)?;
     chart
         .configure_mesh()
         .x_desc("t (s)")
-        .y_labels(Surface::COUNT)
+        .y_labels(band_count)
         .y_label_formatter(&|y| {
-            let code = y.round();
-            if (y - code).abs() < 0.01 && code >= 0.0 {
-                Surface::from_code(code as u8).map_or(String::new(), |s| s.name().to_string())
+            let k = y.round();
+            if (y - k).abs() < 0.01 && k >= 0.0 {
+                bands
+                    .get(k as usize)
+                    .map_or(String::new(), |l| l.to_string())
             } else {
                 String::new()
             }
@@ -170,18 +188,25 @@ fn forces<DB: DrawingBackend>(
         .label_style(("sans-serif", 12))
         .draw()
         .map_err(e)?;
-    for s in Surface::ALL {
-        let y = f64::from(s.code());
-        let colour = surface_colour(s);
+    for (k, label) in bands.iter().enumerate() {
+        let y = k as f64;
+        let code = youbot.find(label).map_or(k, Surface::index);
+        let colour = surface_colour(
+            Surface::from_code((code % Surface::MAX) as u8).unwrap_or(Surface::A1Min),
+        );
         let dt = if rows.len() > 1 {
             rows[1].t_s - rows[0].t_s
         } else {
             1e-3
         };
         chart
-            .draw_series(rows.iter().filter(|r| r.active.contains(&s)).map(move |r| {
-                Rectangle::new([(r.t_s, y - 0.35), (r.t_s + dt, y + 0.35)], colour.filled())
-            }))
+            .draw_series(
+                rows.iter()
+                    .filter(|r| r.active.iter().any(|a| a == label))
+                    .map(move |r| {
+                        Rectangle::new([(r.t_s, y - 0.35), (r.t_s + dt, y + 0.35)], colour.filled())
+                    }),
+            )
             .map_err(e)?;
     }
     Ok(())

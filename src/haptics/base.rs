@@ -25,15 +25,13 @@ pub(crate) fn wrap(x: f64) -> f64 {
 
 /// The range of the base joint, radians: its limits ([`base_limit`]), unbounded without.
 pub(crate) fn base_range<A: ArmModel + ?Sized>(arm: &A) -> (f64, f64) {
-    Surface::ALL
-        .iter()
-        .filter_map(|&s| base_limit(arm, s))
-        .fold((f64::NEG_INFINITY, f64::INFINITY), |(lo, hi), l| {
-            match l.side {
-                Side::Min => (lo.max(l.bound_rad), hi),
-                Side::Max => (lo, hi.min(l.bound_rad)),
-            }
-        })
+    Surface::all().filter_map(|s| base_limit(arm, s)).fold(
+        (f64::NEG_INFINITY, f64::INFINITY),
+        |(lo, hi), l| match l.side {
+            Side::Min => (lo.max(l.bound_rad), hi),
+            Side::Max => (lo, hi.min(l.bound_rad)),
+        },
+    )
 }
 
 /// The base angle of `position` read on the turn of `reference` (the base angle of a

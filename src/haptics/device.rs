@@ -82,6 +82,21 @@ impl Default for DeviceMapping {
 }
 
 impl DeviceMapping {
+    /// The mapping an arm file proposes ([`DeviceDefaults`](crate::arm::DeviceDefaults)).
+    pub fn from_defaults(d: &crate::arm::DeviceDefaults) -> Result<DeviceMapping> {
+        let r = &d.robot_from_device;
+        let rotation = Matrix3::new(
+            r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
+        );
+        let o = d.offset_in_robot_m;
+        let m = DeviceMapping {
+            scale: d.scale,
+            rotation,
+            offset_in_robot_m: Vector3::new(o[0], o[1], o[2]),
+        };
+        DeviceMapping::with_scale(d.scale).map(|_| m)
+    }
+
     /// The default mapping with another scale.
     pub fn with_scale(scale: f64) -> Result<DeviceMapping> {
         if !(scale.is_finite() && scale > 0.0) {

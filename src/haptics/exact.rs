@@ -54,6 +54,9 @@ impl Default for ExactParams {
 
 /// Most limits an arm may have here.
 const MAX_LIMITS: usize = 16;
+
+/// The label of the base-step budget's half-spaces, which are never reported active.
+const BUDGET_LABEL: Surface = Surface::A1Min;
 /// The two half-spaces that hold theta1 within the tick's budget follow the limits.
 const BUDGET_HALVES: usize = 2;
 /// Largest joint step of one iteration, radians.
@@ -143,7 +146,7 @@ impl<'a, A: ArmModel + ?Sized> std::fmt::Debug for ExactRenderer<'a, A> {
 impl<'a, A: ArmModel + ?Sized> ExactRenderer<'a, A> {
     /// An exact renderer for `arm`.
     pub fn new(arm: &'a A, params: ExactParams) -> Self {
-        let mut halves = [(Surface::Workspace, [0.0; 3], 0.0); MAX_LIMITS + BUDGET_HALVES];
+        let mut halves = [(BUDGET_LABEL, [0.0; 3], 0.0); MAX_LIMITS + BUDGET_HALVES];
         let mut count = 0;
         for l in arm.limits().iter().take(MAX_LIMITS) {
             let a = arm.joint_affine(l.joint);
@@ -276,8 +279,8 @@ impl<'a, A: ArmModel + ?Sized> Renderer for ExactRenderer<'a, A> {
         let mut blocked_by_branch = false;
         // This tick's budget for theta1, as two half-spaces after the limits.
         let (theta1, budget) = (self.q[0], self.params.max_base_step_rad);
-        self.halves[self.count] = (Surface::A1Max, [1.0, 0.0, 0.0], theta1 + budget);
-        self.halves[self.count + 1] = (Surface::A1Min, [-1.0, 0.0, 0.0], budget - theta1);
+        self.halves[self.count] = (BUDGET_LABEL, [1.0, 0.0, 0.0], theta1 + budget);
+        self.halves[self.count + 1] = (BUDGET_LABEL, [-1.0, 0.0, 0.0], budget - theta1);
         let halves = self.count + BUDGET_HALVES;
         // A straight path that stays in the feasible set turns theta1 the short way round,
         // by less than half a turn; one whose ends are further apart than that in theta1

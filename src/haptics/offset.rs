@@ -133,7 +133,9 @@ pub fn offset_positions<A: ArmModel + ?Sized>(
     normals: &[[f64; 3]],
     distance_m: f64,
 ) -> Vec<[f64; 3]> {
-    let base = Surface::ALL.map(|s| base_limit(arm, s).is_some());
+    let base: [bool; Surface::MAX] = std::array::from_fn(|k| {
+        Surface::from_code(k as u8).is_some_and(|s| base_limit(arm, s).is_some())
+    });
     cloud
         .positions()
         .iter()
@@ -174,7 +176,9 @@ pub fn base_angles<A: ArmModel + ?Sized>(
     cloud: &JointLimitCloud,
     offset: &[[f64; 3]],
 ) -> Vec<f64> {
-    let base = Surface::ALL.map(|s| base_limit(arm, s).is_some());
+    let base: [bool; Surface::MAX] = std::array::from_fn(|k| {
+        Surface::from_code(k as u8).is_some_and(|s| base_limit(arm, s).is_some())
+    });
     offset
         .iter()
         .zip(cloud.surfaces())

@@ -199,7 +199,7 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     /// ([`base_angles`]).
     turns: Vec<f64>,
     /// The base joint's limits, by surface code ([`base_limit`]).
-    base_limits: [Option<Limit>; Surface::COUNT],
+    base_limits: [Option<Limit>; Surface::MAX],
     /// The base joint's range, radians.
     base_range: (f64, f64),
     /// The axis it turns the arm about.
@@ -257,7 +257,8 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let normals = outward_normals(arm, cloud);
         let offset = offset_positions(arm, cloud, &normals, params.radius_m);
         let turns = base_angles(arm, cloud, &offset);
-        let base_limits = Surface::ALL.map(|s| base_limit(arm, s));
+        let base_limits =
+            std::array::from_fn(|k| Surface::from_code(k as u8).and_then(|s| base_limit(arm, s)));
         let base_range = base_range(arm);
         // Gather once per this much proxy motion, with room for the normal's radius.
         let travel_m = params.radius_m;
@@ -660,12 +661,9 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             sum -= Vector3::from(self.local_normal[k]) * (r3 - dist_sq.sqrt());
             touching |= u32::from(dist_sq <= contact_sq) << (self.local_code[k] & 31);
         }
-        let mut active = SurfaceSet::EMPTY;
-        for s in Surface::ALL {
-            if touching & (1 << s.code()) != 0 {
-                active.insert(s);
-            }
-        }
+        let active: SurfaceSet = Surface::all()
+            .filter(|s| touching & (1 << s.code()) != 0)
+            .collect();
         // Where the normals cancel, the sum of the unit vectors from the points.
         let fallback = || {
             let mut fallback = Vector3::zeros();

@@ -23,8 +23,8 @@ use super::device::{DeviceMapping, DevicePreset};
 use super::limiter::{CommandLimiter, CommandStep};
 use super::renderer::{Contact, ProxyState, Renderer};
 use crate::arm::{
-    home_configuration, project_to_limits, Actuated, ArmModel, DriverAngles, JointAngles,
-    LevelledArm, SurfaceSet,
+    home_configuration, project_to_limits, Actuated, ArmModel, JointAngles, SurfaceSet,
+    MAX_CHAIN_JOINTS,
 };
 use crate::{Error, Result};
 
@@ -136,16 +136,20 @@ pub struct TickOutput {
     pub force_in_device_n: Vector3<f64>,
     /// 0 (off) to 1 (full): the start-up gate and ramp.
     pub force_scale: f64,
-    /// The joint command, paper convention, radians: within every limit, and reached from
-    /// the last one within every joint's velocity and acceleration limits.
+    /// The joint command: the limited joints in the arm's joint space (URDF values; the
+    /// paper's convention for [`LevelledArm`](crate::arm::LevelledArm)), radians, within
+    /// every limit, and reached from the last one within every joint's velocity and
+    /// acceleration limits.
     pub command: JointAngles,
-    /// The same in the youbot_driver convention.
-    pub command_driver: DriverAngles,
-    /// The command's velocity, `(command - last command) / period`, theta1..theta4,
+    /// The same for the robot's controller: every joint of
+    /// [`ArmModel::command_joints`] in order, in the controller's convention (the youBot's
+    /// q1..q5), the rest 0.
+    pub command_joints_rad: [f64; MAX_CHAIN_JOINTS],
+    /// The command's velocity, `(command - last command) / period`, limited joints,
     /// radians per second.
     pub command_velocity_rad_s: [f64; 4],
-    /// The same in the youbot_driver convention, q1..q5 (A5 is fixed: 0).
-    pub command_driver_velocity_rad_s: [f64; 5],
+    /// The same for the robot's controller (held joints: 0), radians per second.
+    pub command_joints_velocity_rad_s: [f64; MAX_CHAIN_JOINTS],
     /// How far the arm (at the command) lags behind the proxy's configuration within the
     /// limits, robot frame, metres: `|FK(command) - FK(target)|`.
     pub lag_m: f64,
@@ -158,8 +162,8 @@ pub struct TickOutput {
 }
 
 /// The teleoperation loop's state: renderer, gate and last command.
-pub struct Teleoperator<'a, R: Renderer> {
-    arm: &'a LevelledArm,
+pub struct Teleoperator<'a, A: ArmModel + ?Sized, R: Renderer> {
+    arm: &'a A,
     renderer: R,
     config: TickConfig,
     tick: u64,
@@ -171,7 +175,7 @@ pub struct Teleoperator<'a, R: Renderer> {
     started: bool,
 }
 
-impl<'a, R: Renderer> std::fmt::Debug for Teleoperator<'a, R> {
+impl<'a, A: ArmModel + ?Sized, R: Renderer> std::fmt::Debug for Teleoperator<'a, A, R> {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         f.debug_struct("Teleoperator")
             .field("renderer", &self.renderer.name())
@@ -181,11 +185,11 @@ impl<'a, R: Renderer> std::fmt::Debug for Teleoperator<'a, R> {
     }
 }
 
-impl<'a, R: Renderer> Teleoperator<'a, R> {
+impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
     /// A teleoperator for `arm` with `renderer`, after checking `config`. The robot is
     /// taken to be at rest at the home configuration ([`home_configuration`]); say where
     /// it is with [`place_robot`](Self::place_robot) when it is elsewhere.
-    pub fn new(arm: &'a LevelledArm, renderer: R, config: TickConfig) -> Result<Self> {
+    pub fn new(arm: &'a A, renderer: R, config: TickConfig) -> Result<Self> {
         config.validate()?;
         let limiter = CommandLimiter::at_rest(arm, &home_configuration(arm), config.period_s);
         Ok(Teleoperator {
@@ -362,6 +366,18 @@ impl<'a, R: Renderer> Teleoperator<'a, R> {
             let v = &step.velocity_rad_s;
             *w = c[0] * v[0] + c[1] * v[1] + c[2] * v[2];
         }
+        let (mut command_joints_rad, mut command_joints_velocity_rad_s) =
+            ([0.0; MAX_CHAIN_JOINTS], [0.0; MAX_CHAIN_JOINTS]);
+        for ((q, w), joint) in command_joints_rad
+            .iter_mut()
+            .zip(command_joints_velocity_rad_s.iter_mut())
+            .zip(self.arm.command_joints())
+        {
+            let c = joint.value.coefficients;
+            let v = &step.velocity_rad_s;
+            *q = joint.value.eval(&step.q_rad);
+            *w = c[0] * v[0] + c[1] * v[1] + c[2] * v[2];
+        }
         let at = self.arm.forward(&step.q_rad);
         TickOutput {
             tick,
@@ -372,9 +388,9 @@ impl<'a, R: Renderer> Teleoperator<'a, R> {
             force_in_device_n: Vector3::zeros(),
             force_scale: 0.0,
             command,
-            command_driver: self.arm.to_driver(&command),
+            command_joints_rad,
             command_velocity_rad_s,
-            command_driver_velocity_rad_s: self.arm.velocity_to_driver(&command_velocity_rad_s),
+            command_joints_velocity_rad_s,
             lag_m,
             active: SurfaceSet::EMPTY,
             state: ProxyState::Free,
@@ -384,7 +400,7 @@ impl<'a, R: Renderer> Teleoperator<'a, R> {
 }
 
 /// Check a command against every limit (for tests and logs): the largest violation, radians.
-pub fn command_violation(arm: &LevelledArm, command: &JointAngles) -> f64 {
+pub fn command_violation<A: ArmModel + ?Sized>(arm: &A, command: &JointAngles) -> f64 {
     let q = command.actuated();
     arm.limits()
         .iter()
@@ -392,9 +408,9 @@ pub fn command_violation(arm: &LevelledArm, command: &JointAngles) -> f64 {
         .fold(0.0, f64::max)
 }
 
-impl<'a, R: Renderer> Teleoperator<'a, R> {
+impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
     /// The arm.
-    pub fn arm(&self) -> &'a LevelledArm {
+    pub fn arm(&self) -> &'a A {
         self.arm
     }
 }

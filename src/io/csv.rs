@@ -1,25 +1,35 @@
-//! CSV: a header row `x,y,z,surface,theta1,theta2,theta3,theta4`, positions in metres,
-//! the surface by name (`A1min` ... `workspace`), angles in radians (paper convention).
+//! CSV: a header row `x,y,z,surface,` and the joint columns (`q_<joint>`, and the
+//! youBot's `theta1..theta4`), positions in metres, the surface by its label (`A1min`,
+//! `elbow_joint:max`), angles in radians.
 
 use std::io::Write;
 
 use nalgebra::Point3;
 
-use crate::arm::{JointAngles, Surface};
+use crate::arm::{JointAngles, Surface, SurfaceTable};
 use crate::sampling::{JointLimitCloud, Sample};
 
-/// The header row.
-pub(super) const HEADER: &str = "x,y,z,surface,theta1,theta2,theta3,theta4";
+/// The columns every cloud CSV starts with.
+pub(super) const HEADER: &str = "x,y,z,surface,code";
 
 pub(super) fn write(out: &mut dyn Write, cloud: &JointLimitCloud) -> std::io::Result<()> {
-    writeln!(out, "{HEADER}")?;
-    for s in cloud.iter() {
-        let (p, a) = (s.position, s.angles.theta_rad);
-        writeln!(
+    writeln!(out, "{HEADER},{}", super::column_names(cloud).join(","))?;
+    let table = cloud.surface_table();
+    for (i, s) in cloud.iter().enumerate() {
+        let p = s.position;
+        write!(
             out,
-            "{:?},{:?},{:?},{},{:?},{:?},{:?},{:?}",
-            p.x, p.y, p.z, s.surface, a[0], a[1], a[2], a[3]
+            "{:?},{:?},{:?},{},{}",
+            p.x,
+            p.y,
+            p.z,
+            table.label(s.surface),
+            s.surface.code()
         )?;
+        for k in 0..cloud.joint_columns().len() {
+            write!(out, ",{:?}", cloud.column_value(i, k))?;
+        }
+        writeln!(out)?;
     }
     Ok(())
 }
@@ -36,12 +46,15 @@ pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
         names
             .iter()
             .position(|m| *m == n)
-            .ok_or_else(|| format!("CSV header has no `{n}` column (expected `{HEADER}`)"))
+            .ok_or_else(|| format!("CSV header has no `{n}` column (expected `{HEADER},...`)"))
     };
     let xyz = [col("x")?, col("y")?, col("z")?];
     let surface_col = col("surface")?;
+    let code_col = names.iter().position(|m| *m == "code");
     let theta =
         ["theta1", "theta2", "theta3", "theta4"].map(|n| names.iter().position(|m| *m == n));
+    // The `code` column says which surface; files without one name the youBot's.
+    let table = SurfaceTable::youbot();
     let mut out = Vec::new();
     for (n, line) in lines {
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
@@ -56,9 +69,19 @@ pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
         let name = cells
             .get(surface_col)
             .ok_or_else(|| format!("line {line_no}: too few columns"))?;
-        let surface = Surface::from_name(name)
+        let by_code = code_col
+            .and_then(|c| cells.get(c))
+            .and_then(|c| c.parse::<u8>().ok())
+            .and_then(Surface::from_code);
+        let surface = by_code
+            .or_else(|| table.find(name))
             .or_else(|| name.parse::<u8>().ok().and_then(Surface::from_code))
-            .ok_or_else(|| format!("line {line_no}: `{name}` is not a surface name"))?;
+            .ok_or_else(|| {
+                format!(
+                    "line {line_no}: `{name}` is not a surface of {}",
+                    table.code_table()
+                )
+            })?;
         let mut theta_rad = [0.0; 4];
         for (t, c) in theta_rad.iter_mut().zip(theta) {
             if let Some(c) = c {

@@ -32,11 +32,11 @@ impl Columns {
     pub(super) fn sample(&self, values: &[f64], row: usize) -> Result<Sample, String> {
         let code = values[self.surface];
         let surface = Surface::from_code(code as u8)
-            .filter(|_| code.fract() == 0.0 && code >= 0.0)
+            .filter(|_| code.fract() == 0.0 && (0.0..=255.0).contains(&code))
             .ok_or_else(|| {
                 format!(
-                    "point {row}: surface code {code} is not one of {}",
-                    Surface::code_table()
+                    "point {row}: surface code {code} is not a surface code (0 to {})",
+                    Surface::MAX - 1
                 )
             })?;
         let mut theta_rad = [0.0; 4];
@@ -89,18 +89,18 @@ pub(super) fn find_subslice(haystack: &[u8], needle: &[u8]) -> Option<usize> {
     haystack.windows(needle.len()).position(|w| w == needle)
 }
 
-/// One text row `x y z code theta1 theta2 theta3 theta4`, each number in its shortest
-/// exact form.
+/// One text row `x y z code` and the joint columns, each number in its shortest exact
+/// form.
 pub(super) fn write_ascii_row<T: Debug>(
     out: &mut dyn Write,
     xyz: [T; 3],
     code: u8,
-    theta: &[f64; 4],
+    columns: &[f64],
 ) -> std::io::Result<()> {
     let [x, y, z] = xyz;
-    writeln!(
-        out,
-        "{x:?} {y:?} {z:?} {code} {:?} {:?} {:?} {:?}",
-        theta[0], theta[1], theta[2], theta[3]
-    )
+    write!(out, "{x:?} {y:?} {z:?} {code}")?;
+    for v in columns {
+        write!(out, " {v:?}")?;
+    }
+    writeln!(out)
 }

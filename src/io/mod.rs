@@ -1,9 +1,11 @@
 //! Files: the cloud as PLY, PCD or CSV, the formats PCL, Open3D and CloudCompare read,
 //! written atomically and read back.
 //!
-//! Every format carries the position (metres, in the arm's frame), the surface label (see
-//! [`Surface`](crate::arm::Surface) for the code table, which each file's header repeats)
-//! and the four joint angles (paper convention, radians).
+//! Every format carries the position (metres, in the arm's frame), the surface label (a
+//! code; each file's header carries the arm's table of names) and the arm's joint columns
+//! ([`ArmModel::joint_columns`](crate::arm::ArmModel::joint_columns)): `q_` plus the URDF
+//! name of every moving joint of the chain, and the youBot's `theta1..theta4` (paper
+//! convention), all radians.
 
 mod atomic;
 mod csv;
@@ -85,14 +87,27 @@ pub fn read_samples(path: &Path) -> Result<Vec<Sample>> {
 
 /// Header comment lines shared by the formats.
 fn header_comments(cloud: &JointLimitCloud) -> Vec<String> {
-    vec![
+    let mut lines = vec![
         "limen joint-limit cloud".to_string(),
         format!("arm {}", cloud.arm_name()),
+    ];
+    lines.extend(cloud.provenance().iter().cloned());
+    lines.extend([
         format!(
-            "frame {}; x y z in metres; theta1..theta4 paper convention, radians",
+            "frame {}; x y z in metres; joint columns in radians (q_ + URDF joint name)",
             cloud.frame()
         ),
         format!("spacing {} m", cloud.spacing_m()),
-        format!("surface codes: {}", crate::arm::Surface::code_table()),
-    ]
+        format!("surface codes: {}", cloud.surface_table().code_table()),
+    ]);
+    lines
+}
+
+/// The joint column names of `cloud`, in order.
+fn column_names(cloud: &JointLimitCloud) -> Vec<&str> {
+    cloud
+        .joint_columns()
+        .iter()
+        .map(|c| c.name.as_str())
+        .collect()
 }

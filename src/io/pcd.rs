@@ -1,11 +1,11 @@
 //! PCD v0.7: `x y z` float (PCL's point types store float32, and PCL maps a field only
-//! when its type matches), `label` uint32 (as in `pcl::PointXYZL`), `theta1..theta4`
-//! double. Binary or ASCII. The PLY and CSV files keep positions in double precision.
+//! when its type matches), `label` uint32 (as in `pcl::PointXYZL`), then every joint
+//! column (`q_<joint>`, and the youBot's `theta1..theta4`) double. Binary or ASCII. The PLY and CSV files keep positions in double precision.
 
 use std::io::Write;
 
 use super::fields::{find_subslice, read_ascii, write_ascii_row, Columns};
-use super::{header_comments, Encoding};
+use super::{column_names, header_comments, Encoding};
 use crate::sampling::{JointLimitCloud, Sample};
 
 pub(super) fn write(
@@ -19,39 +19,49 @@ pub(super) fn write(
     }
     let n = cloud.len();
     writeln!(out, "VERSION 0.7")?;
-    writeln!(out, "FIELDS x y z label theta1 theta2 theta3 theta4")?;
-    writeln!(out, "SIZE 4 4 4 4 8 8 8 8")?;
-    writeln!(out, "TYPE F F F U F F F F")?;
-    writeln!(out, "COUNT 1 1 1 1 1 1 1 1")?;
+    let names = column_names(cloud);
+    let m = names.len();
+    writeln!(out, "FIELDS x y z label {}", names.join(" "))?;
+    writeln!(out, "SIZE 4 4 4 4{}", " 8".repeat(m))?;
+    writeln!(out, "TYPE F F F U{}", " F".repeat(m))?;
+    writeln!(out, "COUNT 1 1 1 1{}", " 1".repeat(m))?;
     writeln!(
         out,
         "WIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}"
     )?;
-    let (pos, ang, srf) = (cloud.positions(), cloud.angles(), cloud.surfaces());
-    match encoding {
-        Encoding::Binary => {
-            writeln!(out, "DATA binary")?;
-            let mut record = [0u8; 48];
-            for i in 0..n {
+    let (pos, srf) = (cloud.positions(), cloud.surfaces());
+    writeln!(
+        out,
+        "DATA {}",
+        match encoding {
+            Encoding::Binary => "binary",
+            Encoding::Ascii => "ascii",
+        }
+    )?;
+    let mut values = vec![0.0; m];
+    let mut record = vec![0u8; 16 + 8 * m];
+    for i in 0..n {
+        for (k, v) in values.iter_mut().enumerate() {
+            *v = cloud.column_value(i, k);
+        }
+        match encoding {
+            Encoding::Binary => {
                 for k in 0..3 {
                     record[4 * k..4 * k + 4].copy_from_slice(&(pos[i][k] as f32).to_le_bytes());
                 }
                 record[12..16].copy_from_slice(&u32::from(srf[i].code()).to_le_bytes());
-                for k in 0..4 {
-                    record[16 + 8 * k..24 + 8 * k].copy_from_slice(&ang[i][k].to_le_bytes());
+                for (k, v) in values.iter().enumerate() {
+                    record[16 + 8 * k..24 + 8 * k].copy_from_slice(&v.to_le_bytes());
                 }
                 out.write_all(&record)?;
             }
-        }
-        Encoding::Ascii => {
-            writeln!(out, "DATA ascii")?;
-            for i in 0..n {
+            Encoding::Ascii => {
                 let p = pos[i];
                 write_ascii_row(
                     out,
                     [p[0] as f32, p[1] as f32, p[2] as f32],
                     srf[i].code(),
-                    &ang[i],
+                    &values,
                 )?;
             }
         }

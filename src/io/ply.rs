@@ -1,10 +1,10 @@
-//! PLY: `x y z` double, `surface` uchar, `theta1..theta4` double; binary little-endian
-//! or ASCII.
+//! PLY: `x y z` double, `surface` uchar, then every joint column (`q_<joint>`, and the
+//! youBot's `theta1..theta4`) double; binary little-endian or ASCII.
 
 use std::io::Write;
 
 use super::fields::{find_subslice, read_ascii, write_ascii_row, Columns};
-use super::{header_comments, Encoding};
+use super::{column_names, header_comments, Encoding};
 use crate::sampling::{JointLimitCloud, Sample};
 
 pub(super) fn write(
@@ -25,29 +25,32 @@ pub(super) fn write(
         writeln!(out, "property double {p}")?;
     }
     writeln!(out, "property uchar surface")?;
-    for p in ["theta1", "theta2", "theta3", "theta4"] {
+    for p in column_names(cloud) {
         writeln!(out, "property double {p}")?;
     }
     writeln!(out, "end_header")?;
-    let (pos, ang, srf) = (cloud.positions(), cloud.angles(), cloud.surfaces());
-    match encoding {
-        Encoding::Binary => {
-            let mut record = [0u8; 57];
-            for i in 0..cloud.len() {
+    let (pos, srf) = (cloud.positions(), cloud.surfaces());
+    let columns = cloud.joint_columns().len();
+    let mut values = vec![0.0; columns];
+    let mut record = vec![0u8; 25 + 8 * columns];
+    for i in 0..cloud.len() {
+        for (k, v) in values.iter_mut().enumerate() {
+            *v = cloud.column_value(i, k);
+        }
+        match encoding {
+            Encoding::Binary => {
                 for k in 0..3 {
                     record[8 * k..8 * k + 8].copy_from_slice(&pos[i][k].to_le_bytes());
                 }
                 record[24] = srf[i].code();
-                for k in 0..4 {
-                    record[25 + 8 * k..33 + 8 * k].copy_from_slice(&ang[i][k].to_le_bytes());
+                for (k, v) in values.iter().enumerate() {
+                    record[25 + 8 * k..33 + 8 * k].copy_from_slice(&v.to_le_bytes());
                 }
                 out.write_all(&record)?;
             }
-        }
-        Encoding::Ascii => {
-            for i in 0..cloud.len() {
+            Encoding::Ascii => {
                 let p = pos[i];
-                write_ascii_row(out, [p[0], p[1], p[2]], srf[i].code(), &ang[i])?;
+                write_ascii_row(out, [p[0], p[1], p[2]], srf[i].code(), &values)?;
             }
         }
     }

@@ -18,7 +18,7 @@ use crate::sampling::{JointLimitCloud, SLACK_TOLERANCE_RAD};
 use crate::{Error, Result};
 
 /// At most one window per surface.
-pub const MAX_WINDOWS: usize = Surface::COUNT;
+pub const MAX_WINDOWS: usize = Surface::MAX;
 
 /// The cells of one face taken for the local cloud.
 #[derive(Copy, Clone, Debug, PartialEq)]

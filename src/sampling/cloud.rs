@@ -7,7 +7,7 @@ use std::ops::Range;
 use nalgebra::Point3;
 
 use super::face::FaceGrid;
-use crate::arm::{JointAngles, Surface};
+use crate::arm::{JointAngles, JointColumn, Surface, SurfaceKind, SurfaceTable};
 
 /// One sample of the boundary.
 #[derive(Copy, Clone, Debug, PartialEq)]
@@ -109,16 +109,16 @@ pub struct Unreachable {
 }
 
 impl Unreachable {
-    /// A sentence saying why.
-    pub fn reason(&self) -> String {
+    /// A sentence saying why, naming surfaces from `table` (the arm's).
+    pub fn reason(&self, table: &SurfaceTable) -> String {
         let names = |v: &[Surface]| {
             v.iter()
-                .map(|s| describe(*s))
+                .map(|s| describe(table, *s))
                 .collect::<Vec<_>>()
                 .join(", ")
         };
-        let branch = "the IK branch (the arm would lean behind the A1 axis, and atan2 \
-                      puts theta1 on the other side instead)";
+        let branch = "the IK branch (the arm would lean behind its base axis, and atan2 \
+                      puts the base angle on the other side instead)";
         if !self.excluded_everywhere_by.is_empty() {
             format!(
                 "every configuration on it violates {}",
@@ -142,12 +142,13 @@ impl Unreachable {
     }
 }
 
-fn describe(s: Surface) -> String {
-    match s {
-        Surface::Workspace => {
-            "the workspace limit (theta3 >= 0: the IK's elbow branch never bends back)".into()
-        }
-        other => format!("the {other} limit"),
+fn describe(table: &SurfaceTable, s: Surface) -> String {
+    match table.entry(s).map(|e| &e.kind) {
+        Some(SurfaceKind::Singular) => format!(
+            "the {} limit (the elbow straight: the IK's elbow branch never bends back)",
+            table.label(s)
+        ),
+        _ => format!("the {} limit", table.label(s)),
     }
 }
 
@@ -161,7 +162,10 @@ pub struct JointLimitCloud {
     pub(crate) angles: Vec<[f64; 4]>,
     pub(crate) surfaces: Vec<Surface>,
     pub(crate) faces: Vec<Face>,
-    pub(crate) face_of: [Option<u8>; Surface::COUNT],
+    pub(crate) face_of: [Option<u8>; Surface::MAX],
+    pub(crate) table: SurfaceTable,
+    pub(crate) columns: Vec<JointColumn>,
+    pub(crate) provenance: Vec<String>,
     pub(crate) unreachable: Vec<Unreachable>,
 }
 
@@ -189,6 +193,27 @@ impl JointLimitCloud {
     /// Frame of the positions.
     pub fn frame(&self) -> &str {
         &self.frame
+    }
+
+    /// The joint columns files carry (the arm's [`joint_columns`](crate::arm::ArmModel::joint_columns)).
+    pub fn joint_columns(&self) -> &[JointColumn] {
+        &self.columns
+    }
+
+    /// Value of joint column `column` at sample `i`, radians.
+    pub fn column_value(&self, i: usize, column: usize) -> f64 {
+        let a = self.angles[i];
+        self.columns[column].value.eval(&[a[0], a[1], a[2]])
+    }
+
+    /// Where the arm came from (URDF, chain, point), for file headers.
+    pub fn provenance(&self) -> &[String] {
+        &self.provenance
+    }
+
+    /// The names of the surfaces its labels index (the arm's table).
+    pub fn surface_table(&self) -> &SurfaceTable {
+        &self.table
     }
 
     /// Sample `i`.

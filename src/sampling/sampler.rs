@@ -154,7 +154,10 @@ pub fn sample_boundary_with<A: ArmModel + ?Sized>(
         angles: Vec::with_capacity(points),
         surfaces: Vec::with_capacity(points),
         faces: Vec::new(),
-        face_of: [None; Surface::COUNT],
+        face_of: [None; Surface::MAX],
+        table: arm.surfaces().clone(),
+        columns: arm.joint_columns().to_vec(),
+        provenance: arm.provenance(),
         unreachable: Vec::new(),
     };
     for (grid, part) in grids.into_iter().zip(parts) {
@@ -260,6 +263,7 @@ impl<'a, A: ArmModel + ?Sized> FaceSampler<'a, A> {
         let [nu, nv] = g.count;
         let mut out = Vec::new();
         let stride = self.row_strides();
+        let from_upper = self.arm.sample_from_upper_end(g.free[0]);
         // Grid points; remember which are on the branch and feasible.
         let mut state = vec![(false, false); nu * nv];
         for i in 0..nu {
@@ -268,7 +272,7 @@ impl<'a, A: ArmModel + ?Sized> FaceSampler<'a, A> {
                 let q = g.config(u, g.param(1, j));
                 let (lim, br) = (self.limits_ok(&q), self.branch_ok(&q));
                 state[g.cell_index(i, j)] = (lim, br);
-                if lim && br && (i % stride[j] == 0 || i + 1 == nu) {
+                if lim && br && kept_along_row(i, stride[j], nu, from_upper) {
                     out.push(self.raw(q));
                 }
             }
@@ -465,6 +469,14 @@ impl<'a, A: ArmModel + ?Sized> FaceSampler<'a, A> {
             outside_branch_somewhere: branch_fails > 0,
         }
     }
+}
+
+/// Whether grid index `i` of a row of `nu` points is kept when the row keeps every
+/// `stride`-th point, counted from the row's first point (or from its last, `from_upper`),
+/// and both ends.
+fn kept_along_row(i: usize, stride: usize, nu: usize, from_upper: bool) -> bool {
+    let k = if from_upper { nu - 1 - i } else { i };
+    stride <= 1 || k % stride == 0 || i == 0 || i + 1 == nu
 }
 
 enum FacePart {

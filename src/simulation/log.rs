@@ -6,46 +6,59 @@
 //! | `tick` | tick number |
 //! | `input_valid` | `1` when the HIP was finite, else `0` (command held, force zero) |
 //! | `hip_device_x/y/z` | HIP, device frame, metres |
-//! | `hip_robot_x/y/z` | HIP, robot frame (`arm_link_0`), metres |
+//! | `hip_robot_x/y/z` | HIP, robot frame (the arm's root link), metres |
 //! | `proxy_robot_x/y/z` | proxy, robot frame, metres |
 //! | `force_x/y/z` | force sent to the device, device frame, newtons |
 //! | `force_scale` | start-up gate and ramp, 0 to 1 |
-//! | `theta1..theta4` | joint command, paper convention, radians |
-//! | `q1..q5` | joint command, youbot_driver convention, radians |
+//! | `q_<joint>` ... | joint command, every moving joint of the chain by URDF name, radians (the arm's [`joint_columns`](crate::arm::ArmModel::joint_columns); the youBot adds `theta1..theta4`, paper convention) |
 //! | `state` | `free`, `contact` or `penetrating` |
-//! | `active` | limit surfaces in contact, `+`-separated, `-` for none |
+//! | `active` | limit surfaces in contact by label, `+`-separated, `-` for none |
 //! | `penetration_m` | HIP depth beyond the proxy along the normal, metres |
-//! | `dtheta1..dtheta4` | joint command's velocity, paper convention, radians per second |
-//! | `dq1..dq5` | the same in the youbot_driver convention (`dq5` is 0: A5 is fixed) |
+//! | `dq_<joint>` ... | the joint command's velocity, the same columns with `d` in front, radians per second |
 //! | `lag_m` | how far the arm at the command lags the proxy's configuration, robot frame, metres |
 
 use std::io::Write;
 
+use crate::arm::ArmModel;
 use crate::haptics::TickOutput;
 
-/// The header row.
-pub const TICK_COLUMNS: &str = "t_s,tick,input_valid,hip_device_x,hip_device_y,hip_device_z,\
+/// The columns before the joint command.
+pub const TICK_COLUMNS_HEAD: &str = "t_s,tick,input_valid,hip_device_x,hip_device_y,hip_device_z,\
 hip_robot_x,hip_robot_y,hip_robot_z,proxy_robot_x,proxy_robot_y,proxy_robot_z,\
-force_x,force_y,force_z,force_scale,theta1,theta2,theta3,theta4,q1,q2,q3,q4,q5,\
-state,active,penetration_m,dtheta1,dtheta2,dtheta3,dtheta4,dq1,dq2,dq3,dq4,dq5,lag_m";
+force_x,force_y,force_z,force_scale";
 
-/// Write `ticks` as CSV with the header row, time from `period_s`.
-pub fn write_ticks_csv(
+/// The header row of `arm`'s tick log.
+pub fn tick_columns<A: ArmModel + ?Sized>(arm: &A) -> String {
+    let names: Vec<&str> = arm
+        .joint_columns()
+        .iter()
+        .map(|c| c.name.as_str())
+        .collect();
+    let rates: Vec<String> = names.iter().map(|n| format!("d{n}")).collect();
+    format!(
+        "{TICK_COLUMNS_HEAD},{},state,active,penetration_m,{},lag_m",
+        names.join(","),
+        rates.join(",")
+    )
+}
+
+/// Write `ticks` of `arm` as CSV with the header row, time from `period_s`.
+pub fn write_ticks_csv<A: ArmModel + ?Sized>(
     out: &mut dyn Write,
+    arm: &A,
     ticks: &[TickOutput],
     period_s: f64,
 ) -> std::io::Result<()> {
-    writeln!(out, "{TICK_COLUMNS}")?;
+    writeln!(out, "{}", tick_columns(arm))?;
+    let columns = arm.joint_columns();
+    let table = arm.surfaces();
     for t in ticks {
         let v = |p: &nalgebra::Point3<f64>| format!("{:.9},{:.9},{:.9}", p.x, p.y, p.z);
-        let c = t.command.theta_rad;
-        let d = t.command_driver.q_rad;
+        let q = t.command.actuated();
         let w = t.command_velocity_rad_s;
-        let dq = t.command_driver_velocity_rad_s;
-        writeln!(
+        write!(
             out,
-            "{:.3},{},{},{},{},{},{:.6},{:.6},{:.6},{:.4},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{},{},{:.9},\
-             {:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9},{:.9}",
+            "{:.3},{},{},{},{},{},{:.6},{:.6},{:.6},{:.4}",
             t.tick as f64 * period_s,
             t.tick,
             u8::from(t.input_valid),
@@ -56,29 +69,22 @@ pub fn write_ticks_csv(
             t.force_in_device_n.y,
             t.force_in_device_n.z,
             t.force_scale,
-            c[0],
-            c[1],
-            c[2],
-            c[3],
-            d[0],
-            d[1],
-            d[2],
-            d[3],
-            d[4],
-            t.state.name(),
-            t.active.to_label(),
-            t.penetration_m,
-            w[0],
-            w[1],
-            w[2],
-            w[3],
-            dq[0],
-            dq[1],
-            dq[2],
-            dq[3],
-            dq[4],
-            t.lag_m
         )?;
+        for c in columns {
+            write!(out, ",{:.9}", c.value.eval(&q))?;
+        }
+        write!(
+            out,
+            ",{},{},{:.9}",
+            t.state.name(),
+            table.set_label(t.active),
+            t.penetration_m
+        )?;
+        for c in columns {
+            let rate: f64 = (0..3).map(|k| c.value.coefficients[k] * w[k]).sum();
+            write!(out, ",{rate:.9}")?;
+        }
+        writeln!(out, ",{:.9}", t.lag_m)?;
     }
     Ok(())
 }

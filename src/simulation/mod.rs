@@ -5,7 +5,7 @@ mod log;
 mod operator;
 mod sessions;
 
-pub use log::{write_ticks_csv, TICK_COLUMNS};
+pub use log::{tick_columns, write_ticks_csv, TICK_COLUMNS_HEAD};
 pub use operator::Hand;
 pub use sessions::{
     run, scripts, session_stream, ClosedLoop, CommandMotion, Phase, Script, SessionSummary,

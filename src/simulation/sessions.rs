@@ -5,7 +5,7 @@
 use nalgebra::{Point3, Vector3};
 
 use super::operator::Hand;
-use crate::arm::{feasible_configuration_near, ArmModel, LevelledArm, Surface};
+use crate::arm::{feasible_configuration_near, ArmModel, Surface};
 use crate::haptics::{
     command_violation, outward_normals, ProxyState, Renderer, Teleoperator, TickOutput,
 };
@@ -69,7 +69,7 @@ impl Script {
 /// One script per reachable surface of `cloud`: a contact point well inside the surface,
 /// approached along its normal, held 8 mm deep, slid 25 mm, carried across the nearest
 /// edge and backed out.
-pub fn scripts(arm: &LevelledArm, cloud: &JointLimitCloud) -> Vec<Script> {
+pub fn scripts<A: ArmModel + ?Sized>(arm: &A, cloud: &JointLimitCloud) -> Vec<Script> {
     let normals = outward_normals(arm, cloud);
     let Some(kd) = GlobalKdTree::build(cloud) else {
         return Vec::new();
@@ -117,7 +117,7 @@ pub fn scripts(arm: &LevelledArm, cloud: &JointLimitCloud) -> Vec<Script> {
         let across =
             e + edge_normal * 0.008 + (e - p).try_normalize(1e-9).unwrap_or(tangent) * 0.01;
         out.push(Script {
-            name: surface.name().to_string(),
+            name: cloud.surface_table().label(surface).to_string(),
             surface,
             neighbour: cloud.surfaces()[edge],
             start_in_robot: start,
@@ -252,8 +252,8 @@ pub struct ClosedLoop {
 impl ClosedLoop {
     /// The hand at rest at `start_in_robot` (robot frame), and the robot at rest at the
     /// configuration there (the operator has lined the arm up with the stylus).
-    pub fn start<R: Renderer>(
-        teleop: &mut Teleoperator<'_, R>,
+    pub fn start<A: ArmModel + ?Sized, R: Renderer>(
+        teleop: &mut Teleoperator<'_, A, R>,
         start_in_robot: &Point3<f64>,
     ) -> ClosedLoop {
         teleop.place_robot(&feasible_configuration_near(teleop.arm(), start_in_robot));
@@ -265,9 +265,9 @@ impl ClosedLoop {
 
     /// One tick: the hand moves toward `target_in_robot` under the last force, then the
     /// teleoperator renders where it is.
-    pub fn step<R: Renderer>(
+    pub fn step<A: ArmModel + ?Sized, R: Renderer>(
         &mut self,
-        teleop: &mut Teleoperator<'_, R>,
+        teleop: &mut Teleoperator<'_, A, R>,
         target_in_robot: &Point3<f64>,
     ) -> TickOutput {
         let m = &teleop.config().mapping;
@@ -283,8 +283,8 @@ impl ClosedLoop {
 /// Run `script` closed loop ([`ClosedLoop`]): the hand follows the script's target, the
 /// teleoperator renders, and the force pushes back on the hand. The robot starts at rest
 /// at the configuration of the script's start.
-pub fn run<R: Renderer>(
-    teleop: &mut Teleoperator<'_, R>,
+pub fn run<A: ArmModel + ?Sized, R: Renderer>(
+    teleop: &mut Teleoperator<'_, A, R>,
     script: &Script,
 ) -> (Vec<TickOutput>, SessionSummary) {
     let dt = teleop.config().period_s;
@@ -346,8 +346,8 @@ pub fn run<R: Renderer>(
 /// The stylus path of every scripted session back to back (device frame, one sample per
 /// tick), recorded closed loop with the exact renderer: the HIP stream `limen bench` and
 /// the benchmarks replay. Between sessions the stylus jumps to the next start.
-pub fn session_stream(
-    arm: &LevelledArm,
+pub fn session_stream<A: ArmModel + ?Sized>(
+    arm: &A,
     cloud: &JointLimitCloud,
     config: &crate::haptics::TickConfig,
 ) -> crate::Result<Vec<Point3<f64>>> {

@@ -1,0 +1,1136 @@
+//! Any serial arm from its URDF: three joints position a point on the chain, every other
+//! joint is held or follows the three (an affine coupling), and the pipeline sees an
+//! [`ArmModel`] whose joint space is the three positioning joints' URDF values.
+//!
+//! Kinematics. Forward kinematics is the chain's (nalgebra isometries). Where the chain
+//! has the usual structure (the first positioning joint a yaw, the other two pitch axes
+//! parallel to each other and perpendicular to it, nothing between them that moves), it is
+//! detected within [`AXIS_TOLERANCE_RAD`] and the inverse kinematics is closed-form
+//! ([`YawPitchPitch`]); when the axes are parallel only to within the tolerance (CAD
+//! exports), the closed form starts a Newton polish on the true chain, so the answer stays
+//! exact. Other chains get damped Newton on the chain, from the arm's home configuration.
+//! Both are total: finite in, finite out.
+//!
+//! The boundary: a face for each limit of each positioning or coupled joint, and, for the
+//! closed form, the singular surface where the elbow is straight (`workspace`), which is
+//! also the elbow branch the arm file states.
+
+use nalgebra::{Matrix3, Point3, Vector3};
+
+use super::chain::{Chain, JointMotion};
+use super::joints::{Actuated, Interval, JointBox};
+use super::limit::{Limit, Violations};
+use super::model::{Affine, ArmModel, IkSolution, JointColumn, RateLimit};
+use super::surface::{Side, Surface, SurfaceEntry, SurfaceKind, SurfaceTable};
+use super::yaw_pitch::{wrap_angle, YawPitchPitch};
+use crate::{Error, Result};
+
+/// Axes count as parallel (or perpendicular) within this angle, radians: CAD exports are
+/// parallel to about 1e-5.
+pub const AXIS_TOLERANCE_RAD: f64 = 1e-4;
+
+/// Most moving joints on a chain (a 7-joint arm and a spare).
+pub const MAX_CHAIN_JOINTS: usize = 8;
+
+/// Most limited joints (three positioning, the rest coupled): the width of
+/// [`JointAngles`](super::JointAngles).
+pub const MAX_LIMITED_JOINTS: usize = 4;
+
+/// How one held joint follows the positioning joints: `value = offset + sum(c_i q_i)`.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Coupling {
+    /// The coupled joint (URDF name).
+    pub joint: String,
+    /// Constant part, radians.
+    pub offset_rad: f64,
+    /// `(positioning joint, coefficient)` terms.
+    pub terms: Vec<(String, f64)>,
+}
+
+/// How the paper (or a lab) names and measures a joint: `theta = sign * (q - zero)`, with
+/// `label` the short name of its surfaces (`A1` gives `A1min`, `A1max` in theta's sense).
+#[derive(Clone, Debug, PartialEq)]
+pub struct PaperJoint {
+    /// Short name.
+    pub label: String,
+    /// +1 or -1.
+    pub sign: f64,
+    /// URDF value at which theta is zero, radians.
+    pub zero_rad: f64,
+}
+
+/// Per-joint settings of the arm file.
+#[derive(Clone, Debug, PartialEq, Default)]
+pub struct JointSettings {
+    /// The joint (URDF name).
+    pub joint: String,
+    /// Narrower lower limit, radians.
+    pub min_rad: Option<f64>,
+    /// Narrower upper limit, radians.
+    pub max_rad: Option<f64>,
+    /// Held at this value (joints that neither position nor follow), radians.
+    pub hold_rad: Option<f64>,
+    /// Largest speed, radians per second (default: the URDF's `velocity`).
+    pub max_velocity_rad_s: Option<f64>,
+    /// Largest acceleration, radians per second squared (default: 4 x the velocity).
+    pub max_acceleration_rad_s2: Option<f64>,
+    /// Robot controller convention: `driver = sign * q + offset` (default 1, 0).
+    pub driver_sign: f64,
+    /// See `driver_sign`, radians.
+    pub driver_offset_rad: f64,
+    /// The paper's name and convention, if any.
+    pub paper: Option<PaperJoint>,
+}
+
+/// The IK branch, stated as a linear inequality on one positioning joint: for the usual
+/// structure, the elbow on one side of straight (`joint >= bound` or `joint <= bound`,
+/// `bound` the value at which the arm is stretched).
+#[derive(Clone, Debug, PartialEq)]
+pub struct Branch {
+    /// The elbow joint (URDF name).
+    pub joint: String,
+    /// `Min`: the joint stays `>= bound_rad`; `Max`: `<=`.
+    pub side: Side,
+    /// Radians.
+    pub bound_rad: f64,
+}
+
+/// Everything an arm file says about the arm, resolved to radians and metres.
+#[derive(Clone, Debug, PartialEq)]
+pub struct ArmSpec {
+    /// Human-readable name.
+    pub name: String,
+    /// Where the URDF came from (for headers and errors).
+    pub urdf_source: String,
+    /// The commanded point, tip link frame, metres.
+    pub point_in_tip_m: Point3<f64>,
+    /// The three positioning joints, in chain order.
+    pub positioning: [String; 3],
+    /// Per-joint settings (any joint of the chain).
+    pub joints: Vec<JointSettings>,
+    /// Couplings.
+    pub couplings: Vec<Coupling>,
+    /// The IK branch (required for the closed form).
+    pub branch: Option<Branch>,
+    /// Where to start, URDF values of the positioning joints (default: the middle of the
+    /// ranges, projected onto the limits).
+    pub home_rad: Option<[f64; 3]>,
+}
+
+#[allow(clippy::large_enum_variant)] // one per arm, read every tick: no indirection
+enum Kinematics {
+    /// The usual structure, in the model frame `root = origin + rotation * model`, with
+    /// `theta = sign * q + zero`.
+    Closed {
+        core: YawPitchPitch,
+        origin: Vector3<f64>,
+        rotation: Matrix3<f64>,
+        sign: [f64; 3],
+        zero: [f64; 3],
+        /// Closed-form FK equals the chain's to 1e-12 m: no polish needed.
+        exact: bool,
+    },
+    /// Damped Newton on the chain.
+    Numeric,
+}
+
+/// An arm loaded from a URDF and an arm file.
+pub struct UrdfArm {
+    name: String,
+    chain: Chain,
+    point: Point3<f64>,
+    /// Each moving joint's value as an affine function of the positioning joints.
+    moving: Vec<Affine>,
+    moving_names: Vec<String>,
+    /// Limited joints: moving-joint indices (positioning first, then coupled).
+    limited: Vec<usize>,
+    rates: Vec<RateLimit>,
+    limits: Vec<Limit>,
+    surfaces: SurfaceTable,
+    columns: Vec<JointColumn>,
+    command: Vec<JointColumn>,
+    kinematics: Kinematics,
+    /// Positioning joints whose paper convention runs against the URDF's.
+    reversed: [bool; 3],
+    /// Middle of each positioning joint's range: where the IK picks its turn.
+    middle: [f64; 3],
+    /// Each positioning joint's URDF range (unbounded for continuous joints).
+    ranges: JointBox,
+    home: Actuated,
+    provenance: Vec<String>,
+    /// Largest distance of the point from each positioning joint's axis (numeric speed
+    /// bound), metres.
+    levers: [f64; 3],
+}
+
+impl std::fmt::Debug for UrdfArm {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        f.debug_struct("UrdfArm")
+            .field("name", &self.name)
+            .field("root", &self.chain.root_link)
+            .field("tip", &self.chain.tip_link)
+            .field("closed_form", &self.is_closed_form())
+            .finish()
+    }
+}
+
+impl UrdfArm {
+    /// Build the arm from its chain and the arm file's settings. Errors name the field.
+    pub fn new(chain: Chain, spec: &ArmSpec) -> Result<UrdfArm> {
+        let moving: Vec<usize> = (0..chain.joints.len())
+            .filter(|&k| chain.joints[k].moves())
+            .collect();
+        if moving.len() > MAX_CHAIN_JOINTS {
+            return Err(Error::arm(
+                "tip",
+                format!(
+                    "the chain has {} moving joints; limen takes at most {MAX_CHAIN_JOINTS}",
+                    moving.len()
+                ),
+            ));
+        }
+        let moving_names: Vec<String> = moving
+            .iter()
+            .map(|&k| chain.joints[k].name.clone())
+            .collect();
+        let index_of = |name: &str, field: &str| -> Result<usize> {
+            moving_names.iter().position(|n| n == name).ok_or_else(|| {
+                let fixed = chain.joints.iter().any(|j| j.name == name);
+                Error::arm(
+                    field,
+                    if fixed {
+                        format!("`{name}` is a fixed joint; name a revolute or continuous one")
+                    } else {
+                        format!(
+                            "`{name}` is not a moving joint of the chain {} -> {}; its joints are {}",
+                            chain.root_link,
+                            chain.tip_link,
+                            moving_names.join(", ")
+                        )
+                    },
+                )
+            })
+        };
+        let mut positioning = [0usize; 3];
+        for (k, name) in spec.positioning.iter().enumerate() {
+            positioning[k] = index_of(name, "positioning")?;
+        }
+        if positioning[0] >= positioning[1] || positioning[1] >= positioning[2] {
+            return Err(Error::arm(
+                "positioning",
+                "name three different joints, in chain order (root to tip)",
+            ));
+        }
+        for s in &spec.joints {
+            index_of(&s.joint, &format!("joints.{}", s.joint))?;
+        }
+        let settings = |m: usize| spec.joints.iter().find(|s| s.joint == moving_names[m]);
+        // Every moving joint as an affine function of the positioning joints.
+        let mut affines = vec![
+            Affine {
+                coefficients: [0.0; 3],
+                offset_rad: 0.0
+            };
+            moving.len()
+        ];
+        for (k, &m) in positioning.iter().enumerate() {
+            affines[m].coefficients[k] = 1.0;
+        }
+        let mut coupled = Vec::new();
+        for c in &spec.couplings {
+            let field = format!("couplings.{}", c.joint);
+            let m = index_of(&c.joint, &field)?;
+            if positioning.contains(&m) || coupled.contains(&m) {
+                return Err(Error::arm(
+                    field,
+                    "a positioning joint, or coupled twice; couple each held joint once",
+                ));
+            }
+            let mut a = Affine {
+                coefficients: [0.0; 3],
+                offset_rad: c.offset_rad,
+            };
+            for (name, coefficient) in &c.terms {
+                let p = spec.positioning.iter().position(|n| n == name).ok_or_else(|| {
+                    Error::arm(
+                        field.clone(),
+                        format!("`{name}` is not a positioning joint; a coupled joint follows the positioning joints only"),
+                    )
+                })?;
+                if !coefficient.is_finite() {
+                    return Err(Error::arm(field.clone(), "coefficients must be finite"));
+                }
+                a.coefficients[p] += coefficient;
+            }
+            if !a.offset_rad.is_finite() {
+                return Err(Error::arm(field, "offset_deg must be finite"));
+            }
+            affines[m] = a;
+            coupled.push(m);
+        }
+        for (m, name) in moving_names.iter().enumerate() {
+            if positioning.contains(&m) || coupled.contains(&m) {
+                if settings(m).and_then(|s| s.hold_rad).is_some() {
+                    return Err(Error::arm(
+                        format!("joints.{name}.hold_deg"),
+                        "a positioning or coupled joint cannot also be held; remove hold_deg",
+                    ));
+                }
+                continue;
+            }
+            let hold = settings(m).and_then(|s| s.hold_rad).ok_or_else(|| {
+                Error::arm(
+                    format!("joints.{name}"),
+                    format!("`{name}` neither positions the point nor is coupled: say where it is held (hold_deg = ...)"),
+                )
+            })?;
+            if !hold.is_finite() {
+                return Err(Error::arm(
+                    format!("joints.{name}.hold_deg"),
+                    "must be finite",
+                ));
+            }
+            affines[m].offset_rad = hold;
+        }
+        // Ranges: the URDF's, narrowed by the arm file.
+        let range_of = |m: usize| -> Result<Option<(f64, f64)>> {
+            let joint = &chain.joints[moving[m]];
+            let name = &moving_names[m];
+            let s = settings(m);
+            let (lo, hi) = match joint.motion {
+                JointMotion::Revolute {
+                    lower_rad,
+                    upper_rad,
+                } => (lower_rad, upper_rad),
+                _ => (f64::NEG_INFINITY, f64::INFINITY),
+            };
+            let lo2 = s.and_then(|s| s.min_rad).unwrap_or(lo);
+            let hi2 = s.and_then(|s| s.max_rad).unwrap_or(hi);
+            for (key, v, urdf) in [("min_deg", lo2, lo), ("max_deg", hi2, hi)] {
+                if v.is_nan() {
+                    return Err(Error::arm(
+                        format!("joints.{name}.{key}"),
+                        "must be a number",
+                    ));
+                }
+                let wider = if key == "min_deg" {
+                    v < urdf - 1e-9
+                } else {
+                    v > urdf + 1e-9
+                };
+                if wider {
+                    return Err(Error::arm(
+                        format!("joints.{name}.{key}"),
+                        format!(
+                            "{} degrees is outside the URDF's limit of {} degrees; the arm file may only narrow a range",
+                            v.to_degrees(),
+                            urdf.to_degrees()
+                        ),
+                    ));
+                }
+            }
+            if lo2 >= hi2 {
+                return Err(Error::arm(
+                    format!("joints.{name}.max_deg"),
+                    format!(
+                        "the range is empty ({} >= {} degrees)",
+                        lo2.to_degrees(),
+                        hi2.to_degrees()
+                    ),
+                ));
+            }
+            Ok((lo2.is_finite() || hi2.is_finite()).then_some((lo2, hi2)))
+        };
+        let limited: Vec<usize> = positioning
+            .iter()
+            .copied()
+            .chain(coupled.iter().copied())
+            .collect();
+        if limited.len() > MAX_LIMITED_JOINTS {
+            return Err(Error::arm(
+                "couplings",
+                format!(
+                    "limen takes at most {} coupled joint(s) for now",
+                    MAX_LIMITED_JOINTS - 3
+                ),
+            ));
+        }
+        let mut ranges = [Interval::EVERYTHING; 3];
+        let mut limits = Vec::new();
+        let mut entries = Vec::new();
+        for (j, &m) in limited.iter().enumerate() {
+            let name = &moving_names[m];
+            let Some((lo, hi)) = range_of(m)? else {
+                continue;
+            };
+            if j < 3 {
+                ranges[j] = Interval::new(lo, hi);
+            }
+            let paper = settings(m).and_then(|s| s.paper.clone());
+            // The lower end of the paper's angle first, so that the youBot keeps its codes.
+            let sides = match &paper {
+                Some(p) if p.sign < 0.0 => [Side::Max, Side::Min],
+                _ => [Side::Min, Side::Max],
+            };
+            for side in sides {
+                let bound_rad = if side == Side::Min { lo } else { hi };
+                if !bound_rad.is_finite() {
+                    continue;
+                }
+                let label = match &paper {
+                    Some(p) => {
+                        let paper_side = if p.sign < 0.0 { side.opposite() } else { side };
+                        format!("{}{}", p.label, paper_side.name())
+                    }
+                    None => format!("{name}:{}", side.name()),
+                };
+                let surface = Surface::from_code(entries.len() as u8)
+                    .ok_or_else(|| Error::arm("joints", "more than 16 limit surfaces"))?;
+                entries.push(SurfaceEntry {
+                    name: format!("{name}:{}", side.name()),
+                    label,
+                    kind: SurfaceKind::Joint {
+                        joint: name.clone(),
+                        side,
+                    },
+                });
+                limits.push(Limit {
+                    surface,
+                    joint: j,
+                    side,
+                    bound_rad,
+                });
+            }
+        }
+        let rates = limited
+            .iter()
+            .map(|&m| {
+                let s = settings(m);
+                let name = &moving_names[m];
+                let v = s
+                    .and_then(|s| s.max_velocity_rad_s)
+                    .or(chain.joints[moving[m]].max_velocity_rad_s)
+                    .unwrap_or(std::f64::consts::FRAC_PI_2);
+                let a = s.and_then(|s| s.max_acceleration_rad_s2).unwrap_or(4.0 * v);
+                for (key, value) in [("max_velocity_deg_s", v), ("max_acceleration_deg_s2", a)] {
+                    if !(value.is_finite() && value > 0.0) {
+                        return Err(Error::arm(
+                            format!("joints.{name}.{key}"),
+                            "must be a positive number of degrees per second (squared)",
+                        ));
+                    }
+                }
+                Ok(RateLimit {
+                    max_velocity_rad_s: v,
+                    max_acceleration_rad_s2: a,
+                })
+            })
+            .collect::<Result<Vec<_>>>()?;
+        let point = spec.point_in_tip_m;
+        if !(point.x.is_finite() && point.y.is_finite() && point.z.is_finite()) {
+            return Err(Error::arm(
+                "point_m",
+                "must be three finite numbers (metres)",
+            ));
+        }
+        let middle = ranges.map(|r| {
+            if r.lo.is_finite() && r.hi.is_finite() {
+                0.5 * (r.lo + r.hi)
+            } else {
+                0.0
+            }
+        });
+        let reversed = [0, 1, 2].map(|k| {
+            settings(positioning[k])
+                .and_then(|s| s.paper.as_ref())
+                .is_some_and(|p| p.sign < 0.0)
+        });
+        let mut arm = UrdfArm {
+            name: spec.name.clone(),
+            point,
+            moving: affines,
+            moving_names,
+            limited,
+            rates,
+            limits,
+            surfaces: SurfaceTable::default(),
+            columns: Vec::new(),
+            command: Vec::new(),
+            kinematics: Kinematics::Numeric,
+            reversed,
+            middle,
+            ranges,
+            home: middle,
+            provenance: vec![
+                format!("urdf {}", spec.urdf_source),
+                format!(
+                    "chain {} -> {}, point ({}, {}, {}) m in {}",
+                    chain.root_link, chain.tip_link, point.x, point.y, point.z, chain.tip_link
+                ),
+            ],
+            chain,
+            levers: [0.0; 3],
+        };
+        arm.levers = arm.lever_bounds(&positioning);
+        arm.kinematics = arm.detect(&positioning, spec)?;
+        if let Kinematics::Closed { sign, zero, .. } = &arm.kinematics {
+            // The workspace limit: the elbow straight, on the branch's side.
+            let straight = arm.straight_elbow(sign[2], zero[2]);
+            let side = if sign[2] > 0.0 { Side::Min } else { Side::Max };
+            let surface = Surface::from_code(entries.len() as u8)
+                .ok_or_else(|| Error::arm("joints", "more than 16 limit surfaces"))?;
+            entries.push(SurfaceEntry {
+                name: "workspace".into(),
+                label: "workspace".into(),
+                kind: SurfaceKind::Singular,
+            });
+            arm.limits.push(Limit {
+                surface,
+                joint: 2,
+                side,
+                bound_rad: straight,
+            });
+        }
+        arm.surfaces = SurfaceTable::new(entries).ok_or_else(|| {
+            Error::arm(
+                "joints",
+                "two surfaces share a name; give the paper labels distinct names",
+            )
+        })?;
+        arm.columns = arm.make_columns(spec);
+        arm.command = arm.make_command(spec)?;
+        arm.home = match spec.home_rad {
+            Some(h) => {
+                if !arm.within(&h) {
+                    return Err(Error::arm(
+                        "home_deg",
+                        "is outside the limits (or the IK branch); choose a configuration within them",
+                    ));
+                }
+                h
+            }
+            None => super::projection::project_to_limits(&arm, &arm.middle),
+        };
+        Ok(arm)
+    }
+
+    /// Whether the inverse kinematics is closed-form.
+    pub fn is_closed_form(&self) -> bool {
+        matches!(self.kinematics, Kinematics::Closed { .. })
+    }
+
+    /// The chain.
+    pub fn chain(&self) -> &Chain {
+        &self.chain
+    }
+
+    /// The commanded point, tip link frame, metres.
+    pub fn point_in_tip(&self) -> Point3<f64> {
+        self.point
+    }
+
+    /// Names of the chain's moving joints, in chain order.
+    pub fn moving_joint_names(&self) -> &[String] {
+        &self.moving_names
+    }
+
+    /// Every moving joint's value at `q`, in chain order (the first `dof` entries).
+    pub fn chain_configuration(&self, q: &Actuated) -> [f64; MAX_CHAIN_JOINTS] {
+        let mut out = [0.0; MAX_CHAIN_JOINTS];
+        for (o, a) in out.iter_mut().zip(&self.moving) {
+            *o = a.eval(q);
+        }
+        out
+    }
+
+    /// The position of every joint origin of the chain and of the point at `q`, root
+    /// frame (for drawing the arm).
+    pub fn link_points(&self, q: &Actuated) -> Vec<Point3<f64>> {
+        let values = self.chain_configuration(q);
+        let mut t = nalgebra::Isometry3::identity();
+        let mut out = vec![Point3::origin()];
+        let mut k = 0;
+        for j in &self.chain.joints {
+            let v = if j.moves() {
+                k += 1;
+                values[k - 1]
+            } else {
+                0.0
+            };
+            t *= j.transform(v);
+            out.push(t * Point3::origin());
+        }
+        out.push(t * self.point);
+        out
+    }
+
+    fn chain_point(&self, q: &Actuated) -> Point3<f64> {
+        let values = self.chain_configuration(q);
+        self.chain
+            .point_in_root(&values[..self.moving.len()], &self.point)
+    }
+
+    fn within(&self, q: &Actuated) -> bool {
+        super::projection::within_limits(self, q, 1e-9) && self.branch_margin_m(q) >= 0.0
+    }
+
+    /// The elbow value where the arm is stretched, nearest the middle of its range.
+    fn straight_elbow(&self, sign: f64, zero: f64) -> f64 {
+        let q = -zero / sign;
+        self.middle[2] + wrap_angle(q - self.middle[2])
+    }
+
+    /// A bound on the distance of the point from each positioning joint's axis: the sum
+    /// of the chain's translations after it, plus the point's offset.
+    fn lever_bounds(&self, positioning: &[usize; 3]) -> [f64; 3] {
+        let mut out = [0.0; 3];
+        for (k, &m) in positioning.iter().enumerate() {
+            let start = (0..self.chain.joints.len())
+                .filter(|&i| self.chain.joints[i].moves())
+                .nth(m)
+                .unwrap_or(0);
+            let rest: f64 = self.chain.joints[start + 1..]
+                .iter()
+                .map(|j| j.origin.translation.vector.norm())
+                .sum();
+            out[k] = rest + self.point.coords.norm();
+        }
+        out
+    }
+
+    /// Look for the yaw and two parallel pitch joints; check the closed form against the
+    /// chain.
+    fn detect(&self, positioning: &[usize; 3], spec: &ArmSpec) -> Result<Kinematics> {
+        let Some(branch) = &spec.branch else {
+            return Ok(Kinematics::Numeric);
+        };
+        if branch.joint != spec.positioning[2] {
+            return Err(Error::arm(
+                "branch.joint",
+                format!(
+                    "the branch is stated on the elbow, the third positioning joint `{}`",
+                    spec.positioning[2]
+                ),
+            ));
+        }
+        // Axes and points on them at q = 0 (held joints at their values).
+        let values = self.chain_configuration(&[0.0; 3]);
+        let mut t = nalgebra::Isometry3::identity();
+        let mut axes = Vec::new();
+        let mut k = 0;
+        for j in &self.chain.joints {
+            let pre = t * j.origin;
+            let v = if j.moves() {
+                axes.push((pre.rotation * j.axis.into_inner(), pre.translation.vector));
+                k += 1;
+                values[k - 1]
+            } else {
+                0.0
+            };
+            t *= j.transform(v);
+        }
+        let p0 = (t * self.point).coords;
+        // Nothing between the positioning joints moves with them (couplings there would
+        // bend the planar chain).
+        let coupled_between = (0..self.moving.len()).any(|m| {
+            m > positioning[0]
+                && m < positioning[2]
+                && !positioning.contains(&m)
+                && self.moving[m].coefficients != [0.0; 3]
+        });
+        if coupled_between {
+            return Ok(Kinematics::Numeric);
+        }
+        let (wa, ca) = axes[positioning[0]];
+        let (wb, cb) = axes[positioning[1]];
+        let (wc, cc) = axes[positioning[2]];
+        let wa = wa.normalize();
+        if wa.dot(&wb).abs() > AXIS_TOLERANCE_RAD || wb.cross(&wc).norm() > AXIS_TOLERANCE_RAD {
+            return Ok(Kinematics::Numeric);
+        }
+        // The model frame: x outward (towards the first pitch axis, so that the shoulder
+        // offset is >= 0), y along the pitch axes, z = x cross y along the yaw axis, with
+        // the pitch axes' sense chosen so that the branch is theta3 >= 0.
+        let y0 = (wb - wa * wa.dot(&wb)).normalize();
+        let x0 = y0.cross(&wa);
+        let x = if (cb - ca).dot(&x0) < 0.0 { -x0 } else { x0 };
+        let elbow_up = branch.side == Side::Min; // q3 >= bound: theta3 grows with q3
+        let y = if (wc.dot(&y0) > 0.0) == elbow_up {
+            y0
+        } else {
+            -y0
+        };
+        let z = x.cross(&y);
+        let (sa, sb, sc) = (
+            wa.dot(&z).signum(),
+            wb.dot(&y).signum(),
+            wc.dot(&y).signum(),
+        );
+        // The reference direction for theta1: the root's x projected off the yaw axis.
+        let mut xl = Vector3::x() - z * z.x;
+        if xl.norm() < 1e-6 {
+            xl = Vector3::y() - z * z.y;
+        }
+        let xl = xl.normalize();
+        let yl = z.cross(&xl);
+        let rotation = Matrix3::from_columns(&[xl, yl, z]);
+        let planar = |v: Vector3<f64>| (v.dot(&x), v.dot(&z));
+        let (bx, bz) = planar(cb - ca);
+        let (l1x, l1z) = planar(cc - cb);
+        let (l2x, l2z) = planar(p0 - cc);
+        let core = YawPitchPitch {
+            axis_x_m: 0.0,
+            axis_y_m: 0.0,
+            shoulder_height_m: bz,
+            shoulder_offset_m: bx,
+            lateral_m: (p0 - ca).dot(&y),
+            link1_m: l1x.hypot(l1z),
+            link2_m: l2x.hypot(l2z),
+        };
+        if core.shoulder_offset_m < -1e-9 || core.link1_m < 1e-9 || core.link2_m < 1e-9 {
+            return Ok(Kinematics::Numeric);
+        }
+        let mut core = core;
+        core.shoulder_offset_m = core.shoulder_offset_m.max(0.0);
+        let phi1 = l1x.atan2(l1z);
+        let phi2 = l2x.atan2(l2z);
+        let psi = x.dot(&yl).atan2(x.dot(&xl));
+        let sign = [sa, sb, sc];
+        let zero = [psi, phi1, phi2 - phi1];
+        let mut kin = Kinematics::Closed {
+            core,
+            origin: ca,
+            rotation,
+            sign,
+            zero,
+            exact: true,
+        };
+        // Check the closed form against the chain over the box.
+        let mut worst: f64 = 0.0;
+        let b = self.ranges.map(|r| {
+            if r.lo.is_finite() && r.hi.is_finite() {
+                r
+            } else {
+                Interval::new(-std::f64::consts::PI, std::f64::consts::PI)
+            }
+        });
+        for i in 0..7 {
+            for j in 0..7 {
+                for l in 0..7 {
+                    let f = |k: usize, n: usize| b[k].lo + (b[k].width()) * (n as f64 + 0.3) / 7.0;
+                    let q = [f(0, i), f(1, j), f(2, l)];
+                    worst =
+                        worst.max((self.closed_forward(&kin, &q) - self.chain_point(&q)).norm());
+                }
+            }
+        }
+        let Kinematics::Closed { exact, .. } = &mut kin else {
+            unreachable!()
+        };
+        if worst > 1e-3 {
+            return Ok(Kinematics::Numeric);
+        }
+        *exact = worst <= 1e-12;
+        // The stated branch bound must be where the elbow is straight.
+        let straight = self.straight_elbow_of(&kin);
+        // NaN: "find it for me" (`limen arm init`).
+        if !branch.bound_rad.is_nan() && (straight - branch.bound_rad).abs() > 1e-6 {
+            return Err(Error::arm(
+                "branch.bound_deg",
+                format!(
+                    "the arm is stretched at {} = {:.6} degrees, not at {:.6}; write bound_deg = {:.6}",
+                    branch.joint,
+                    straight.to_degrees(),
+                    branch.bound_rad.to_degrees(),
+                    straight.to_degrees()
+                ),
+            ));
+        }
+        Ok(kin)
+    }
+
+    fn straight_elbow_of(&self, kin: &Kinematics) -> f64 {
+        match kin {
+            Kinematics::Closed { sign, zero, .. } => self.straight_elbow(sign[2], zero[2]),
+            Kinematics::Numeric => f64::NAN,
+        }
+    }
+
+    fn closed_forward(&self, kin: &Kinematics, q: &Actuated) -> Point3<f64> {
+        match kin {
+            Kinematics::Closed {
+                core,
+                origin,
+                rotation,
+                sign,
+                zero,
+                ..
+            } => {
+                let theta = [0, 1, 2].map(|k| sign[k] * q[k] + zero[k]);
+                Point3::from(origin + rotation * core.forward(&theta).coords)
+            }
+            Kinematics::Numeric => self.chain_point(q),
+        }
+    }
+
+    fn make_columns(&self, spec: &ArmSpec) -> Vec<JointColumn> {
+        let mut out: Vec<JointColumn> = self
+            .moving_names
+            .iter()
+            .zip(&self.moving)
+            .map(|(n, a)| JointColumn {
+                name: format!("q_{}", column_word(n)),
+                value: *a,
+            })
+            .collect();
+        let papers: Vec<(usize, PaperJoint)> = self
+            .limited
+            .iter()
+            .filter_map(|&m| {
+                spec.joints
+                    .iter()
+                    .find(|s| s.joint == self.moving_names[m])
+                    .and_then(|s| s.paper.clone())
+                    .map(|p| (m, p))
+            })
+            .collect();
+        if papers.len() == self.limited.len() {
+            for (k, (m, p)) in papers.iter().enumerate() {
+                let a = self.moving[*m];
+                out.push(JointColumn {
+                    name: format!("theta{}", k + 1),
+                    value: Affine {
+                        coefficients: a.coefficients.map(|c| p.sign * c),
+                        offset_rad: p.sign * (a.offset_rad - p.zero_rad),
+                    },
+                });
+            }
+        }
+        out
+    }
+
+    fn make_command(&self, spec: &ArmSpec) -> Result<Vec<JointColumn>> {
+        self.moving_names
+            .iter()
+            .zip(&self.moving)
+            .map(|(n, a)| {
+                let s = spec.joints.iter().find(|s| &s.joint == n);
+                let (sign, offset) = s.map_or((1.0, 0.0), |s| (s.driver_sign, s.driver_offset_rad));
+                if sign != 1.0 && sign != -1.0 {
+                    return Err(Error::arm(
+                        format!("joints.{n}.driver_sign"),
+                        "must be 1 or -1",
+                    ));
+                }
+                if !offset.is_finite() {
+                    return Err(Error::arm(
+                        format!("joints.{n}.driver_offset_deg"),
+                        "must be finite",
+                    ));
+                }
+                Ok(JointColumn {
+                    name: n.clone(),
+                    value: Affine {
+                        coefficients: a.coefficients.map(|c| sign * c),
+                        offset_rad: sign * a.offset_rad + offset,
+                    },
+                })
+            })
+            .collect()
+    }
+
+    /// theta (model angles) to q, each on the turn nearest the middle of its range.
+    fn q_of_theta(&self, sign: &[f64; 3], zero: &[f64; 3], theta: &Actuated) -> Actuated {
+        [0, 1, 2].map(|k| {
+            let q = (theta[k] - zero[k]) * sign[k];
+            self.middle[k] + wrap_angle(q - self.middle[k])
+        })
+    }
+
+    /// Damped least squares on the chain from `start`, at most `iterations` steps.
+    fn newton(&self, target: &Point3<f64>, start: Actuated, iterations: usize) -> Actuated {
+        let mut q = start;
+        let mut lambda = 1e-6;
+        let mut error = (self.chain_point(&q) - target).norm();
+        for _ in 0..iterations {
+            if error < 1e-13 {
+                break;
+            }
+            let p = self.chain_point(&q);
+            let r = target - p;
+            let j = nalgebra::Matrix3::from(self.chain_jacobian(&q)).transpose();
+            // (J^T J + lambda I) dq = J^T r
+            let jt = j.transpose();
+            let a = jt * j + Matrix3::identity() * lambda;
+            let Some(dq) = a.lu().solve(&(jt * r)) else {
+                break;
+            };
+            let candidate = [q[0] + dq[0], q[1] + dq[1], q[2] + dq[2]];
+            let e = (self.chain_point(&candidate) - target).norm();
+            if e.is_finite() && e < error {
+                q = candidate;
+                error = e;
+                lambda = (lambda * 0.3).max(1e-12);
+            } else {
+                lambda *= 10.0;
+                if lambda > 1e3 {
+                    break;
+                }
+            }
+        }
+        q
+    }
+
+    /// Central differences on the chain (the numeric path and the polish).
+    fn chain_jacobian(&self, q: &Actuated) -> [[f64; 3]; 3] {
+        let h = 1e-7;
+        [0, 1, 2].map(|k| {
+            let (mut a, mut b) = (*q, *q);
+            a[k] += h;
+            b[k] -= h;
+            let d = (self.chain_point(&a) - self.chain_point(&b)) / (2.0 * h);
+            [d.x, d.y, d.z]
+        })
+    }
+}
+
+/// A joint name as a column word: letters, digits and `_` kept, anything else `_`.
+pub fn column_word(name: &str) -> String {
+    name.chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() || c == '_' {
+                c
+            } else {
+                '_'
+            }
+        })
+        .collect()
+}
+
+impl ArmModel for UrdfArm {
+    fn name(&self) -> &str {
+        &self.name
+    }
+
+    fn frame(&self) -> &str {
+        &self.chain.root_link
+    }
+
+    fn limits(&self) -> &[Limit] {
+        &self.limits
+    }
+
+    fn surfaces(&self) -> &SurfaceTable {
+        &self.surfaces
+    }
+
+    fn joint_name(&self, joint: usize) -> &str {
+        self.limited
+            .get(joint)
+            .map_or("?", |&m| self.moving_names[m].as_str())
+    }
+
+    fn joint_columns(&self) -> &[JointColumn] {
+        &self.columns
+    }
+
+    fn command_joints(&self) -> &[JointColumn] {
+        &self.command
+    }
+
+    fn provenance(&self) -> Vec<String> {
+        self.provenance.clone()
+    }
+
+    fn home(&self) -> Actuated {
+        self.home
+    }
+
+    fn sample_from_upper_end(&self, actuated: usize) -> bool {
+        self.reversed.get(actuated).copied().unwrap_or(false)
+    }
+
+    fn joint_affine(&self, joint: usize) -> Affine {
+        self.limited
+            .get(joint)
+            .map_or(self.moving[0], |&m| self.moving[m])
+    }
+
+    fn joint_count(&self) -> usize {
+        self.limited.len()
+    }
+
+    fn rate_limit(&self, joint: usize) -> RateLimit {
+        self.rates.get(joint).copied().unwrap_or(RateLimit::YOUBOT)
+    }
+
+    fn forward(&self, q: &Actuated) -> Point3<f64> {
+        match &self.kinematics {
+            Kinematics::Closed { exact: true, .. } => self.closed_forward(&self.kinematics, q),
+            _ => self.chain_point(q),
+        }
+    }
+
+    fn inverse(&self, p: &Point3<f64>) -> Result<IkSolution> {
+        for (what, value) in [
+            ("command position x", p.x),
+            ("command position y", p.y),
+            ("command position z", p.z),
+        ] {
+            if !value.is_finite() {
+                return Err(Error::NonFinite { what, value });
+            }
+        }
+        let (q, shoulder_distance_m, reach_excess) = match &self.kinematics {
+            Kinematics::Closed {
+                core,
+                origin,
+                rotation,
+                sign,
+                zero,
+                exact,
+            } => {
+                let local = Point3::from(rotation.transpose() * (p.coords - origin));
+                let s = core.inverse(&local);
+                let mut q = self.q_of_theta(sign, zero, &s.theta);
+                if !exact && s.shoulder_distance_m < core.reach_m() {
+                    q = self.newton(p, q, 8);
+                }
+                (
+                    q,
+                    s.shoulder_distance_m,
+                    s.shoulder_distance_m - core.reach_m(),
+                )
+            }
+            Kinematics::Numeric => {
+                let q = self.newton(p, self.home, 60);
+                let miss = (self.chain_point(&q) - p).norm();
+                (q, f64::NAN, miss)
+            }
+        };
+        let q = q.map(|x| if x.is_finite() { x } else { 0.0 });
+        let angles = self.angles(&q);
+        let mut violations = Violations::NONE;
+        for limit in &self.limits {
+            let singular = matches!(
+                self.surfaces.entry(limit.surface).map(|e| &e.kind),
+                Some(SurfaceKind::Singular)
+            );
+            let amount = if singular {
+                reach_excess.min(f64::MAX)
+            } else {
+                -limit.slack(angles.theta_rad[limit.joint])
+            };
+            violations.set(limit.surface, amount);
+        }
+        Ok(IkSolution {
+            angles,
+            violations,
+            shoulder_distance_m: if shoulder_distance_m.is_finite() {
+                shoulder_distance_m
+            } else {
+                0.0
+            },
+        })
+    }
+
+    fn branch_margin_m(&self, q: &Actuated) -> f64 {
+        match &self.kinematics {
+            Kinematics::Closed {
+                core, sign, zero, ..
+            } => core.branch_margin_m(&[0, 1, 2].map(|k| sign[k] * q[k] + zero[k])),
+            Kinematics::Numeric => 1.0,
+        }
+    }
+
+    fn base_angle(&self, p: &Point3<f64>) -> Option<f64> {
+        match &self.kinematics {
+            Kinematics::Closed {
+                core,
+                origin,
+                rotation,
+                sign,
+                zero,
+                exact: true,
+            } => {
+                let local = Point3::from(rotation.transpose() * (p.coords - origin));
+                let theta1 = core.base_angle(&local)?;
+                let q = (theta1 - zero[0]) * sign[0];
+                Some(self.middle[0] + wrap_angle(q - self.middle[0]))
+            }
+            _ => {
+                let ik = self.inverse(p).ok()?;
+                let q = ik.angles.actuated();
+                (self.branch_margin_m(&q) >= 0.0).then_some(q[0])
+            }
+        }
+    }
+
+    fn speed_bound(&self, dq: &[f64; 3], within: &JointBox) -> f64 {
+        match &self.kinematics {
+            Kinematics::Closed {
+                core,
+                sign,
+                zero,
+                exact: true,
+                ..
+            } => {
+                let dtheta = [0, 1, 2].map(|k| sign[k] * dq[k]);
+                let b = [0, 1, 2].map(|k| {
+                    let (a, c) = (
+                        sign[k] * within[k].lo + zero[k],
+                        sign[k] * within[k].hi + zero[k],
+                    );
+                    Interval::new(a.min(c), a.max(c))
+                });
+                core.speed_bound(&dtheta, &b)
+            }
+            _ => (0..3).map(|k| dq[k].abs() * self.levers[k]).sum(),
+        }
+    }
+
+    fn jacobian(&self, q: &Actuated) -> [[f64; 3]; 3] {
+        match &self.kinematics {
+            Kinematics::Closed {
+                core,
+                rotation,
+                sign,
+                zero,
+                exact: true,
+                ..
+            } => {
+                let theta = [0, 1, 2].map(|k| sign[k] * q[k] + zero[k]);
+                let j = core.jacobian(&theta);
+                [0, 1, 2].map(|k| {
+                    let v = rotation * Vector3::from(j[k]) * sign[k];
+                    [v.x, v.y, v.z]
+                })
+            }
+            _ => self.chain_jacobian(q),
+        }
+    }
+
+    fn preimage_box(&self, q: &Actuated, radius_m: f64) -> JointBox {
+        match &self.kinematics {
+            Kinematics::Closed {
+                core,
+                sign,
+                zero,
+                exact: true,
+                ..
+            } => {
+                let theta = [0, 1, 2].map(|k| sign[k] * q[k] + zero[k]);
+                let b = core.preimage_box(&theta, radius_m);
+                [0, 1, 2].map(|k| {
+                    if !(b[k].lo.is_finite() && b[k].hi.is_finite()) {
+                        return Interval::EVERYTHING;
+                    }
+                    // theta was computed from q itself, so this is on q's turn.
+                    let (a, c) = ((b[k].lo - zero[k]) * sign[k], (b[k].hi - zero[k]) * sign[k]);
+                    Interval::new(a.min(c), a.max(c))
+                })
+            }
+            _ => [Interval::EVERYTHING; 3],
+        }
+    }
+}
