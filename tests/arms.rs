@@ -77,3 +77,479 @@ fn the_built_in_youbot_cloud_equals_the_levelled_arms() {
     }
     let _ = Point3::<f64>::origin();
 }
+
+/// A joint as the oracle reads it: name, value as `offset + c . q`, range (radians).
+type OracleJoint = (String, [f64; 3], f64, (f64, f64));
+
+/// An independent reading of a shipped arm: the arm file parsed as plain TOML, the URDF by
+/// urdf-rs, forward kinematics by the `k` crate. Nothing here uses limen's chain.
+struct Oracle {
+    robot: urdf_rs::Robot,
+    k: k::Chain<f64>,
+    root: String,
+    tip: String,
+    point: Point3<f64>,
+    /// Every moving joint of the chain.
+    joints: Vec<OracleJoint>,
+    /// The branch: elbow `>= bound` (true) or `<= bound`, radians.
+    branch: (bool, f64),
+}
+
+impl Oracle {
+    fn new(file: &str) -> Oracle {
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("arms");
+        let text = std::fs::read_to_string(dir.join(file)).unwrap();
+        let v: toml::Value = toml::from_str(&text).unwrap();
+        let s = |k: &str| v[k].as_str().unwrap().to_string();
+        let urdf_path = dir.join(s("urdf"));
+        let robot = urdf_rs::read_file(&urdf_path).unwrap();
+        let k = k::Chain::<f64>::from_urdf_file(&urdf_path).unwrap();
+        let point = v.get("point_m").map_or([0.0; 3], |p| {
+            let a = p.as_array().unwrap();
+            [0, 1, 2].map(|i| a[i].as_float().unwrap())
+        });
+        let positioning: [String; 3] = {
+            let a = v["positioning"].as_array().unwrap();
+            [0, 1, 2].map(|i| a[i].as_str().unwrap().to_string())
+        };
+        let d = f64::to_radians;
+        let num = |x: &toml::Value| x.as_float().or(x.as_integer().map(|i| i as f64)).unwrap();
+        // The moving joints from root to tip, walked in the URDF here.
+        let (root, tip) = (s("root"), s("tip"));
+        let mut names = Vec::new();
+        let mut link = tip.clone();
+        while link != root {
+            let j = robot.joints.iter().find(|j| j.child.link == link).unwrap();
+            if !matches!(j.joint_type, urdf_rs::JointType::Fixed) {
+                names.push(j.name.clone());
+            }
+            link = j.parent.link.clone();
+        }
+        names.reverse();
+        let joints = names
+            .iter()
+            .map(|name| {
+                let j = robot.joints.iter().find(|j| &j.name == name).unwrap();
+                let mut range = match j.joint_type {
+                    urdf_rs::JointType::Continuous => (f64::NEG_INFINITY, f64::INFINITY),
+                    _ => (j.limit.lower, j.limit.upper),
+                };
+                let table = v.get("joints").and_then(|t| t.get(name));
+                if let Some(t) = table {
+                    if let Some(x) = t.get("min_deg") {
+                        range.0 = d(num(x));
+                    }
+                    if let Some(x) = t.get("max_deg") {
+                        range.1 = d(num(x));
+                    }
+                }
+                let mut c = [0.0; 3];
+                let mut offset = 0.0;
+                if let Some(k) = positioning.iter().position(|p| p == name) {
+                    c[k] = 1.0;
+                } else if let Some(coupling) = v
+                    .get("couplings")
+                    .and_then(|c| c.as_array())
+                    .and_then(|a| a.iter().find(|c| c["joint"].as_str() == Some(name)))
+                {
+                    offset = d(coupling.get("offset_deg").map_or(0.0, num));
+                    for (other, coefficient) in coupling["terms"].as_table().unwrap() {
+                        let k = positioning.iter().position(|p| p == other).unwrap();
+                        c[k] = num(coefficient);
+                    }
+                } else {
+                    offset = d(num(&table.unwrap()["hold_deg"]));
+                }
+                (name.clone(), c, offset, range)
+            })
+            .collect();
+        let b = &v["branch"];
+        let branch = (b["side"].as_str() == Some("min"), d(num(&b["bound_deg"])));
+        Oracle {
+            robot,
+            k,
+            root,
+            tip,
+            point: Point3::new(point[0], point[1], point[2]),
+            joints,
+            branch,
+        }
+    }
+
+    fn values(&self, q: &[f64; 3]) -> Vec<(String, f64)> {
+        self.joints
+            .iter()
+            .map(|(n, c, o, _)| (n.clone(), o + c[0] * q[0] + c[1] * q[1] + c[2] * q[2]))
+            .collect()
+    }
+
+    fn position(&self, q: &[f64; 3]) -> Point3<f64> {
+        let values = self.values(q);
+        let named: Vec<(&str, f64)> = values.iter().map(|(n, v)| (n.as_str(), *v)).collect();
+        common::oracle::k_pose(&self.k, &self.robot, &named, &self.root, &self.tip) * self.point
+    }
+
+    /// Within every joint's range (URDF, narrowed by the arm file) and on the elbow's side.
+    fn within(&self, q: &[f64; 3], tol: f64) -> bool {
+        let ok = self
+            .values(q)
+            .iter()
+            .zip(&self.joints)
+            .all(|((_, v), (_, _, _, (lo, hi)))| *v >= lo - tol && *v <= hi + tol);
+        let elbow = q[2] - self.branch.1;
+        ok && if self.branch.0 {
+            elbow >= -tol
+        } else {
+            elbow <= tol
+        }
+    }
+
+    /// The faces: (label, the joint held at its bound as (c, offset), bound).
+    fn faces(&self) -> Vec<(String, [f64; 3], f64, f64)> {
+        let mut out = Vec::new();
+        for (name, c, o, (lo, hi)) in &self.joints {
+            if *c == [0.0; 3] {
+                continue;
+            }
+            for (side, b) in [("min", lo), ("max", hi)] {
+                if b.is_finite() {
+                    out.push((format!("{name}:{side}"), *c, *o, *b));
+                }
+            }
+        }
+        let mut elbow = [0.0; 3];
+        elbow[2] = 1.0;
+        out.push(("workspace".into(), elbow, 0.0, self.branch.1));
+        out
+    }
+}
+
+mod common;
+
+const SHIPPED: [&str; 3] = ["ur5.toml", "so101.toml", "panda.toml"];
+
+fn load(file: &str) -> limen::arm::UrdfArm {
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("arms")
+        .join(file);
+    LoadedArm::from_file(&path).unwrap().arm
+}
+
+#[test]
+fn forward_kinematics_of_every_shipped_arm_is_the_urdfs() {
+    let mut rng = limen::sampling::gap::SplitMix64::new(5);
+    for file in SHIPPED.iter().chain(&["youbot.toml"]) {
+        let (arm, oracle) = (load(file), Oracle::new(file));
+        assert!(arm.is_closed_form(), "{file}");
+        let b = limen::arm::actuated_box(&arm);
+        for _ in 0..300 {
+            let q = [0, 1, 2].map(|k| rng.range(b[k].lo, b[k].hi));
+            let (a, o) = (arm.forward(&q), oracle.position(&q));
+            assert!((a - o).norm() < 1e-9, "{file} at {q:?}: {a} vs {o}");
+            // Every column the files write is the joint's value.
+            for ((name, value), column) in oracle.values(&q).iter().zip(arm.joint_columns()) {
+                assert_eq!(column.name, format!("q_{name}"));
+                assert!((column.value.eval(&q) - value).abs() < 1e-12);
+            }
+        }
+    }
+}
+
+#[test]
+fn closed_form_and_numerical_ik_agree_on_every_shipped_arm() {
+    let mut rng = limen::sampling::gap::SplitMix64::new(9);
+    for file in SHIPPED.iter().chain(&["youbot.toml"]) {
+        let (closed, oracle) = (load(file), Oracle::new(file));
+        let numerical = closed.with_numerical_ik();
+        assert!(!numerical.is_closed_form());
+        let b = limen::arm::actuated_box(&closed);
+        let (mut tried, mut same) = (0, 0);
+        while tried < 200 {
+            let q = [0, 1, 2].map(|k| rng.range(b[k].lo, b[k].hi));
+            if !oracle.within(&q, 0.0) || closed.branch_margin_m(&q) < 1e-3 {
+                continue;
+            }
+            tried += 1;
+            let p = oracle.position(&q);
+            let c = closed.inverse(&p).unwrap().angles.actuated();
+            // The closed form gives the configuration back.
+            for k in 0..3 {
+                let turn = (c[k] - q[k]) / std::f64::consts::TAU;
+                assert!(
+                    (turn - turn.round()).abs() * std::f64::consts::TAU < 1e-7,
+                    "{file}: {q:?} -> {c:?}"
+                );
+            }
+            let n = numerical.inverse(&p).unwrap().angles.actuated();
+            assert!(n.iter().all(|x| x.is_finite()));
+            // Numerical IK reaches the point; on the same branch it is the same solution.
+            let reached = (oracle.position(&n) - p).norm();
+            if reached < 1e-9 && oracle.within(&n, 1e-9) {
+                let d = (0..3)
+                    .map(|k| ((n[k] - c[k]) / std::f64::consts::TAU).fract().abs())
+                    .fold(0.0, f64::max);
+                if !(1e-6..=1.0 - 1e-6).contains(&d) {
+                    same += 1;
+                }
+            }
+        }
+        assert!(
+            same >= tried * 3 / 4,
+            "{file}: numerical IK agreed with the closed form {same} of {tried} times"
+        );
+        // Total: far, near and non-finite targets never give NaN.
+        for p in [
+            Point3::new(10.0, -3.0, 2.0),
+            Point3::new(0.0, 0.0, 0.0),
+            Point3::new(1e-9, 0.0, 0.3),
+        ] {
+            for arm in [&closed, &numerical] {
+                let ik = arm.inverse(&p).unwrap();
+                assert!(
+                    ik.angles.theta_rad.iter().all(|x| x.is_finite()),
+                    "{file} {p}"
+                );
+            }
+        }
+        assert!(closed.inverse(&Point3::new(f64::NAN, 0.0, 0.0)).is_err());
+    }
+}
+
+#[test]
+fn the_sampling_contract_holds_on_every_shipped_arm() {
+    let w = 0.006;
+    let mut rng = limen::sampling::gap::SplitMix64::new(21);
+    for file in SHIPPED {
+        let (arm, oracle) = (load(file), Oracle::new(file));
+        let cloud = sample_boundary(&arm, w).unwrap();
+        let table = cloud.surface_table();
+        // (a) Every sample is on the boundary: within every range, on its own face, where
+        // the URDF puts it.
+        for (i, s) in cloud.iter().enumerate().step_by(7) {
+            let q = s.angles.actuated();
+            assert!(
+                oracle.within(&q, 1e-9),
+                "{file}: sample {i} {q:?} outside the limits"
+            );
+            assert!(
+                (oracle.position(&q) - s.position).norm() < 1e-9,
+                "{file}: sample {i}"
+            );
+            let label = table.name(s.surface);
+            let face = oracle.faces().into_iter().find(|f| f.0 == label).unwrap();
+            let value = face.2 + face.1.iter().zip(&q).map(|(c, x)| c * x).sum::<f64>();
+            assert!(
+                (value - face.3).abs() < 1e-9,
+                "{file}: sample {i} not on {label}"
+            );
+            // The file's columns reproduce the position from the URDF alone.
+            let columns: Vec<f64> = (0..cloud.joint_columns().len())
+                .map(|c| cloud.column_value(i, c))
+                .collect();
+            for ((name, v), c) in oracle.values(&q).iter().zip(&columns) {
+                assert!((v - c).abs() < 1e-12, "{file}: column q_{name}");
+            }
+        }
+        // (b) No holes: random feasible points of every face, and points on its edges
+        // found by bisection, are within w of a sample of their surface.
+        for (label, c, offset, bound) in oracle.faces() {
+            let points: Vec<Point3<f64>> = cloud
+                .iter()
+                .filter(|s| table.name(s.surface) == label)
+                .map(|s| s.position)
+                .collect();
+            let b = limen::arm::actuated_box(&arm);
+            // The face: solve for the joint with the largest coefficient.
+            let solved = (0..3)
+                .max_by(|&x, &y| c[x].abs().total_cmp(&c[y].abs()))
+                .unwrap();
+            let on_face = |mut q: [f64; 3]| {
+                let rest: f64 = (0..3).filter(|&k| k != solved).map(|k| c[k] * q[k]).sum();
+                q[solved] = (bound - offset - rest) / c[solved];
+                q
+            };
+            let ok = |q: &[f64; 3]| oracle.within(q, 1e-12) && arm.branch_margin_m(q) >= 0.0;
+            let mut probes = Vec::new();
+            let mut inside = Vec::new();
+            for _ in 0..4000 {
+                let q = on_face([0, 1, 2].map(|k| rng.range(b[k].lo, b[k].hi)));
+                if ok(&q) {
+                    inside.push(q);
+                    probes.push(q);
+                } else if let Some(a) = inside.last() {
+                    // Bisect towards the infeasible point: an edge of the face.
+                    let (mut f, mut n) = (*a, q);
+                    for _ in 0..50 {
+                        let m = on_face([0, 1, 2].map(|k| 0.5 * (f[k] + n[k])));
+                        if ok(&m) {
+                            f = m
+                        } else {
+                            n = m
+                        }
+                    }
+                    probes.push(f);
+                }
+            }
+            if probes.is_empty() {
+                assert!(
+                    points.is_empty(),
+                    "{file}: {label} has samples but no feasible point"
+                );
+                assert!(
+                    cloud
+                        .unreachable()
+                        .iter()
+                        .any(|u| table.name(u.surface) == label),
+                    "{file}: {label} neither sampled nor reported"
+                );
+                continue;
+            }
+            assert!(
+                !points.is_empty(),
+                "{file}: {label} is reachable but has no samples"
+            );
+            let mut worst: f64 = 0.0;
+            for q in &probes {
+                let p = oracle.position(q);
+                let d = points
+                    .iter()
+                    .map(|s| (s - p).norm())
+                    .fold(f64::INFINITY, f64::min);
+                worst = worst.max(d);
+            }
+            assert!(
+                worst <= w,
+                "{file}: {label}: a boundary point is {worst} m from its nearest sample (w = {w})"
+            );
+        }
+    }
+}
+
+mod tick {
+    use super::{Oracle, SHIPPED};
+    use limen::arm::ArmModel;
+    use limen::haptics::{
+        command_violation, CloudRenderer, DeviceMapping, DevicePreset, ExactParams, ExactRenderer,
+        ProxyParams, Teleoperator, TickConfig, TickOutput,
+    };
+    use limen::sampling::{sample_boundary, JointLimitCloud};
+    use nalgebra::Point3;
+    use proptest::prelude::*;
+    use std::sync::OnceLock;
+
+    type Shipped = (limen::arm::UrdfArm, JointLimitCloud, DeviceMapping);
+
+    /// Each shipped arm, its cloud at 6 mm and its device mapping.
+    fn arms() -> &'static Vec<Shipped> {
+        static ARMS: OnceLock<Vec<Shipped>> = OnceLock::new();
+        ARMS.get_or_init(|| {
+            SHIPPED
+                .iter()
+                .map(|f| {
+                    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                        .join("arms")
+                        .join(f);
+                    let loaded = limen::arm::LoadedArm::from_file(&path).unwrap();
+                    let cloud = sample_boundary(&loaded.arm, 0.006).unwrap();
+                    let mapping = DeviceMapping::from_defaults(&loaded.device).unwrap();
+                    (loaded.arm, cloud, mapping)
+                })
+                .collect()
+        })
+    }
+
+    fn hip() -> impl Strategy<Value = [f64; 3]> {
+        let coordinate = prop_oneof![
+            6 => -0.12f64..0.12,
+            1 => -1.5f64..1.5,
+            1 => Just(f64::NAN),
+            1 => Just(f64::INFINITY),
+            1 => Just(1e300),
+        ];
+        [coordinate.clone(), coordinate.clone(), coordinate]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig::with_cases(24))]
+
+        /// Whatever arrives, on every shipped arm, with both renderers: the command is
+        /// finite, within every limit of every joint of the chain (held ones included, by
+        /// the URDF read independently), and the force finite and within the device's
+        /// maximum.
+        #[test]
+        fn the_tick_is_safe_on_every_shipped_arm(
+            which in 0usize..3,
+            seq in prop::collection::vec(hip(), 1..150),
+            exact in any::<bool>(),
+        ) {
+            let (arm, cloud, mapping) = &arms()[which];
+            let oracle = Oracle::new(SHIPPED[which]);
+            let mut config = TickConfig::for_device(DevicePreset::OMNI);
+            config.mapping = mapping.clone();
+            let max = config.device.max_force_n;
+            let check = |t: &TickOutput| -> Result<(), TestCaseError> {
+                let q = t.command.actuated();
+                prop_assert!(q.iter().all(|a| a.is_finite()));
+                prop_assert!(command_violation(arm, &t.command) <= 1e-9, "{}: {:?}", arm.name(), t.command);
+                prop_assert!(oracle.within(&q, 1e-9), "{}: {q:?} outside the URDF's limits", arm.name());
+                prop_assert!(t.command_joints_rad.iter().all(|a| a.is_finite()));
+                prop_assert!(t.force_in_device_n.iter().all(|f| f.is_finite()));
+                prop_assert!(t.force_in_device_n.norm() <= max + 1e-9);
+                Ok(())
+            };
+            if exact {
+                let mut teleop = Teleoperator::new(arm, ExactRenderer::new(arm, ExactParams::default()), config).unwrap();
+                for h in &seq {
+                    check(&teleop.tick(&Point3::new(h[0], h[1], h[2])))?;
+                }
+            } else {
+                let renderer = CloudRenderer::new(arm, cloud, ProxyParams::for_spacing(0.006)).unwrap();
+                let mut teleop = Teleoperator::new(arm, renderer, config).unwrap();
+                for h in &seq {
+                    check(&teleop.tick(&Point3::new(h[0], h[1], h[2])))?;
+                }
+            }
+        }
+    }
+}
+
+/// A URDF exported from CAD has axes parallel only to about 1e-5: the structure is still
+/// found, and the inverse kinematics stays exact (Newton on the true chain).
+#[test]
+fn nearly_parallel_axes_keep_the_closed_form_exact() {
+    let dir = common::scratch("cad-axes");
+    std::fs::create_dir_all(dir.join("urdf")).unwrap();
+    let arms = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("arms");
+    let urdf = std::fs::read_to_string(arms.join("urdf/youbot_arm.urdf")).unwrap();
+    // arm_joint_3's axis tilted by 2e-5 rad.
+    let tilted = urdf.replacen(
+        "<origin xyz=\"0 0 0.155\" rpy=\"0 2.54818070791172113 0\"/><axis xyz=\"0 1 0\"/>",
+        "<origin xyz=\"0 0 0.155\" rpy=\"0 2.54818070791172113 0\"/><axis xyz=\"0.00002 1 0\"/>",
+        1,
+    );
+    assert_ne!(tilted, urdf, "the test's edit did not apply");
+    std::fs::write(dir.join("urdf/youbot_arm.urdf"), tilted).unwrap();
+    std::fs::copy(arms.join("youbot.toml"), dir.join("youbot.toml")).unwrap();
+    let arm = LoadedArm::from_file(&dir.join("youbot.toml")).unwrap().arm;
+    assert!(arm.is_closed_form());
+    let d = f64::to_radians;
+    let mut worst: f64 = 0.0;
+    for theta in [
+        [30.0, 20.0, 60.0],
+        [-100.0, 70.0, 20.0],
+        [150.0, -40.0, 120.0],
+    ] {
+        let q = paper_to_urdf(theta.map(d));
+        let p = arm.forward(&q);
+        let back = arm.inverse(&p).unwrap().angles.actuated();
+        worst = worst.max((arm.forward(&back) - p).norm());
+        for k in 0..3 {
+            assert!(
+                (back[k] - q[k]).abs() < 1e-7,
+                "{theta:?}: {back:?} vs {q:?}"
+            );
+        }
+    }
+    assert!(worst < 1e-12, "the polished IK misses by {worst} m");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

@@ -4,9 +4,12 @@
 
 use std::path::PathBuf;
 
+mod common;
+
+use common::oracle::k_link;
 use limen::arm::{Chain, JointMotion};
 use limen::sampling::gap::SplitMix64;
-use nalgebra::{Isometry3, Point3, Quaternion, Translation3, UnitQuaternion};
+use nalgebra::Point3;
 
 fn urdf(name: &str) -> PathBuf {
     PathBuf::from(concat!(env!("CARGO_MANIFEST_DIR"), "/arms/urdf")).join(name)
@@ -20,25 +23,6 @@ const ARMS: [(&str, &str, &str, usize); 5] = [
     ("so101.urdf", "base_link", "gripper_frame_link", 5),
     ("youbot_arm.urdf", "arm_link_0", "arm_link_5", 5),
 ];
-
-/// `k`'s transform of `link` in its world (the URDF's root): the world transform of the
-/// joint whose child is `link`, or the identity for the root.
-fn k_link(k_chain: &k::Chain<f64>, robot: &urdf_rs::Robot, link: &str) -> Isometry3<f64> {
-    let Some(joint) = robot.joints.iter().find(|j| j.child.link == link) else {
-        return Isometry3::identity();
-    };
-    let t = k_chain
-        .find(&joint.name)
-        .unwrap()
-        .world_transform()
-        .unwrap();
-    let v = t.translation.vector;
-    let r = t.rotation.quaternion().coords;
-    Isometry3::from_parts(
-        Translation3::new(v[0], v[1], v[2]),
-        UnitQuaternion::from_quaternion(Quaternion::new(r[3], r[0], r[1], r[2])),
-    )
-}
 
 #[test]
 fn forward_kinematics_agrees_with_k_on_every_vendored_urdf() {

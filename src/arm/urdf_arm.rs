@@ -118,6 +118,7 @@ pub struct ArmSpec {
 }
 
 #[allow(clippy::large_enum_variant)] // one per arm, read every tick: no indirection
+#[derive(Clone)]
 enum Kinematics {
     /// The usual structure, in the model frame `root = origin + rotation * model`, with
     /// `theta = sign * q + zero`.
@@ -135,6 +136,7 @@ enum Kinematics {
 }
 
 /// An arm loaded from a URDF and an arm file.
+#[derive(Clone)]
 pub struct UrdfArm {
     name: String,
     chain: Chain,
@@ -152,6 +154,11 @@ pub struct UrdfArm {
     kinematics: Kinematics,
     /// Positioning joints whose paper convention runs against the URDF's.
     reversed: [bool; 3],
+    /// The branch the arm file states (the numerical IK keeps to its side).
+    branch: Option<Branch>,
+    /// The first positioning joint's axis in the root frame: a point on it and its
+    /// direction (joints before it are held, so it is fixed).
+    first_axis: (Vector3<f64>, Vector3<f64>),
     /// Middle of each positioning joint's range: where the IK picks its turn.
     middle: [f64; 3],
     /// Each positioning joint's URDF range (unbounded for continuous joints).
@@ -458,6 +465,8 @@ impl UrdfArm {
             command: Vec::new(),
             kinematics: Kinematics::Numeric,
             reversed,
+            branch: spec.branch.clone().filter(|b| !b.bound_rad.is_nan()),
+            first_axis: (Vector3::zeros(), Vector3::z()),
             middle,
             ranges,
             home: middle,
@@ -472,6 +481,7 @@ impl UrdfArm {
             levers: [0.0; 3],
         };
         arm.levers = arm.lever_bounds(&positioning);
+        arm.first_axis = arm.axis_of(positioning[0]);
         arm.kinematics = arm.detect(&positioning, spec)?;
         if let Kinematics::Closed { sign, zero, .. } = &arm.kinematics {
             // The workspace limit: the elbow straight, on the branch's side.
@@ -512,6 +522,16 @@ impl UrdfArm {
             None => super::projection::project_to_limits(&arm, &arm.middle),
         };
         Ok(arm)
+    }
+
+    /// The same arm with the numerical inverse kinematics (damped Newton on the chain from
+    /// the home configuration) in place of the closed form: to test one against the other
+    /// and to measure what the closed form saves.
+    pub fn with_numerical_ik(&self) -> UrdfArm {
+        UrdfArm {
+            kinematics: Kinematics::Numeric,
+            ..self.clone()
+        }
     }
 
     /// Whether the inverse kinematics is closed-form.
@@ -578,6 +598,27 @@ impl UrdfArm {
     fn straight_elbow(&self, sign: f64, zero: f64) -> f64 {
         let q = -zero / sign;
         self.middle[2] + wrap_angle(q - self.middle[2])
+    }
+
+    /// Moving joint `m`'s axis at q = 0 (root frame): a point on it and its direction.
+    fn axis_of(&self, m: usize) -> (Vector3<f64>, Vector3<f64>) {
+        let values = self.chain_configuration(&[0.0; 3]);
+        let mut t = nalgebra::Isometry3::identity();
+        let mut k = 0;
+        for j in &self.chain.joints {
+            let pre = t * j.origin;
+            let v = if j.moves() {
+                if k == m {
+                    return (pre.translation.vector, pre.rotation * j.axis.into_inner());
+                }
+                k += 1;
+                values[k - 1]
+            } else {
+                0.0
+            };
+            t *= j.transform(v);
+        }
+        (Vector3::zeros(), Vector3::z())
     }
 
     /// A bound on the distance of the point from each positioning joint's axis: the sum
@@ -847,9 +888,48 @@ impl UrdfArm {
         })
     }
 
-    /// Damped least squares on the chain from `start`, at most `iterations` steps.
+    /// Where the numerical IK starts for `target`: the home configuration turned about the
+    /// first positioning joint's axis (at home) towards the target, so that the solution
+    /// found is the one in front of the arm, as the closed form's is.
+    fn numerical_start(&self, target: &Point3<f64>) -> Actuated {
+        let mut q = self.home;
+        let (origin, axis) = self.first_axis;
+        let azimuth = |p: &Point3<f64>| {
+            let v = p.coords - origin;
+            let v = v - axis * axis.dot(&v);
+            let (e1, e2) = orthonormal_pair(&axis);
+            v.dot(&e2).atan2(v.dot(&e1))
+        };
+        let at = self.chain_point(&q);
+        q[0] += wrap_angle(azimuth(target) - azimuth(&at));
+        q
+    }
+
+    /// Keep `q` on the stated branch side of the elbow.
+    fn onto_branch(&self, mut q: Actuated) -> Actuated {
+        if let Some(l) = self.limits.iter().find(|l| {
+            matches!(
+                self.surfaces.entry(l.surface).map(|e| &e.kind),
+                Some(SurfaceKind::Singular)
+            )
+        }) {
+            q[2] = match l.side {
+                Side::Min => q[2].max(l.bound_rad),
+                Side::Max => q[2].min(l.bound_rad),
+            };
+        } else if let Some(b) = &self.branch {
+            q[2] = match b.side {
+                Side::Min => q[2].max(b.bound_rad),
+                Side::Max => q[2].min(b.bound_rad),
+            };
+        }
+        q
+    }
+
+    /// Damped least squares on the chain from `start`, at most `iterations` steps, each
+    /// kept on the elbow's branch side.
     fn newton(&self, target: &Point3<f64>, start: Actuated, iterations: usize) -> Actuated {
-        let mut q = start;
+        let mut q = self.onto_branch(start);
         let mut lambda = 1e-6;
         let mut error = (self.chain_point(&q) - target).norm();
         for _ in 0..iterations {
@@ -858,14 +938,15 @@ impl UrdfArm {
             }
             let p = self.chain_point(&q);
             let r = target - p;
-            let j = nalgebra::Matrix3::from(self.chain_jacobian(&q)).transpose();
+            // Columns are d(position)/d(q_k): this is J.
+            let j = nalgebra::Matrix3::from(self.chain_jacobian(&q));
             // (J^T J + lambda I) dq = J^T r
             let jt = j.transpose();
             let a = jt * j + Matrix3::identity() * lambda;
             let Some(dq) = a.lu().solve(&(jt * r)) else {
                 break;
             };
-            let candidate = [q[0] + dq[0], q[1] + dq[1], q[2] + dq[2]];
+            let candidate = self.onto_branch([q[0] + dq[0], q[1] + dq[1], q[2] + dq[2]]);
             let e = (self.chain_point(&candidate) - target).norm();
             if e.is_finite() && e < error {
                 q = candidate;
@@ -892,6 +973,17 @@ impl UrdfArm {
             [d.x, d.y, d.z]
         })
     }
+}
+
+/// Two unit vectors perpendicular to `axis` and to each other.
+fn orthonormal_pair(axis: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let helper = if axis.x.abs() < 0.9 {
+        Vector3::x()
+    } else {
+        Vector3::y()
+    };
+    let e1 = (helper - axis * axis.dot(&helper)).normalize();
+    (e1, axis.cross(&e1))
 }
 
 /// A joint name as a column word: letters, digits and `_` kept, anything else `_`.
@@ -1003,7 +1095,7 @@ impl ArmModel for UrdfArm {
                 )
             }
             Kinematics::Numeric => {
-                let q = self.newton(p, self.home, 60);
+                let q = self.newton(p, self.numerical_start(p), 60);
                 let miss = (self.chain_point(&q) - p).norm();
                 (q, f64::NAN, miss)
             }

@@ -1,5 +1,8 @@
 //! Helpers shared by the integration tests.
 
+#[allow(dead_code)]
+pub mod oracle;
+
 use std::path::PathBuf;
 
 #[allow(dead_code)] // not every test binary that shares this module needs one
