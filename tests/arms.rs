@@ -553,3 +553,70 @@ fn nearly_parallel_axes_keep_the_closed_form_exact() {
     assert!(worst < 1e-12, "the polished IK misses by {worst} m");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// Bad arm files are refused with the file, the field and what to do; nothing panics.
+#[test]
+fn bad_arm_files_name_the_file_the_field_and_what_to_do() {
+    let dir = common::scratch("bad-arms");
+    std::fs::create_dir_all(dir.join("urdf")).unwrap();
+    let arms = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("arms");
+    let so101 = std::fs::read_to_string(arms.join("so101.toml")).unwrap();
+    let urdf = std::fs::read_to_string(arms.join("urdf/so101.urdf")).unwrap();
+    std::fs::write(dir.join("urdf/so101.urdf"), &urdf).unwrap();
+    let cases: Vec<(String, &[&str])> = vec![
+        // A positioning joint that is not on the chain.
+        (so101.replace("\"elbow_flex\"]", "\"elbow\"]"), &["positioning", "`elbow`", "shoulder_pan"]),
+        // A tip that is no link of the URDF.
+        (so101.replace("tip = \"wrist_link\"", "tip = \"hand\""), &["hand"]),
+        // A tip that is not below the root.
+        (so101.replace("root = \"base_link\"", "root = \"wrist_link\"").replace("tip = \"wrist_link\"", "tip = \"base_link\""), &["not below the root link"]),
+        // Three parallel pitch joints: the point moves in a plane.
+        (
+            so101
+                .replace("positioning = [\"shoulder_pan\", \"shoulder_lift\", \"elbow_flex\"]", "positioning = [\"shoulder_lift\", \"elbow_flex\", \"wrist_flex\"]\n[joints.shoulder_pan]\nhold_deg = 0.0")
+                .replace("joint = \"wrist_flex\"\noffset_deg = 0.0\nterms = { shoulder_lift = -1.0, elbow_flex = -1.0 }", "joint = \"wrist_flex_unused\"\nterms = {}")
+                .replace("[[couplings]]\njoint = \"wrist_flex_unused\"\nterms = {}", "")
+                .replace("[branch]\njoint = \"elbow_flex\"", "[branch]\njoint = \"wrist_flex\""),
+            &["positioning", "fewer than three dimensions"],
+        ),
+        // A range narrowed to nothing, and one widened.
+        (format!("{so101}\n[joints.elbow_flex]\nmin_deg = 50.0\nmax_deg = 40.0\n"), &["joints.elbow_flex.max_deg", "empty"]),
+        (format!("{so101}\n[joints.elbow_flex]\nmax_deg = 170.0\n"), &["joints.elbow_flex.max_deg", "may only narrow"]),
+        // A branch bound that is not the straight arm.
+        (so101.replace("bound_deg = -73.824758767", "bound_deg = -60.0"), &["branch.bound_deg", "-73.82"]),
+        // A joint nobody said what to do with.
+        (so101.replace("[[couplings]]\njoint = \"wrist_flex\"", "[[couplings_]]\njoint = \"wrist_flex\""), &["couplings_"]),
+        (so101.replace("\n[[couplings]]\njoint = \"wrist_flex\"\noffset_deg = 0.0\nterms = { shoulder_lift = -1.0, elbow_flex = -1.0 }\n", "\n"), &["joints.wrist_flex", "hold_deg"]),
+        // A held value outside the URDF's range.
+        (format!("{}\n[joints.wrist_flex]\nhold_deg = 120.0\n", so101.replace("\n[[couplings]]\njoint = \"wrist_flex\"\noffset_deg = 0.0\nterms = { shoulder_lift = -1.0, elbow_flex = -1.0 }\n", "\n")), &["joints.wrist_flex.hold_deg", "outside"]),
+        // A URDF that is not there.
+        (so101.replace("urdf = \"urdf/so101.urdf\"", "urdf = \"urdf/missing.urdf\""), &["urdf", "missing.urdf", "relative to the arm file"]),
+    ];
+    for (k, (text, expected)) in cases.iter().enumerate() {
+        let path = dir.join(format!("bad-{k}.toml"));
+        std::fs::write(&path, text).unwrap();
+        let err = LoadedArm::from_file(&path)
+            .expect_err("a bad arm file was accepted")
+            .to_string();
+        assert!(
+            err.contains(&format!("bad-{k}.toml")) || err.contains("so101.urdf"),
+            "case {k}: {err}"
+        );
+        for e in *expected {
+            assert!(err.contains(e), "case {k}: {err:?} should say {e:?}");
+        }
+    }
+    // A closed loop in the URDF.
+    let looped = urdf.replacen(
+        "</robot>",
+        "<joint name=\"loop\" type=\"fixed\"><parent link=\"base_link\"/><child link=\"lower_arm_link\"/></joint></robot>",
+        1,
+    );
+    std::fs::write(dir.join("urdf/so101.urdf"), looped).unwrap();
+    std::fs::write(dir.join("loop.toml"), &so101).unwrap();
+    let err = LoadedArm::from_file(&dir.join("loop.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("closed loop"), "{err}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

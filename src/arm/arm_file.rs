@@ -148,6 +148,9 @@ impl LoadedArm {
             Ok((urdf.to_string(), text))
         })
         .map_err(|e| match e {
+            Error::InvalidArm { field, problem } if field.starts_with("at line") => {
+                Error::format(path, format!("{field}: {problem}"))
+            }
             Error::InvalidArm { field, problem } => {
                 Error::format(path, format!("field `{field}` {problem}"))
             }

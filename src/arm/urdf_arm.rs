@@ -29,6 +29,11 @@ use crate::{Error, Result};
 /// parallel to about 1e-5.
 pub const AXIS_TOLERANCE_RAD: f64 = 1e-4;
 
+/// The closed form is used as it is where it agrees with the chain to this, metres (a
+/// nanometre: CAD exports of parallel axes are off by picometres); beyond, its answer is
+/// polished by Newton steps on the chain.
+pub const EXACT_M: f64 = 1e-9;
+
 /// Most moving joints on a chain (a 7-joint arm and a spare).
 pub const MAX_CHAIN_JOINTS: usize = 8;
 
@@ -154,6 +159,10 @@ pub struct UrdfArm {
     kinematics: Kinematics,
     /// Positioning joints whose paper convention runs against the URDF's.
     reversed: [bool; 3],
+    /// The surface a position beyond reach violates (`workspace`), and each limit's
+    /// joint value as an affine map (read many times a tick).
+    reach_surface: Option<Surface>,
+    limited_affines: Vec<Affine>,
     /// The branch the arm file states (the numerical IK keeps to its side).
     branch: Option<Branch>,
     /// The first positioning joint's axis in the root frame: a point on it and its
@@ -296,6 +305,23 @@ impl UrdfArm {
                     format!("joints.{name}.hold_deg"),
                     "must be finite",
                 ));
+            }
+            if let JointMotion::Revolute {
+                lower_rad,
+                upper_rad,
+            } = chain.joints[moving[m]].motion
+            {
+                if !(lower_rad..=upper_rad).contains(&hold) {
+                    return Err(Error::arm(
+                        format!("joints.{name}.hold_deg"),
+                        format!(
+                            "{} degrees is outside the URDF's limits ({} to {} degrees)",
+                            hold.to_degrees(),
+                            lower_rad.to_degrees(),
+                            upper_rad.to_degrees()
+                        ),
+                    ));
+                }
             }
             affines[m].offset_rad = hold;
         }
@@ -465,6 +491,8 @@ impl UrdfArm {
             command: Vec::new(),
             kinematics: Kinematics::Numeric,
             reversed,
+            reach_surface: None,
+            limited_affines: Vec::new(),
             branch: spec.branch.clone().filter(|b| !b.bound_rad.is_nan()),
             first_axis: (Vector3::zeros(), Vector3::z()),
             middle,
@@ -481,6 +509,7 @@ impl UrdfArm {
             levers: [0.0; 3],
         };
         arm.levers = arm.lever_bounds(&positioning);
+        arm.check_spans_three_dimensions(&spec.positioning)?;
         arm.first_axis = arm.axis_of(positioning[0]);
         arm.kinematics = arm.detect(&positioning, spec)?;
         if let Kinematics::Closed { sign, zero, .. } = &arm.kinematics {
@@ -501,6 +530,18 @@ impl UrdfArm {
                 bound_rad: straight,
             });
         }
+        if !arm.is_closed_form() {
+            // No plane to sample, but a position beyond reach still violates something.
+            arm.reach_surface = Surface::from_code(entries.len() as u8);
+            entries.push(SurfaceEntry {
+                name: "workspace".into(),
+                label: "workspace".into(),
+                kind: SurfaceKind::Singular,
+            });
+        } else {
+            arm.reach_surface = arm.limits.last().map(|l| l.surface);
+        }
+        arm.limited_affines = arm.limited.iter().map(|&m| arm.moving[m]).collect();
         arm.surfaces = SurfaceTable::new(entries).ok_or_else(|| {
             Error::arm(
                 "joints",
@@ -519,7 +560,31 @@ impl UrdfArm {
                 }
                 h
             }
-            None => super::projection::project_to_limits(&arm, &arm.middle),
+            None => {
+                // The middle of each range, the elbow in the middle of its branch side (not
+                // on the stretched arm, which is singular).
+                let mut start = arm.middle;
+                if let (Some(l), Kinematics::Closed { .. }) = (arm.limits.last(), &arm.kinematics) {
+                    let r = arm.ranges[2];
+                    let far = match l.side {
+                        Side::Min => r.hi,
+                        Side::Max => r.lo,
+                    };
+                    if far.is_finite() {
+                        start[2] = 0.5 * (l.bound_rad + far);
+                    }
+                }
+                let home = super::projection::project_to_limits(&arm, &start);
+                if !super::projection::within_limits(&arm, &home, 1e-9) {
+                    return Err(Error::arm(
+                        "couplings",
+                        "no configuration satisfies every limit at once: check the couplings' \
+                         offset_deg (a coupled joint must be within its range somewhere) and \
+                         the narrowed ranges",
+                    ));
+                }
+                home
+            }
         };
         Ok(arm)
     }
@@ -598,6 +663,43 @@ impl UrdfArm {
     fn straight_elbow(&self, sign: f64, zero: f64) -> f64 {
         let q = -zero / sign;
         self.middle[2] + wrap_angle(q - self.middle[2])
+    }
+
+    /// Refuse positioning joints that move the point in fewer than three dimensions
+    /// everywhere (three parallel axes, say): the Jacobian is singular at every one of a
+    /// grid of configurations over the ranges.
+    fn check_spans_three_dimensions(&self, names: &[String; 3]) -> Result<()> {
+        let b = self.ranges.map(|r| {
+            if r.lo.is_finite() && r.hi.is_finite() {
+                r
+            } else {
+                Interval::new(-std::f64::consts::PI, std::f64::consts::PI)
+            }
+        });
+        let mut largest: f64 = 0.0;
+        for i in 0..5 {
+            for j in 0..5 {
+                for k in 0..5 {
+                    let f = |a: usize, n: usize| b[a].lo + b[a].width() * (n as f64 + 0.5) / 5.0;
+                    let q = [f(0, i), f(1, j), f(2, k)];
+                    let jac = nalgebra::Matrix3::from(self.chain_jacobian(&q));
+                    largest = largest.max(jac.determinant().abs());
+                }
+            }
+        }
+        // Cubic metres per cubic radian: a 1 mm lever on every joint is 1e-9.
+        if largest < 1e-12 {
+            return Err(Error::arm(
+                "positioning",
+                format!(
+                    "{}, {} and {} move the point in fewer than three dimensions (their \
+                     Jacobian is singular everywhere): choose joints whose axes do not all \
+                     share one direction, and a point off their axes",
+                    names[0], names[1], names[2]
+                ),
+            ));
+        }
+        Ok(())
     }
 
     /// Moving joint `m`'s axis at q = 0 (root frame): a point on it and its direction.
@@ -771,7 +873,7 @@ impl UrdfArm {
         if worst > 1e-3 {
             return Ok(Kinematics::Numeric);
         }
-        *exact = worst <= 1e-12;
+        *exact = worst <= EXACT_M;
         // The stated branch bound must be where the elbow is straight.
         let straight = self.straight_elbow_of(&kin);
         // NaN: "find it for me" (`limen arm init`).
@@ -926,6 +1028,37 @@ impl UrdfArm {
         q
     }
 
+    /// Newton steps on the chain with the closed form's Jacobian (the axes are nearly
+    /// parallel, so it is nearly the chain's: each step gains about five digits).
+    fn polish(
+        &self,
+        target: &Point3<f64>,
+        mut q: Actuated,
+        core: &YawPitchPitch,
+        sign: &[f64; 3],
+        zero: &[f64; 3],
+    ) -> Actuated {
+        for _ in 0..4 {
+            let r = target - self.chain_point(&q);
+            if r.norm() < 1e-14 {
+                break;
+            }
+            let theta = [0, 1, 2].map(|k| sign[k] * q[k] + zero[k]);
+            let j = nalgebra::Matrix3::from(core.jacobian(&theta));
+            let Kinematics::Closed { rotation, .. } = &self.kinematics else {
+                break;
+            };
+            let j = rotation * j * Matrix3::from_diagonal(&Vector3::from(*sign));
+            let Some(dq) = j.lu().solve(&r) else { break };
+            let candidate = [q[0] + dq[0], q[1] + dq[1], q[2] + dq[2]];
+            if !candidate.iter().all(|x| x.is_finite()) {
+                break;
+            }
+            q = candidate;
+        }
+        q
+    }
+
     /// Damped least squares on the chain from `start`, at most `iterations` steps, each
     /// kept on the elbow's branch side.
     fn newton(&self, target: &Point3<f64>, start: Actuated, iterations: usize) -> Actuated {
@@ -1043,9 +1176,10 @@ impl ArmModel for UrdfArm {
     }
 
     fn joint_affine(&self, joint: usize) -> Affine {
-        self.limited
+        self.limited_affines
             .get(joint)
-            .map_or(self.moving[0], |&m| self.moving[m])
+            .copied()
+            .unwrap_or(self.moving[0])
     }
 
     fn joint_count(&self) -> usize {
@@ -1086,12 +1220,16 @@ impl ArmModel for UrdfArm {
                 let s = core.inverse(&local);
                 let mut q = self.q_of_theta(sign, zero, &s.theta);
                 if !exact && s.shoulder_distance_m < core.reach_m() {
-                    q = self.newton(p, q, 8);
+                    q = self.polish(p, q, core, sign, zero);
                 }
+                // Beyond reach: past the stretched arm, or closer to the yaw axis than the
+                // point's side offset (a UR5's shoulder), which no configuration reaches.
+                let from_axis = (local.x - core.axis_x_m).hypot(local.y - core.axis_y_m);
+                let inside_offset = core.lateral_m.abs() - from_axis;
                 (
                     q,
                     s.shoulder_distance_m,
-                    s.shoulder_distance_m - core.reach_m(),
+                    (s.shoulder_distance_m - core.reach_m()).max(inside_offset),
                 )
             }
             Kinematics::Numeric => {
@@ -1104,16 +1242,18 @@ impl ArmModel for UrdfArm {
         let angles = self.angles(&q);
         let mut violations = Violations::NONE;
         for limit in &self.limits {
-            let singular = matches!(
-                self.surfaces.entry(limit.surface).map(|e| &e.kind),
-                Some(SurfaceKind::Singular)
-            );
-            let amount = if singular {
-                reach_excess.min(f64::MAX)
+            if Some(limit.surface) != self.reach_surface {
+                violations.set(limit.surface, -limit.slack(angles.theta_rad[limit.joint]));
+            }
+        }
+        if let Some(s) = self.reach_surface {
+            // Metres beyond reach (the numerical IK's miss when it cannot reach).
+            let excess = if reach_excess > 1e-9 {
+                reach_excess
             } else {
-                -limit.slack(angles.theta_rad[limit.joint])
+                0.0
             };
-            violations.set(limit.surface, amount);
+            violations.set(s, excess.min(f64::MAX));
         }
         Ok(IkSolution {
             angles,
@@ -1213,14 +1353,21 @@ impl ArmModel for UrdfArm {
             } => {
                 let theta = [0, 1, 2].map(|k| sign[k] * q[k] + zero[k]);
                 let b = core.preimage_box(&theta, radius_m);
-                [0, 1, 2].map(|k| {
+                // The base angle's window about q itself: joint space has no wrap here (a
+                // range may be wider than a turn), so the model's +-pi does not matter.
+                let base = core
+                    .base_half_width(&theta, radius_m)
+                    .map_or(Interval::EVERYTHING, |h| Interval::new(q[0] - h, q[0] + h));
+                let mut out = [0, 1, 2].map(|k| {
                     if !(b[k].lo.is_finite() && b[k].hi.is_finite()) {
                         return Interval::EVERYTHING;
                     }
                     // theta was computed from q itself, so this is on q's turn.
                     let (a, c) = ((b[k].lo - zero[k]) * sign[k], (b[k].hi - zero[k]) * sign[k]);
                     Interval::new(a.min(c), a.max(c))
-                })
+                });
+                out[0] = base;
+                out
             }
             _ => [Interval::EVERYTHING; 3],
         }

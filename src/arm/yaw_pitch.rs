@@ -87,6 +87,19 @@ impl YawPitchPitch {
         self.shoulder_offset_m + self.planar(theta[1], theta[2]).0
     }
 
+    /// Distance of the point from the yaw axis, metres.
+    pub fn axis_distance_m(&self, theta: &Actuated) -> f64 {
+        self.rho(theta).hypot(self.lateral_m)
+    }
+
+    /// Half the base angle that a ball of `radius_m` about the point spans, seen from the
+    /// yaw axis (with a margin); None when the ball holds the axis.
+    pub fn base_half_width(&self, theta: &Actuated, radius_m: f64) -> Option<f64> {
+        let radius = self.axis_distance_m(theta);
+        let r = radius_m.max(0.0);
+        (radius > r).then(|| (r / radius).asin() + 1e-9)
+    }
+
     /// The point's position.
     pub fn forward(&self, theta: &Actuated) -> Point3<f64> {
         let (outward, up) = self.planar(theta[1], theta[2]);
@@ -244,9 +257,7 @@ impl YawPitchPitch {
         const MARGIN: f64 = 1e-9;
         let r = radius_m.max(0.0);
         let (outward, up) = self.planar(theta[1], theta[2]);
-        let radius = (self.shoulder_offset_m + outward).hypot(self.lateral_m);
-        let theta1 = if radius > r {
-            let half = (r / radius).asin() + MARGIN;
+        let theta1 = if let Some(half) = self.base_half_width(theta, r) {
             let (lo, hi) = (theta[0] - half, theta[0] + half);
             // An interval that crosses theta1 = +-pi would need two index ranges; take all.
             if lo > -std::f64::consts::PI && hi < std::f64::consts::PI {

@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use limen::arm::{feasible_configuration_near, ArmModel};
+use limen::arm::{feasible_configuration_near, ArmModel, LoadedArm};
 use limen::haptics::accuracy::{measure, AccuracyOptions};
 use limen::haptics::{Neighbourhood, Renderer, RendererChoice, Teleoperator, TickOutput};
 use limen::io::{write_atomically, write_cloud, Encoding};
@@ -307,6 +307,11 @@ pub struct BenchArgs {
     /// Ticks per renderer.
     #[arg(long, default_value_t = 20_000)]
     ticks: usize,
+    /// Instead: every arm side by side, in one run: samples and sampling time at
+    /// `--spacing`, and the tick with the cloud (table) and exact renderers, and with the
+    /// IK numerical; the built-in youBot next to the analytic LevelledArm first.
+    #[arg(long, num_args = 1.., value_name = "ARM_FILE")]
+    arms: Vec<PathBuf>,
     /// Instead: the bridge load test, 1 kHz device packets from this process to
     /// `limen serve` in another, on loopback.
     #[arg(long)]
@@ -331,6 +336,9 @@ struct Latency {
 pub fn run_bench(args: BenchArgs) -> Result<()> {
     if args.bridge {
         return super::serve::run_bridge_bench(args.seconds);
+    }
+    if !args.arms.is_empty() {
+        return bench_arms(&args);
     }
     let loaded = load_arm(args.haptic.arm.as_ref())?;
     let arm = &loaded.arm;
@@ -379,6 +387,126 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
             r.per_second,
             r.median / table
         );
+    }
+    Ok(())
+}
+
+/// One arm's row of `limen bench --arms`; `given`: the cloud and HIP stream of the same
+/// arm measured already (for its numerical-IK twin, whose sessions are the same).
+fn bench_arm<A: ArmModel + Sync + ?Sized>(
+    label: &str,
+    arm: &A,
+    ik: &str,
+    config: &limen::haptics::TickConfig,
+    args: &BenchArgs,
+    given: Option<&(limen::sampling::JointLimitCloud, Vec<Point3<f64>>)>,
+) -> Result<(limen::sampling::JointLimitCloud, Vec<Point3<f64>>)> {
+    let started = Instant::now();
+    let (cloud, stream) = match given {
+        Some((c, s)) => (c.clone(), s.clone()),
+        None => {
+            let cloud = args.haptic.sample(arm)?;
+            let stream = session_stream(arm, &cloud, config)?;
+            (cloud, stream)
+        }
+    };
+    let sampling = if given.is_some() {
+        format!("{:>9} {:>8}", "same", "-")
+    } else {
+        format!(
+            "{:>9} {:>8.0}",
+            cloud.len(),
+            started.elapsed().as_secs_f64() * 1e3
+        )
+    };
+    if stream.is_empty() {
+        bail!("{label}: no sessions to replay");
+    }
+    let n = args.ticks.max(1);
+    let mut cells = Vec::new();
+    for choice in [
+        RendererChoice::Cloud(Neighbourhood::Table),
+        RendererChoice::Exact,
+    ] {
+        // The cloud renderer reads the base angle of every sample's offset point when it is
+        // built: with the IK numerical that is minutes on a large cloud, so the twin is
+        // measured with the exact renderer only.
+        if given.is_some() && choice.needs_cloud() {
+            cells.push(format!("{:>7} {:>8} {:>7}", "-", "-", "-"));
+            continue;
+        }
+        let renderer = choice.build(arm, Some(&cloud), &args.haptic.proxy_params())?;
+        let mut t = Teleoperator::new(arm, renderer, config.clone())?;
+        let l = time_ticks(choice.label(), n, &stream, |h| {
+            std::hint::black_box(t.tick(h));
+        });
+        cells.push(format!("{:>7.2} {:>8.2} {:>7.1}", l.median, l.p999, l.max));
+    }
+    println!(
+        "{label:<34} {ik:<10} {sampling}   {}   {}",
+        cells[0], cells[1]
+    );
+    Ok((cloud, stream))
+}
+
+/// `limen bench --arms`: every arm side by side.
+fn bench_arms(args: &BenchArgs) -> Result<()> {
+    println!(
+        "every arm, w = {} mm, {} ticks of each arm's own demo sessions per renderer; microseconds",
+        args.haptic.spacing * 1e3,
+        args.ticks
+    );
+    println!(
+        "(sample ms includes recording the sessions' HIP stream; a numerical-IK twin reuses its arm's cloud and stream)"
+    );
+    println!(
+        "\n{:<34} {:<10} {:>9} {:>8}   {:^24}   {:^24}",
+        "arm", "IK", "samples", "ms", "cloud: median p99.9 max", "exact: median p99.9 max"
+    );
+    let builtin = LoadedArm::youbot();
+    let config = args.haptic.config(&builtin)?;
+    let analytic = limen::arm::LevelledArm::youbot();
+    bench_arm(
+        "youBot, analytic (LevelledArm)",
+        &analytic,
+        "closed",
+        &config,
+        args,
+        None,
+    )?;
+    bench_arm(
+        "youBot, built in (URDF)",
+        &builtin.arm,
+        "closed",
+        &config,
+        args,
+        None,
+    )?;
+    for path in &args.arms {
+        let loaded = LoadedArm::from_file(path)
+            .with_context(|| format!("cannot load the arm file {}", path.display()))?;
+        let config = args.haptic.config(&loaded)?;
+        let name = path
+            .file_stem()
+            .map_or(String::new(), |s| s.to_string_lossy().into_owned());
+        let ik = if loaded.arm.is_closed_form() {
+            "closed"
+        } else {
+            "numerical"
+        };
+        let measured = bench_arm(&name, &loaded.arm, ik, &config, args, None)?;
+        if loaded.arm.is_closed_form() {
+            let numerical = loaded.arm.with_numerical_ik();
+            let label = format!("{name}, IK numerical");
+            bench_arm(
+                &label,
+                &numerical,
+                "numerical",
+                &config,
+                args,
+                Some(&measured),
+            )?;
+        }
     }
     Ok(())
 }
