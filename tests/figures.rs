@@ -167,3 +167,33 @@ fn session_plots_are_drawn_from_a_tick_log() {
         .contains("not a limen tick log"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A loaded arm's figures are its own: one per joint named after the URDF joint, its
+/// surfaces drawn in their colours, the others absent.
+#[test]
+fn figures_of_a_loaded_arm_name_its_joints() {
+    let path = Path::new(env!("CARGO_MANIFEST_DIR")).join("arms/so101.toml");
+    let arm = limen::arm::LoadedArm::from_file(&path).unwrap().arm;
+    let cloud = sample_boundary(&arm, 0.006).unwrap();
+    let dir = scratch("so101-figures");
+    let set = paper_figures(&arm, &cloud, &dir).unwrap();
+    let table = cloud.surface_table();
+    let find = |label: &str| table.find(label).unwrap();
+    for (stem, shown, absent) in [
+        ("fig08-shoulder-pan-limit", vec!["shoulder_pan:min", "shoulder_pan:max"], vec!["elbow_flex:max", "workspace"]),
+        ("fig10-elbow-flex-limit", vec!["elbow_flex:max"], vec!["shoulder_pan:min"]),
+        ("fig11-wrist-flex-limit", vec!["wrist_flex:min"], vec!["shoulder_pan:max"]),
+        ("fig12-workspace-limit", vec!["workspace"], vec!["shoulder_pan:min"]),
+    ] {
+        let png = dir.join(format!("{stem}.png"));
+        assert!(set.files.contains(&png), "{stem} missing from {:?}", set.files);
+        let (_, _, counts) = colours(&png);
+        for s in shown {
+            assert!(count(&counts, find(s)) > 150, "{stem}: {s} not drawn");
+        }
+        for s in absent {
+            assert_eq!(count(&counts, find(s)), 0, "{stem}: {s} should not be drawn");
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}

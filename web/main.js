@@ -4,7 +4,7 @@ import * as THREE from "three";
 import { OrbitControls } from "three/addons/controls/OrbitControls.js";
 
 // What a test (or a curious user) can read: window.limenState.
-const state = { ready: false, pointsPerSurface: {}, frames: 0, tick: 0, force: 0, fps: 0 };
+const state = { ready: false, pointsPerSurface: {}, frames: 0, tick: 0, force: 0, fps: 0, armPoints: 0, armTip: null };
 window.limenState = state;
 
 const renderer = new THREE.WebGLRenderer({ antialias: true, preserveDrawingBuffer: true });
@@ -112,6 +112,8 @@ function applyFrame(f) {
   f.joints.slice(0, shown).forEach((p, k) => { a.setXYZ(k, p[0], p[1], p[2]); jointBalls[k].position.set(p[0], p[1], p[2]); });
   jointBalls.forEach((b, k) => { b.visible = k < shown; });
   armLine.geometry.setDrawRange(0, shown);
+  state.armPoints = shown;
+  state.armTip = f.joints[shown - 1];
   a.needsUpdate = true;
   hip.position.set(...f.hip);
   proxy.position.set(...f.proxy);

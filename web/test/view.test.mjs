@@ -12,8 +12,8 @@ const root = fileURLToPath(new URL("../..", import.meta.url));
 const bin = process.env.LIMEN_BIN ?? join(root, "target", "debug", "limen");
 const browserPath = process.env.CHROMIUM ?? "/usr/bin/chromium";
 
-function startServer() {
-  const server = spawn(bin, ["view", "--port", "0", "--seconds", "300", "--web", join(root, "web")], {
+function startServer(extra = []) {
+  const server = spawn(bin, ["view", "--port", "0", "--seconds", "300", "--web", join(root, "web"), ...extra], {
     stdio: ["ignore", "pipe", "inherit"],
   });
   const url = new Promise((resolve, reject) => {
@@ -114,6 +114,43 @@ test("the live view loads the cloud, follows the stream and shows the force", { 
     assert.ok(shot.length > 20000, `screenshot of ${shot.length} bytes`);
     const fps = await page.evaluate(() => window.limenState.fps);
     console.log(`live view: ${total} points, ${second - first} ticks in 2 s, ${fps.toFixed(1)} frames/s (headless, software GL), ${(100 * painted).toFixed(1)} % painted`);
+    assert.deepEqual(errors, [], "no errors on the page");
+  } finally {
+    if (browser) await browser.close();
+    server.kill();
+  }
+});
+
+test("the live view draws a loaded arm from its chain, its surfaces by name", { timeout: 300000 }, async () => {
+  const { server, url } = startServer(["--arm", join(root, "arms", "so101.toml"), "--spacing", "6mm"]);
+  let browser;
+  try {
+    const address = await url;
+    browser = await chromium.launch({
+      executablePath: browserPath,
+      headless: true,
+      args: ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update", "--disable-sync", "--enable-unsafe-swiftshader"],
+    });
+    const page = await browser.newPage({ viewport: { width: 1000, height: 700 } });
+    const errors = [];
+    page.on("pageerror", (e) => errors.push(String(e)));
+    await page.goto(address);
+    await page.waitForFunction(() => window.limenState && window.limenState.ready, null, { timeout: 120000 });
+    const meta = await (await fetch(address + "meta.json")).json();
+    // Surfaces by URDF joint and bound, joints by URDF name.
+    const names = meta.surfaces.map((s) => s.name);
+    for (const n of ["shoulder_pan:min", "shoulder_lift:max", "elbow_flex:max", "wrist_flex:min", "workspace"]) {
+      assert.ok(names.includes(n), `surface ${n} in ${names}`);
+    }
+    assert.deepEqual(meta.joint_names, ["shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex"]);
+    const loaded = await page.evaluate(() => window.limenState.pointsPerSurface);
+    assert.ok(loaded["shoulder_pan:min"] > 0, "the shoulder_pan:min surface is drawn");
+    // The arm: the root, every joint origin of the chain base_link -> wrist_link (its four
+    // joints) and the commanded point.
+    await page.waitForFunction(() => window.limenState.frames > 5, null, { timeout: 30000 });
+    const arm = await page.evaluate(() => [window.limenState.armPoints, window.limenState.armTip]);
+    assert.equal(arm[0], 6, `arm drawn with ${arm[0]} points`);
+    assert.ok(arm[1].every((c) => Number.isFinite(c)), "the arm's tip is a point");
     assert.deepEqual(errors, [], "no errors on the page");
   } finally {
     if (browser) await browser.close();
