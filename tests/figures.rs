@@ -180,19 +180,43 @@ fn figures_of_a_loaded_arm_name_its_joints() {
     let table = cloud.surface_table();
     let find = |label: &str| table.find(label).unwrap();
     for (stem, shown, absent) in [
-        ("fig08-shoulder-pan-limit", vec!["shoulder_pan:min", "shoulder_pan:max"], vec!["elbow_flex:max", "workspace"]),
-        ("fig10-elbow-flex-limit", vec!["elbow_flex:max"], vec!["shoulder_pan:min"]),
-        ("fig11-wrist-flex-limit", vec!["wrist_flex:min"], vec!["shoulder_pan:max"]),
-        ("fig12-workspace-limit", vec!["workspace"], vec!["shoulder_pan:min"]),
+        (
+            "fig08-shoulder-pan-limit",
+            vec!["shoulder_pan:min", "shoulder_pan:max"],
+            vec!["elbow_flex:max", "workspace"],
+        ),
+        (
+            "fig10-elbow-flex-limit",
+            vec!["elbow_flex:max"],
+            vec!["shoulder_pan:min"],
+        ),
+        (
+            "fig11-wrist-flex-limit",
+            vec!["wrist_flex:min"],
+            vec!["shoulder_pan:max"],
+        ),
+        (
+            "fig12-workspace-limit",
+            vec!["workspace"],
+            vec!["shoulder_pan:min"],
+        ),
     ] {
         let png = dir.join(format!("{stem}.png"));
-        assert!(set.files.contains(&png), "{stem} missing from {:?}", set.files);
+        assert!(
+            set.files.contains(&png),
+            "{stem} missing from {:?}",
+            set.files
+        );
         let (_, _, counts) = colours(&png);
         for s in shown {
             assert!(count(&counts, find(s)) > 150, "{stem}: {s} not drawn");
         }
         for s in absent {
-            assert_eq!(count(&counts, find(s)), 0, "{stem}: {s} should not be drawn");
+            assert_eq!(
+                count(&counts, find(s)),
+                0,
+                "{stem}: {s} should not be drawn"
+            );
         }
     }
     std::fs::remove_dir_all(&dir).unwrap();
