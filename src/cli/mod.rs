@@ -92,9 +92,8 @@ enum ArmCommand {
 /// What `limen info` prints.
 fn describe_arm(loaded: &LoadedArm) -> String {
     let arm = &loaded.arm;
-    let chain = arm.chain();
     let mut out = format!(
-        "{}\narm file: {}\nchain: {} -> {} ({} moving joints), point {:?} m in {}\n",
+        "{}\narm file: {}\n",
         arm.name(),
         loaded
             .path
@@ -102,11 +101,6 @@ fn describe_arm(loaded: &LoadedArm) -> String {
             .map_or("built in (arms/youbot.toml)".to_string(), |p| p
                 .display()
                 .to_string()),
-        chain.root_link,
-        chain.tip_link,
-        chain.dof(),
-        arm.point_in_tip().coords.as_slice(),
-        chain.tip_link,
     );
     out.push_str(&format!(
         "inverse kinematics: {}\n",
@@ -134,6 +128,47 @@ fn describe_arm(loaded: &LoadedArm) -> String {
             l.bound_rad.to_degrees()
         ));
     }
+    let home = arm.home();
+    out.push_str("joints (URDF values at home, degrees):\n");
+    let limited: Vec<&str> = (0..arm.joint_count()).map(|j| arm.joint_name(j)).collect();
+    for (name, column) in arm.moving_joint_names().iter().zip(arm.joint_columns()) {
+        let c = column.value.coefficients;
+        let role = if c == [0.0; 3] {
+            "held".to_string()
+        } else if c.iter().filter(|x| **x != 0.0).count() == 1 && column.value.offset_rad == 0.0 {
+            "positioning".to_string()
+        } else {
+            let terms: Vec<String> = (0..3)
+                .filter(|&k| c[k] != 0.0)
+                .map(|k| format!("{:+} {}", c[k], arm.joint_name(k)))
+                .collect();
+            format!(
+                "coupled: {:.4} deg {}",
+                column.value.offset_rad.to_degrees(),
+                terms.join(" ")
+            )
+        };
+        let rate = limited
+            .iter()
+            .position(|l| l == name)
+            .map_or(String::new(), |j| {
+                let r = arm.rate_limit(j);
+                format!(
+                    ", at most {:.1} deg/s and {:.1} deg/s^2",
+                    r.max_velocity_rad_s.to_degrees(),
+                    r.max_acceleration_rad_s2.to_degrees()
+                )
+            });
+        out.push_str(&format!(
+            "  {name:<22} {:>10.4}  {role}{rate}\n",
+            column.value.eval(&home).to_degrees()
+        ));
+    }
+    let d = &loaded.device;
+    out.push_str(&format!(
+        "device mapping: scale {}, device origin at {:?} m, robot_from_device {:?}\n",
+        d.scale, d.offset_in_robot_m, d.robot_from_device
+    ));
     out.push_str("columns:");
     for c in arm.joint_columns() {
         out.push_str(&format!(" {}", c.name));

@@ -33,14 +33,12 @@ type Trace = (&'static str, fn(&TickRow) -> f64, RGBColor);
 /// Read a tick log written by `limen simulate` or `limen demo`.
 pub fn read_ticks_csv(path: &Path) -> Result<Vec<TickRow>> {
     let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines
-        .next()
-        .ok_or_else(|| Error::format(path, "empty file"))?
-        .split(',')
-        .collect();
+    let table = crate::io::CsvTable::parse(&text);
+    if table.header().is_none() && table.rows().is_empty() {
+        return Err(Error::format(path, "empty file"));
+    }
     let col = |n: &str| {
-        header.iter().position(|h| *h == n).ok_or_else(|| {
+        table.column(&[n]).ok_or_else(|| {
             Error::format(
                 path,
                 format!("no `{n}` column: not a limen tick log (see docs/CLI.md)"),
@@ -62,16 +60,8 @@ pub fn read_ticks_csv(path: &Path) -> Result<Vec<TickRow>> {
         col("proxy_robot_z")?,
     ];
     let mut rows = Vec::new();
-    for (n, line) in lines.enumerate() {
-        let cells: Vec<&str> = line.split(',').collect();
-        let num = |k: usize| -> Result<f64> {
-            let cell = cells
-                .get(c[k])
-                .ok_or_else(|| Error::format(path, format!("line {}: too few columns", n + 2)))?;
-            cell.parse().map_err(|_| {
-                Error::format(path, format!("line {}: `{cell}` is not a number", n + 2))
-            })
-        };
+    for (r, (_, cells)) in table.rows().iter().enumerate() {
+        let num = |k: usize| table.number(r, c[k]).map_err(|e| Error::format(path, e));
         let f = [num(1)?, num(2)?, num(3)?];
         let active = cells.get(c[5]).copied().unwrap_or("-");
         rows.push(TickRow {

@@ -12,10 +12,12 @@ mod csv;
 mod fields;
 mod pcd;
 mod ply;
+mod table;
 
 use std::path::Path;
 
 pub use atomic::write_atomically;
+pub use table::CsvTable;
 
 use crate::sampling::{JointLimitCloud, Sample};
 use crate::{Error, Result};
