@@ -282,6 +282,16 @@ fn closed_form_and_numerical_ik_agree_on_every_shipped_arm() {
             }
             let n = numerical.inverse(&p).unwrap().angles.actuated();
             assert!(n.iter().all(|x| x.is_finite()));
+            // The chain's Jacobian (one pass, couplings included) is the closed form's.
+            let (jc, jn) = (closed.jacobian(&q), numerical.jacobian(&q));
+            for k in 0..3 {
+                for i in 0..3 {
+                    assert!(
+                        (jc[k][i] - jn[k][i]).abs() < 1e-9,
+                        "{file}: Jacobian at {q:?}"
+                    );
+                }
+            }
             // Numerical IK reaches the point; on the same branch it is the same solution.
             let reached = (oracle.position(&n) - p).norm();
             if reached < 1e-9 && oracle.within(&n, 1e-9) {
@@ -458,16 +468,7 @@ mod tick {
         })
     }
 
-    fn hip() -> impl Strategy<Value = [f64; 3]> {
-        let coordinate = prop_oneof![
-            6 => -0.12f64..0.12,
-            1 => -1.5f64..1.5,
-            1 => Just(f64::NAN),
-            1 => Just(f64::INFINITY),
-            1 => Just(1e300),
-        ];
-        [coordinate.clone(), coordinate.clone(), coordinate]
-    }
+    use super::common::adversarial::hip;
 
     proptest! {
         #![proptest_config(ProptestConfig::with_cases(24))]

@@ -1,6 +1,9 @@
 //! Haptic rendering: the sampled renderer against the exact one, the surfaces it keeps to,
 //! and the tick's guarantees under adversarial input.
 
+mod common;
+use common::adversarial::hip;
+
 use std::sync::OnceLock;
 
 use limen::arm::{ArmModel, LevelledArm, Surface};
@@ -148,20 +151,6 @@ fn a_hip_through_a_surface_keeps_feeling_it() {
 
 fn config() -> TickConfig {
     TickConfig::for_device(DevicePreset::OMNI)
-}
-
-/// A stylus sample: sometimes sensible, sometimes garbage.
-fn hip() -> impl Strategy<Value = [f64; 3]> {
-    let coordinate = prop_oneof![
-        6 => -0.12f64..0.12,
-        1 => -1.5f64..1.5,
-        1 => Just(f64::NAN),
-        1 => Just(f64::INFINITY),
-        1 => Just(f64::NEG_INFINITY),
-        1 => Just(1e300),
-        1 => Just(-1e300),
-    ];
-    [coordinate.clone(), coordinate.clone(), coordinate]
 }
 
 proptest! {

@@ -381,15 +381,7 @@ impl ArmModel for LevelledArm {
     }
 
     fn inverse(&self, p: &Point3<f64>) -> Result<IkSolution> {
-        for (what, value) in [
-            ("command position x", p.x),
-            ("command position y", p.y),
-            ("command position z", p.z),
-        ] {
-            if !value.is_finite() {
-                return Err(Error::NonFinite { what, value });
-            }
-        }
+        super::model::finite_position(p)?;
         let solution = self.core.inverse(p);
         let d = solution.shoulder_distance_m;
         let angles = self.angles(&solution.theta);

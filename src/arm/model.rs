@@ -213,6 +213,21 @@ pub trait ArmModel: Sync {
     }
 }
 
+/// The inverse kinematics' input check: every coordinate of `p` finite, else the error
+/// that names it.
+pub(crate) fn finite_position(p: &Point3<f64>) -> Result<()> {
+    for (what, value) in [
+        ("command position x", p.x),
+        ("command position y", p.y),
+        ("command position z", p.z),
+    ] {
+        if !value.is_finite() {
+            return Err(crate::Error::NonFinite { what, value });
+        }
+    }
+    Ok(())
+}
+
 /// The box of actuated joint values allowed by the limits on single actuated joints; a
 /// joint without limits (continuous) spans one turn, `[-pi, pi]`, and one with a limit on
 /// one side only spans a turn from it. Ranges may exceed a turn (a UR5's +-360 degrees).

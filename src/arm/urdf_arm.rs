@@ -140,6 +140,27 @@ enum Kinematics {
     Numeric,
 }
 
+/// The closed form's parts, when it is used as it is (it agrees with the chain).
+struct Exact<'a> {
+    core: &'a YawPitchPitch,
+    origin: &'a Vector3<f64>,
+    rotation: &'a Matrix3<f64>,
+    sign: &'a [f64; 3],
+    zero: &'a [f64; 3],
+}
+
+impl Exact<'_> {
+    /// Model angles of URDF values `q`.
+    fn theta(&self, q: &Actuated) -> Actuated {
+        [0, 1, 2].map(|k| self.sign[k] * q[k] + self.zero[k])
+    }
+
+    /// A root-frame position in the model frame.
+    fn local(&self, p: &Point3<f64>) -> Point3<f64> {
+        Point3::from(self.rotation.transpose() * (p.coords - self.origin))
+    }
+}
+
 /// An arm loaded from a URDF and an arm file.
 #[derive(Clone)]
 pub struct UrdfArm {
@@ -599,6 +620,27 @@ impl UrdfArm {
         }
     }
 
+    /// The closed form, when it is used as it is.
+    fn exact(&self) -> Option<Exact<'_>> {
+        match &self.kinematics {
+            Kinematics::Closed {
+                core,
+                origin,
+                rotation,
+                sign,
+                zero,
+                exact: true,
+            } => Some(Exact {
+                core,
+                origin,
+                rotation,
+                sign,
+                zero,
+            }),
+            _ => None,
+        }
+    }
+
     /// Whether the inverse kinematics is closed-form.
     pub fn is_closed_form(&self) -> bool {
         matches!(self.kinematics, Kinematics::Closed { .. })
@@ -990,6 +1032,31 @@ impl UrdfArm {
         })
     }
 
+    /// The numerical IK, continued from this thread's last solution for this arm when the
+    /// target is near the last one (a tick's calls are a few millimetres apart), else
+    /// from [`numerical_start`](Self::numerical_start): the configuration and how far it
+    /// misses.
+    fn numerical(&self, target: &Point3<f64>) -> (Actuated, f64) {
+        /// Targets within this of the last one continue from its solution, metres.
+        const NEAR_M: f64 = 0.02;
+        let id = self as *const UrdfArm as usize;
+        let last = LAST_NUMERICAL.with(|l| l.get());
+        if let Some((arm, at, q)) = last {
+            if arm == id && (at - target.coords).norm() < NEAR_M {
+                let q = self.newton(target, q, 12);
+                let miss = (self.chain_point(&q) - target).norm();
+                if miss < 1e-9 {
+                    LAST_NUMERICAL.with(|l| l.set(Some((id, target.coords, q))));
+                    return (q, miss);
+                }
+            }
+        }
+        let q = self.newton(target, self.numerical_start(target), 60);
+        let miss = (self.chain_point(&q) - target).norm();
+        LAST_NUMERICAL.with(|l| l.set(Some((id, target.coords, q))));
+        (q, miss)
+    }
+
     /// Where the numerical IK starts for `target`: the home configuration turned about the
     /// first positioning joint's axis (at home) towards the target, so that the solution
     /// found is the one in front of the arm, as the closed form's is.
@@ -1097,15 +1164,47 @@ impl UrdfArm {
 
     /// Central differences on the chain (the numeric path and the polish).
     fn chain_jacobian(&self, q: &Actuated) -> [[f64; 3]; 3] {
-        let h = 1e-7;
-        [0, 1, 2].map(|k| {
-            let (mut a, mut b) = (*q, *q);
-            a[k] += h;
-            b[k] -= h;
-            let d = (self.chain_point(&a) - self.chain_point(&b)) / (2.0 * h);
-            [d.x, d.y, d.z]
-        })
+        // One pass down the chain: each moving joint's axis and a point on it (root
+        // frame), then d(point)/d(q_k) = sum over joints of (d value_j / d q_k) axis_j x
+        // (point - on_axis_j): the positioning joints' own and their couplings'.
+        let values = self.chain_configuration(q);
+        let mut axes = [(Vector3::zeros(), Vector3::zeros()); MAX_CHAIN_JOINTS];
+        let mut t = nalgebra::Isometry3::identity();
+        let mut m = 0;
+        for j in &self.chain.joints {
+            if j.moves() {
+                let pre = t * j.origin;
+                axes[m] = (pre.rotation * j.axis.into_inner(), pre.translation.vector);
+                t = pre * nalgebra::UnitQuaternion::from_axis_angle(&j.axis, values[m]);
+                m += 1;
+            } else {
+                t *= j.origin;
+            }
+        }
+        let p = (t * self.point).coords;
+        let mut out = [[0.0; 3]; 3];
+        for (joint, affine) in self.moving.iter().enumerate() {
+            let (w, c) = axes[joint];
+            let v = w.cross(&(p - c));
+            for (k, column) in out.iter_mut().enumerate() {
+                let coefficient = affine.coefficients[k];
+                if coefficient != 0.0 {
+                    column[0] += coefficient * v.x;
+                    column[1] += coefficient * v.y;
+                    column[2] += coefficient * v.z;
+                }
+            }
+        }
+        out
     }
+}
+
+thread_local! {
+    /// The numerical IK's last solution on this thread: the arm (by address), the target
+    /// and the configuration. Continuing from it keeps the answer on the branch the
+    /// operator is on and costs a few Newton steps instead of a search.
+    static LAST_NUMERICAL: std::cell::Cell<Option<(usize, Vector3<f64>, Actuated)>> =
+        const { std::cell::Cell::new(None) };
 }
 
 /// Two unit vectors perpendicular to `axis` and to each other.
@@ -1191,22 +1290,14 @@ impl ArmModel for UrdfArm {
     }
 
     fn forward(&self, q: &Actuated) -> Point3<f64> {
-        match &self.kinematics {
-            Kinematics::Closed { exact: true, .. } => self.closed_forward(&self.kinematics, q),
-            _ => self.chain_point(q),
+        match self.exact() {
+            Some(e) => Point3::from(e.origin + e.rotation * e.core.forward(&e.theta(q)).coords),
+            None => self.chain_point(q),
         }
     }
 
     fn inverse(&self, p: &Point3<f64>) -> Result<IkSolution> {
-        for (what, value) in [
-            ("command position x", p.x),
-            ("command position y", p.y),
-            ("command position z", p.z),
-        ] {
-            if !value.is_finite() {
-                return Err(Error::NonFinite { what, value });
-            }
-        }
+        super::model::finite_position(p)?;
         let (q, shoulder_distance_m, reach_excess) = match &self.kinematics {
             Kinematics::Closed {
                 core,
@@ -1233,8 +1324,7 @@ impl ArmModel for UrdfArm {
                 )
             }
             Kinematics::Numeric => {
-                let q = self.newton(p, self.numerical_start(p), 60);
-                let miss = (self.chain_point(&q) - p).norm();
+                let (q, miss) = self.numerical(p);
                 (q, f64::NAN, miss)
             }
         };
@@ -1276,21 +1366,13 @@ impl ArmModel for UrdfArm {
     }
 
     fn base_angle(&self, p: &Point3<f64>) -> Option<f64> {
-        match &self.kinematics {
-            Kinematics::Closed {
-                core,
-                origin,
-                rotation,
-                sign,
-                zero,
-                exact: true,
-            } => {
-                let local = Point3::from(rotation.transpose() * (p.coords - origin));
-                let theta1 = core.base_angle(&local)?;
-                let q = (theta1 - zero[0]) * sign[0];
+        match self.exact() {
+            Some(e) => {
+                let theta1 = e.core.base_angle(&e.local(p))?;
+                let q = (theta1 - e.zero[0]) * e.sign[0];
                 Some(self.middle[0] + wrap_angle(q - self.middle[0]))
             }
-            _ => {
+            None => {
                 let ik = self.inverse(p).ok()?;
                 let q = ik.angles.actuated();
                 (self.branch_margin_m(&q) >= 0.0).then_some(q[0])
@@ -1299,77 +1381,58 @@ impl ArmModel for UrdfArm {
     }
 
     fn speed_bound(&self, dq: &[f64; 3], within: &JointBox) -> f64 {
-        match &self.kinematics {
-            Kinematics::Closed {
-                core,
-                sign,
-                zero,
-                exact: true,
-                ..
-            } => {
-                let dtheta = [0, 1, 2].map(|k| sign[k] * dq[k]);
+        match self.exact() {
+            Some(e) => {
+                let dtheta = [0, 1, 2].map(|k| e.sign[k] * dq[k]);
                 let b = [0, 1, 2].map(|k| {
                     let (a, c) = (
-                        sign[k] * within[k].lo + zero[k],
-                        sign[k] * within[k].hi + zero[k],
+                        e.sign[k] * within[k].lo + e.zero[k],
+                        e.sign[k] * within[k].hi + e.zero[k],
                     );
                     Interval::new(a.min(c), a.max(c))
                 });
-                core.speed_bound(&dtheta, &b)
+                e.core.speed_bound(&dtheta, &b)
             }
-            _ => (0..3).map(|k| dq[k].abs() * self.levers[k]).sum(),
+            None => (0..3).map(|k| dq[k].abs() * self.levers[k]).sum(),
         }
     }
 
     fn jacobian(&self, q: &Actuated) -> [[f64; 3]; 3] {
-        match &self.kinematics {
-            Kinematics::Closed {
-                core,
-                rotation,
-                sign,
-                zero,
-                exact: true,
-                ..
-            } => {
-                let theta = [0, 1, 2].map(|k| sign[k] * q[k] + zero[k]);
-                let j = core.jacobian(&theta);
+        match self.exact() {
+            Some(e) => {
+                let j = e.core.jacobian(&e.theta(q));
                 [0, 1, 2].map(|k| {
-                    let v = rotation * Vector3::from(j[k]) * sign[k];
+                    let v = e.rotation * Vector3::from(j[k]) * e.sign[k];
                     [v.x, v.y, v.z]
                 })
             }
-            _ => self.chain_jacobian(q),
+            None => self.chain_jacobian(q),
         }
     }
 
     fn preimage_box(&self, q: &Actuated, radius_m: f64) -> JointBox {
-        match &self.kinematics {
-            Kinematics::Closed {
-                core,
-                sign,
-                zero,
-                exact: true,
-                ..
-            } => {
-                let theta = [0, 1, 2].map(|k| sign[k] * q[k] + zero[k]);
-                let b = core.preimage_box(&theta, radius_m);
-                // The base angle's window about q itself: joint space has no wrap here (a
-                // range may be wider than a turn), so the model's +-pi does not matter.
-                let base = core
-                    .base_half_width(&theta, radius_m)
-                    .map_or(Interval::EVERYTHING, |h| Interval::new(q[0] - h, q[0] + h));
-                let mut out = [0, 1, 2].map(|k| {
-                    if !(b[k].lo.is_finite() && b[k].hi.is_finite()) {
-                        return Interval::EVERYTHING;
-                    }
-                    // theta was computed from q itself, so this is on q's turn.
-                    let (a, c) = ((b[k].lo - zero[k]) * sign[k], (b[k].hi - zero[k]) * sign[k]);
-                    Interval::new(a.min(c), a.max(c))
-                });
-                out[0] = base;
-                out
+        let Some(e) = self.exact() else {
+            return [Interval::EVERYTHING; 3];
+        };
+        let theta = e.theta(q);
+        let b = e.core.preimage_box(&theta, radius_m);
+        // theta was computed from q itself, so each window is on q's turn; the base angle's
+        // is taken about q directly: joint space has no wrap here (a range may be wider
+        // than a turn), so the model's +-pi does not matter.
+        let mut out = [0, 1, 2].map(|k| {
+            if !(b[k].lo.is_finite() && b[k].hi.is_finite()) {
+                return Interval::EVERYTHING;
             }
-            _ => [Interval::EVERYTHING; 3],
-        }
+            let (lo, hi) = (
+                (b[k].lo - e.zero[k]) * e.sign[k],
+                (b[k].hi - e.zero[k]) * e.sign[k],
+            );
+            Interval::new(lo.min(hi), lo.max(hi))
+        });
+        out[0] = e
+            .core
+            .base_half_width(&theta, radius_m)
+            .map_or(Interval::EVERYTHING, |h| Interval::new(q[0] - h, q[0] + h));
+        out
     }
 }

@@ -32,23 +32,28 @@ function startServer(extra = []) {
   return { server, url };
 }
 
+/// Debian's Chromium, headless, with software GL and nothing that phones home.
+function launch() {
+  return chromium.launch({
+    executablePath: browserPath,
+    headless: true,
+    args: [
+      "--no-sandbox",
+      "--disable-gpu",
+      "--disable-background-networking",
+      "--disable-component-update",
+      "--disable-sync",
+      "--enable-unsafe-swiftshader",
+    ],
+  });
+}
+
 test("the live view loads the cloud, follows the stream and shows the force", { timeout: 300000 }, async () => {
   const { server, url } = startServer();
   let browser;
   try {
     const address = await url;
-    browser = await chromium.launch({
-      executablePath: browserPath,
-      headless: true,
-      args: [
-        "--no-sandbox",
-        "--disable-gpu",
-        "--disable-background-networking",
-        "--disable-component-update",
-        "--disable-sync",
-        "--enable-unsafe-swiftshader",
-      ],
-    });
+    browser = await launch();
     const page = await browser.newPage({ viewport: { width: 1200, height: 800 } });
     const errors = [];
     page.on("pageerror", (e) => errors.push(String(e)));
@@ -126,11 +131,7 @@ test("the live view draws a loaded arm from its chain, its surfaces by name", { 
   let browser;
   try {
     const address = await url;
-    browser = await chromium.launch({
-      executablePath: browserPath,
-      headless: true,
-      args: ["--no-sandbox", "--disable-gpu", "--disable-background-networking", "--disable-component-update", "--disable-sync", "--enable-unsafe-swiftshader"],
-    });
+    browser = await launch();
     const page = await browser.newPage({ viewport: { width: 1000, height: 700 } });
     const errors = [];
     page.on("pageerror", (e) => errors.push(String(e)));
