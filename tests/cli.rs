@@ -113,18 +113,22 @@ fn sample_refuses_bad_spacing_and_leaves_no_file() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The numbers of the first row after the header of a CSV output.
+fn first_row(csv: &str) -> Vec<f64> {
+    csv.lines()
+        .nth(1)
+        .unwrap_or_else(|| panic!("no row in {csv}"))
+        .split(',')
+        .map(|c| c.parse().unwrap())
+        .collect()
+}
+
 #[test]
 fn fk_and_ik_read_and_write_csv() {
     let run = limen(&["fk", "--degrees"], "theta1,theta2,theta3\n30,20,60\n");
     assert!(run.status.success());
     let out = text(&run.stdout);
-    let row: Vec<f64> = out
-        .lines()
-        .nth(1)
-        .unwrap()
-        .split(',')
-        .map(|c| c.parse().unwrap())
-        .collect();
+    let row = first_row(&out);
     let expected = [0.213627, 0.109481, 0.284095];
     for (a, b) in row.iter().zip(expected) {
         assert!((a - b).abs() < 1e-6, "{out}");
@@ -135,13 +139,7 @@ fn fk_and_ik_read_and_write_csv() {
         "170,65,-146\n",
     );
     let out = text(&run.stdout);
-    let candle: Vec<f64> = out
-        .lines()
-        .nth(1)
-        .unwrap()
-        .split(',')
-        .map(|c| c.parse().unwrap())
-        .collect();
+    let candle = first_row(&out);
     for (a, b) in candle.iter().zip([0.057, 0.0, 0.405]) {
         assert!((a - b).abs() < 1e-12, "{out}");
     }
@@ -252,13 +250,7 @@ fn info_describes_the_arm_and_arm_init_writes_a_file_that_loads() {
         "0,0,0\n",
     );
     assert!(run.status.success(), "{}", text(&run.stderr));
-    let p: Vec<f64> = text(&run.stdout)
-        .lines()
-        .nth(1)
-        .unwrap()
-        .split(',')
-        .map(|c| c.parse().unwrap())
-        .collect();
+    let p = first_row(&text(&run.stdout));
     for (a, b) in p.iter().zip([0.81725, 0.10915 - 0.093, 0.089159]) {
         assert!((a - b).abs() < 1e-9, "{p:?}");
     }
