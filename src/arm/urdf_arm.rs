@@ -159,6 +159,32 @@ impl Exact<'_> {
     fn local(&self, p: &Point3<f64>) -> Point3<f64> {
         Point3::from(self.rotation.transpose() * (p.coords - self.origin))
     }
+
+    /// The point at URDF values `q`, root frame.
+    fn forward(&self, q: &Actuated) -> Point3<f64> {
+        Point3::from(self.origin + self.rotation * self.core.forward(&self.theta(q)).coords)
+    }
+}
+
+/// The closed form's parts of `kin`, whether or not it is exact.
+fn closed_parts(kin: &Kinematics) -> Option<Exact<'_>> {
+    match kin {
+        Kinematics::Closed {
+            core,
+            origin,
+            rotation,
+            sign,
+            zero,
+            ..
+        } => Some(Exact {
+            core,
+            origin,
+            rotation,
+            sign,
+            zero,
+        }),
+        Kinematics::Numeric => None,
+    }
 }
 
 /// An arm loaded from a URDF and an arm file.
@@ -623,20 +649,7 @@ impl UrdfArm {
     /// The closed form, when it is used as it is.
     fn exact(&self) -> Option<Exact<'_>> {
         match &self.kinematics {
-            Kinematics::Closed {
-                core,
-                origin,
-                rotation,
-                sign,
-                zero,
-                exact: true,
-            } => Some(Exact {
-                core,
-                origin,
-                rotation,
-                sign,
-                zero,
-            }),
+            Kinematics::Closed { exact: true, .. } => closed_parts(&self.kinematics),
             _ => None,
         }
     }
@@ -882,13 +895,12 @@ impl UrdfArm {
         let psi = x.dot(&yl).atan2(x.dot(&xl));
         let sign = [sa, sb, sc];
         let zero = [psi, phi1, phi2 - phi1];
-        let mut kin = Kinematics::Closed {
-            core,
-            origin: ca,
-            rotation,
-            sign,
-            zero,
-            exact: true,
+        let candidate = Exact {
+            core: &core,
+            origin: &ca,
+            rotation: &rotation,
+            sign: &sign,
+            zero: &zero,
         };
         // Check the closed form against the chain over the box.
         let mut worst: f64 = 0.0;
@@ -904,20 +916,15 @@ impl UrdfArm {
                 for l in 0..7 {
                     let f = |k: usize, n: usize| b[k].lo + (b[k].width()) * (n as f64 + 0.3) / 7.0;
                     let q = [f(0, i), f(1, j), f(2, l)];
-                    worst =
-                        worst.max((self.closed_forward(&kin, &q) - self.chain_point(&q)).norm());
+                    worst = worst.max((candidate.forward(&q) - self.chain_point(&q)).norm());
                 }
             }
         }
-        let Kinematics::Closed { exact, .. } = &mut kin else {
-            unreachable!()
-        };
         if worst > 1e-3 {
             return Ok(Kinematics::Numeric);
         }
-        *exact = worst <= EXACT_M;
         // The stated branch bound must be where the elbow is straight.
-        let straight = self.straight_elbow_of(&kin);
+        let straight = self.straight_elbow(sign[2], zero[2]);
         // NaN: "find it for me" (`limen arm init`).
         if !branch.bound_rad.is_nan() && (straight - branch.bound_rad).abs() > 1e-6 {
             return Err(Error::arm(
@@ -931,31 +938,14 @@ impl UrdfArm {
                 ),
             ));
         }
-        Ok(kin)
-    }
-
-    fn straight_elbow_of(&self, kin: &Kinematics) -> f64 {
-        match kin {
-            Kinematics::Closed { sign, zero, .. } => self.straight_elbow(sign[2], zero[2]),
-            Kinematics::Numeric => f64::NAN,
-        }
-    }
-
-    fn closed_forward(&self, kin: &Kinematics, q: &Actuated) -> Point3<f64> {
-        match kin {
-            Kinematics::Closed {
-                core,
-                origin,
-                rotation,
-                sign,
-                zero,
-                ..
-            } => {
-                let theta = [0, 1, 2].map(|k| sign[k] * q[k] + zero[k]);
-                Point3::from(origin + rotation * core.forward(&theta).coords)
-            }
-            Kinematics::Numeric => self.chain_point(q),
-        }
+        Ok(Kinematics::Closed {
+            core,
+            origin: ca,
+            rotation,
+            sign,
+            zero,
+            exact: worst <= EXACT_M,
+        })
     }
 
     fn make_columns(&self, spec: &ArmSpec) -> Vec<JointColumn> {
