@@ -164,6 +164,12 @@ impl Exact<'_> {
     fn forward(&self, q: &Actuated) -> Point3<f64> {
         Point3::from(self.origin + self.rotation * self.core.forward(&self.theta(q)).coords)
     }
+
+    /// d(point)/d(q_k), root frame, at URDF values `q`.
+    fn jacobian(&self, q: &Actuated) -> Matrix3<f64> {
+        let j = Matrix3::from(self.core.jacobian(&self.theta(q)));
+        self.rotation * j * Matrix3::from_diagonal(&Vector3::from(*self.sign))
+    }
 }
 
 /// The closed form's parts of `kin`, whether or not it is exact.
@@ -208,10 +214,11 @@ pub struct UrdfArm {
     reversed: [bool; 3],
     /// The surface a position beyond reach violates (`workspace`), and each limit's
     /// joint value as an affine map (read many times a tick).
-    reach_surface: Option<Surface>,
+    workspace: Surface,
     limited_affines: Vec<Affine>,
-    /// The branch the arm file states (the numerical IK keeps to its side).
-    branch: Option<Branch>,
+    /// The elbow's branch side and bound, which the numerical IK keeps to: the stretched
+    /// arm for the closed form, the arm file's statement otherwise.
+    elbow_branch: Option<(Side, f64)>,
     /// The first positioning joint's axis in the root frame: a point on it and its
     /// direction (joints before it are held, so it is fixed).
     first_axis: (Vector3<f64>, Vector3<f64>),
@@ -538,9 +545,13 @@ impl UrdfArm {
             command: Vec::new(),
             kinematics: Kinematics::Numeric,
             reversed,
-            reach_surface: None,
+            workspace: Surface::Workspace,
             limited_affines: Vec::new(),
-            branch: spec.branch.clone().filter(|b| !b.bound_rad.is_nan()),
+            elbow_branch: spec
+                .branch
+                .as_ref()
+                .filter(|b| !b.bound_rad.is_nan())
+                .map(|b| (b.side, b.bound_rad)),
             first_axis: (Vector3::zeros(), Vector3::z()),
             middle,
             ranges,
@@ -557,36 +568,29 @@ impl UrdfArm {
         };
         arm.levers = arm.lever_bounds(&positioning);
         arm.check_spans_three_dimensions(&spec.positioning)?;
-        arm.first_axis = arm.axis_of(positioning[0]);
+        let (direction, on_axis) = arm.axes_at(&[0.0; 3]).0[positioning[0]];
+        arm.first_axis = (on_axis, direction);
         arm.kinematics = arm.detect(&positioning, spec)?;
+        // The workspace surface: for the closed form also a limit, the elbow straight on
+        // the branch's side (the numerical IK has no plane to sample, but a position beyond
+        // reach still violates it).
+        arm.workspace = Surface::from_code(entries.len() as u8)
+            .ok_or_else(|| Error::arm("joints", "more than 16 limit surfaces"))?;
+        entries.push(SurfaceEntry {
+            name: "workspace".into(),
+            label: "workspace".into(),
+            kind: SurfaceKind::Singular,
+        });
         if let Kinematics::Closed { sign, zero, .. } = &arm.kinematics {
-            // The workspace limit: the elbow straight, on the branch's side.
             let straight = arm.straight_elbow(sign[2], zero[2]);
             let side = if sign[2] > 0.0 { Side::Min } else { Side::Max };
-            let surface = Surface::from_code(entries.len() as u8)
-                .ok_or_else(|| Error::arm("joints", "more than 16 limit surfaces"))?;
-            entries.push(SurfaceEntry {
-                name: "workspace".into(),
-                label: "workspace".into(),
-                kind: SurfaceKind::Singular,
-            });
             arm.limits.push(Limit {
-                surface,
+                surface: arm.workspace,
                 joint: 2,
                 side,
                 bound_rad: straight,
             });
-        }
-        if !arm.is_closed_form() {
-            // No plane to sample, but a position beyond reach still violates something.
-            arm.reach_surface = Surface::from_code(entries.len() as u8);
-            entries.push(SurfaceEntry {
-                name: "workspace".into(),
-                label: "workspace".into(),
-                kind: SurfaceKind::Singular,
-            });
-        } else {
-            arm.reach_surface = arm.limits.last().map(|l| l.surface);
+            arm.elbow_branch = Some((side, straight));
         }
         arm.limited_affines = arm.limited.iter().map(|&m| arm.moving[m]).collect();
         arm.surfaces = SurfaceTable::new(entries).ok_or_else(|| {
@@ -757,25 +761,24 @@ impl UrdfArm {
         Ok(())
     }
 
-    /// Moving joint `m`'s axis at q = 0 (root frame): a point on it and its direction.
-    fn axis_of(&self, m: usize) -> (Vector3<f64>, Vector3<f64>) {
-        let values = self.chain_configuration(&[0.0; 3]);
+    /// One pass down the chain at `q`: each moving joint's axis (direction) and a point on
+    /// it, root frame, in chain order, and the commanded point.
+    fn axes_at(&self, q: &Actuated) -> ([Axis; MAX_CHAIN_JOINTS], Vector3<f64>) {
+        let values = self.chain_configuration(q);
+        let mut axes = [(Vector3::zeros(), Vector3::zeros()); MAX_CHAIN_JOINTS];
         let mut t = nalgebra::Isometry3::identity();
-        let mut k = 0;
+        let mut m = 0;
         for j in &self.chain.joints {
-            let pre = t * j.origin;
-            let v = if j.moves() {
-                if k == m {
-                    return (pre.translation.vector, pre.rotation * j.axis.into_inner());
-                }
-                k += 1;
-                values[k - 1]
+            if j.moves() {
+                let pre = t * j.origin;
+                axes[m] = (pre.rotation * j.axis.into_inner(), pre.translation.vector);
+                t = pre * nalgebra::UnitQuaternion::from_axis_angle(&j.axis, values[m]);
+                m += 1;
             } else {
-                0.0
-            };
-            t *= j.transform(v);
+                t *= j.origin;
+            }
         }
-        (Vector3::zeros(), Vector3::z())
+        (axes, (t * self.point).coords)
     }
 
     /// A bound on the distance of the point from each positioning joint's axis: the sum
@@ -812,22 +815,7 @@ impl UrdfArm {
             ));
         }
         // Axes and points on them at q = 0 (held joints at their values).
-        let values = self.chain_configuration(&[0.0; 3]);
-        let mut t = nalgebra::Isometry3::identity();
-        let mut axes = Vec::new();
-        let mut k = 0;
-        for j in &self.chain.joints {
-            let pre = t * j.origin;
-            let v = if j.moves() {
-                axes.push((pre.rotation * j.axis.into_inner(), pre.translation.vector));
-                k += 1;
-                values[k - 1]
-            } else {
-                0.0
-            };
-            t *= j.transform(v);
-        }
-        let p0 = (t * self.point).coords;
+        let (axes, p0) = self.axes_at(&[0.0; 3]);
         // Nothing between the positioning joints moves with them (couplings there would
         // bend the planar chain).
         let coupled_between = (0..self.moving.len()).any(|m| {
@@ -1064,49 +1052,27 @@ impl UrdfArm {
         q
     }
 
-    /// Keep `q` on the stated branch side of the elbow.
+    /// Keep `q` on the branch side of the elbow.
     fn onto_branch(&self, mut q: Actuated) -> Actuated {
-        if let Some(l) = self.limits.iter().find(|l| {
-            matches!(
-                self.surfaces.entry(l.surface).map(|e| &e.kind),
-                Some(SurfaceKind::Singular)
-            )
-        }) {
-            q[2] = match l.side {
-                Side::Min => q[2].max(l.bound_rad),
-                Side::Max => q[2].min(l.bound_rad),
-            };
-        } else if let Some(b) = &self.branch {
-            q[2] = match b.side {
-                Side::Min => q[2].max(b.bound_rad),
-                Side::Max => q[2].min(b.bound_rad),
-            };
+        match self.elbow_branch {
+            Some((Side::Min, bound)) => q[2] = q[2].max(bound),
+            Some((Side::Max, bound)) => q[2] = q[2].min(bound),
+            None => {}
         }
         q
     }
 
     /// Newton steps on the chain with the closed form's Jacobian (the axes are nearly
     /// parallel, so it is nearly the chain's: each step gains about five digits).
-    fn polish(
-        &self,
-        target: &Point3<f64>,
-        mut q: Actuated,
-        core: &YawPitchPitch,
-        sign: &[f64; 3],
-        zero: &[f64; 3],
-    ) -> Actuated {
+    fn polish(&self, target: &Point3<f64>, mut q: Actuated, closed: &Exact<'_>) -> Actuated {
         for _ in 0..4 {
             let r = target - self.chain_point(&q);
             if r.norm() < 1e-14 {
                 break;
             }
-            let theta = [0, 1, 2].map(|k| sign[k] * q[k] + zero[k]);
-            let j = nalgebra::Matrix3::from(core.jacobian(&theta));
-            let Kinematics::Closed { rotation, .. } = &self.kinematics else {
+            let Some(dq) = closed.jacobian(&q).lu().solve(&r) else {
                 break;
             };
-            let j = rotation * j * Matrix3::from_diagonal(&Vector3::from(*sign));
-            let Some(dq) = j.lu().solve(&r) else { break };
             let candidate = [q[0] + dq[0], q[1] + dq[1], q[2] + dq[2]];
             if !candidate.iter().all(|x| x.is_finite()) {
                 break;
@@ -1152,26 +1118,11 @@ impl UrdfArm {
         q
     }
 
-    /// Central differences on the chain (the numeric path and the polish).
+    /// The chain's Jacobian (the numerical path): d(point)/d(q_k) = sum over the moving
+    /// joints of (d value_j / d q_k) axis_j x (point - on_axis_j), the positioning joints'
+    /// own and their couplings', from one pass down the chain.
     fn chain_jacobian(&self, q: &Actuated) -> [[f64; 3]; 3] {
-        // One pass down the chain: each moving joint's axis and a point on it (root
-        // frame), then d(point)/d(q_k) = sum over joints of (d value_j / d q_k) axis_j x
-        // (point - on_axis_j): the positioning joints' own and their couplings'.
-        let values = self.chain_configuration(q);
-        let mut axes = [(Vector3::zeros(), Vector3::zeros()); MAX_CHAIN_JOINTS];
-        let mut t = nalgebra::Isometry3::identity();
-        let mut m = 0;
-        for j in &self.chain.joints {
-            if j.moves() {
-                let pre = t * j.origin;
-                axes[m] = (pre.rotation * j.axis.into_inner(), pre.translation.vector);
-                t = pre * nalgebra::UnitQuaternion::from_axis_angle(&j.axis, values[m]);
-                m += 1;
-            } else {
-                t *= j.origin;
-            }
-        }
-        let p = (t * self.point).coords;
+        let (axes, p) = self.axes_at(q);
         let mut out = [[0.0; 3]; 3];
         for (joint, affine) in self.moving.iter().enumerate() {
             let (w, c) = axes[joint];
@@ -1196,6 +1147,9 @@ thread_local! {
     static LAST_NUMERICAL: std::cell::Cell<Option<(usize, Vector3<f64>, Actuated)>> =
         const { std::cell::Cell::new(None) };
 }
+
+/// A joint axis in the root frame: its direction and a point on it.
+type Axis = (Vector3<f64>, Vector3<f64>);
 
 /// Two unit vectors perpendicular to `axis` and to each other.
 fn orthonormal_pair(axis: &Vector3<f64>) -> (Vector3<f64>, Vector3<f64>) {
@@ -1288,20 +1242,14 @@ impl ArmModel for UrdfArm {
 
     fn inverse(&self, p: &Point3<f64>) -> Result<IkSolution> {
         super::model::finite_position(p)?;
-        let (q, shoulder_distance_m, reach_excess) = match &self.kinematics {
-            Kinematics::Closed {
-                core,
-                origin,
-                rotation,
-                sign,
-                zero,
-                exact,
-            } => {
-                let local = Point3::from(rotation.transpose() * (p.coords - origin));
+        let exact = matches!(self.kinematics, Kinematics::Closed { exact: true, .. });
+        let (q, shoulder_distance_m, reach_excess) = match closed_parts(&self.kinematics) {
+            Some(e) => {
+                let (core, local) = (e.core, e.local(p));
                 let s = core.inverse(&local);
-                let mut q = self.q_of_theta(sign, zero, &s.theta);
+                let mut q = self.q_of_theta(e.sign, e.zero, &s.theta);
                 if !exact && s.shoulder_distance_m < core.reach_m() {
-                    q = self.polish(p, q, core, sign, zero);
+                    q = self.polish(p, q, &e);
                 }
                 // Beyond reach: past the stretched arm, or closer to the yaw axis than the
                 // point's side offset (a UR5's shoulder), which no configuration reaches.
@@ -1313,7 +1261,7 @@ impl ArmModel for UrdfArm {
                     (s.shoulder_distance_m - core.reach_m()).max(inside_offset),
                 )
             }
-            Kinematics::Numeric => {
+            None => {
                 let (q, miss) = self.numerical(p);
                 (q, f64::NAN, miss)
             }
@@ -1322,19 +1270,17 @@ impl ArmModel for UrdfArm {
         let angles = self.angles(&q);
         let mut violations = Violations::NONE;
         for limit in &self.limits {
-            if Some(limit.surface) != self.reach_surface {
+            if limit.surface != self.workspace {
                 violations.set(limit.surface, -limit.slack(angles.theta_rad[limit.joint]));
             }
         }
-        if let Some(s) = self.reach_surface {
-            // Metres beyond reach (the numerical IK's miss when it cannot reach).
-            let excess = if reach_excess > 1e-9 {
-                reach_excess
-            } else {
-                0.0
-            };
-            violations.set(s, excess.min(f64::MAX));
-        }
+        // Metres beyond reach (the numerical IK's miss when it cannot reach).
+        let excess = if reach_excess > 1e-9 {
+            reach_excess
+        } else {
+            0.0
+        };
+        violations.set(self.workspace, excess.min(f64::MAX));
         Ok(IkSolution {
             angles,
             violations,
@@ -1389,13 +1335,7 @@ impl ArmModel for UrdfArm {
 
     fn jacobian(&self, q: &Actuated) -> [[f64; 3]; 3] {
         match self.exact() {
-            Some(e) => {
-                let j = e.core.jacobian(&e.theta(q));
-                [0, 1, 2].map(|k| {
-                    let v = e.rotation * Vector3::from(j[k]) * e.sign[k];
-                    [v.x, v.y, v.z]
-                })
-            }
+            Some(e) => e.jacobian(q).into(),
             None => self.chain_jacobian(q),
         }
     }
