@@ -6,4 +6,5 @@
 pub mod protocol;
 mod server;
 
-pub use server::{run, BridgeConfig, Stats, COMMAND_JOINTS, STATS_NAMES};
+pub use protocol::COMMAND_JOINTS;
+pub use server::{check_arm, run, BridgeConfig, Stats, STATS_NAMES};

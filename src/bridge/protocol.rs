@@ -6,6 +6,9 @@
 pub const MAGIC: u32 = u32::from_le_bytes(*b"LIMN");
 /// The protocol version this implementation speaks.
 pub const VERSION: u8 = 2;
+
+/// Joints in a reply and a robot command: the arm's first five commanded joints.
+pub const COMMAND_JOINTS: usize = 5;
 /// Size of the common header: magic u32, version u8, kind u8, flags u16, seq u32.
 pub const HEADER_LEN: usize = 12;
 
@@ -101,7 +104,7 @@ pub struct Reply {
     /// Joint command, paper convention, radians.
     pub theta_rad: [f64; 4],
     /// Joint command, youbot_driver convention, radians.
-    pub q_rad: [f64; 5],
+    pub q_rad: [f64; COMMAND_JOINTS],
     /// Surfaces in contact: bit `code` for each (see the surface table).
     pub active: u16,
     /// 0 free, 1 contact, 2 penetrating, 3 holding (no valid input).
@@ -120,9 +123,9 @@ pub struct RobotCommand {
     /// Server time, microseconds since start.
     pub server_time_us: u64,
     /// youbot_driver convention, radians (A5 at its fixed value).
-    pub q_rad: [f64; 5],
+    pub q_rad: [f64; COMMAND_JOINTS],
     /// The command's velocity, youbot_driver convention, radians per second (A5: 0).
-    pub qd_rad_s: [f64; 5],
+    pub qd_rad_s: [f64; COMMAND_JOINTS],
     /// [`FLAG_HOLD`].
     pub flags: u8,
 }
@@ -247,7 +250,7 @@ pub fn decode_reply(b: &[u8]) -> Result<Reply, DecodeError> {
             *o = f64_at(b, at + 8 * k);
         }
     };
-    let (mut force_n, mut theta_rad, mut q_rad) = ([0.0; 3], [0.0; 4], [0.0; 5]);
+    let (mut force_n, mut theta_rad, mut q_rad) = ([0.0; 3], [0.0; 4], [0.0; COMMAND_JOINTS]);
     f(28, 3, &mut force_n);
     f(52, 4, &mut theta_rad);
     f(84, 5, &mut q_rad);
@@ -282,7 +285,7 @@ pub fn decode_robot_command(b: &[u8]) -> Result<RobotCommand, DecodeError> {
     if h.kind != Kind::RobotCommand {
         return Err(DecodeError::BadKind);
     }
-    let (mut q_rad, mut qd_rad_s) = ([0.0; 5], [0.0; 5]);
+    let (mut q_rad, mut qd_rad_s) = ([0.0; COMMAND_JOINTS], [0.0; COMMAND_JOINTS]);
     for k in 0..5 {
         q_rad[k] = f64_at(b, 20 + 8 * k);
         qd_rad_s[k] = f64_at(b, 60 + 8 * k);

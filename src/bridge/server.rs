@@ -15,9 +15,6 @@ use std::time::{Duration, Instant};
 
 use super::protocol::*;
 use crate::arm::ArmModel;
-
-/// Joints in a reply and a robot command (protocol version 2).
-pub const COMMAND_JOINTS: usize = 5;
 use crate::haptics::{ProxyState, Renderer, Teleoperator, TickOutput};
 
 /// How the bridge behaves.
@@ -157,15 +154,39 @@ struct Device {
     last_valid: Instant,
 }
 
+/// Whether the protocol can carry `arm`'s command: at most [`COMMAND_JOINTS`] joints. The
+/// error names them and what to do.
+pub fn check_arm<A: ArmModel + ?Sized>(arm: &A) -> Result<(), String> {
+    let joints = arm.command_joints();
+    if joints.len() <= COMMAND_JOINTS {
+        return Ok(());
+    }
+    Err(format!(
+        "the bridge's protocol (version {VERSION}) carries {COMMAND_JOINTS} joints, and {} \
+         commands {} ({}); choose a tip nearer the base in the arm file, or drive this arm \
+         with `limen simulate`",
+        arm.name(),
+        joints.len(),
+        joints
+            .iter()
+            .map(|j| j.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
+    ))
+}
+
 /// Run the bridge on `socket` until `stop` is set; returns the statistics. The last
 /// datagram to the device is a zero-force reply flagged [`FLAG_SHUTDOWN`], and the robot's
-/// last command says hold.
+/// last command says hold. An arm the protocol cannot carry ([`check_arm`]) is refused
+/// (`InvalidInput`) before anything is sent.
 pub fn run<A: ArmModel + ?Sized, R: Renderer>(
     socket: &UdpSocket,
     teleop: &mut Teleoperator<'_, A, R>,
     config: &BridgeConfig,
     stop: &AtomicBool,
 ) -> std::io::Result<Stats> {
+    check_arm(teleop.arm())
+        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
     let started = Instant::now();
     let mut stats = Stats::default();
     let mut device: Option<Device> = None;

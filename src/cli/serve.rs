@@ -52,22 +52,7 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
     let loaded: &'static LoadedArm = Box::leak(Box::new(load_arm(args.haptic.arm.as_ref())?));
     let arm: &'static UrdfArm = &loaded.arm;
     let config = args.haptic.config(loaded)?;
-    let joints = limen::arm::ArmModel::command_joints(arm);
-    if joints.len() > limen::bridge::COMMAND_JOINTS {
-        bail!(
-            "the bridge's protocol (version {}) carries {} joints, and {} commands {} ({}); \
-             choose a tip nearer the base in the arm file, or drive this arm with `limen simulate`",
-            limen::bridge::protocol::VERSION,
-            limen::bridge::COMMAND_JOINTS,
-            limen::arm::ArmModel::name(arm),
-            joints.len(),
-            joints
-                .iter()
-                .map(|j| j.name.as_str())
-                .collect::<Vec<_>>()
-                .join(", ")
-        );
-    }
+    limen::bridge::check_arm(arm).map_err(anyhow::Error::msg)?;
     let cloud: Option<&'static JointLimitCloud> = args
         .haptic
         .sample_for(arm, args.renderer)?
