@@ -630,5 +630,8 @@ fn the_bridge_refuses_arms_it_cannot_carry() {
     assert!(limen::bridge::check_arm(&load("so101.toml")).is_ok());
     assert!(limen::bridge::check_arm(&LoadedArm::youbot().arm).is_ok());
     let err = limen::bridge::check_arm(&load("panda.toml")).unwrap_err();
-    assert!(err.contains("panda_joint7") && err.contains("carries 5 joints"), "{err}");
+    assert!(
+        err.contains("panda_joint7") && err.contains("carries 5 joints"),
+        "{err}"
+    );
 }

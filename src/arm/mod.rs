@@ -23,7 +23,9 @@ pub use levelled::{
     Geometry, JointSpec, LevelledArm, AXIS_CLEARANCE_M, JOINT_NAMES, STRETCH_SNAP_M,
 };
 pub use limit::{Limit, Violations};
-pub use model::{actuated_box, Affine, ArmModel, IkSolution, JointColumn, RateLimit};
+pub use model::{
+    actuated_box, actuated_from_columns, Affine, ArmModel, IkSolution, JointColumn, RateLimit,
+};
 pub(crate) use projection::within_limits;
 pub use projection::{feasible_configuration_near, home_configuration, project_to_limits};
 pub use surface::{Side, Surface, SurfaceEntry, SurfaceKind, SurfaceSet, SurfaceTable};

@@ -184,33 +184,56 @@ pub trait ArmModel: Sync {
         JointAngles { theta_rad }
     }
 
-    /// The limited joints as the paper measures them (the arm's `theta1..` columns) where
-    /// the arm has that convention, as the youBot does; [`angles`](ArmModel::angles)
-    /// otherwise.
+    /// The URDF's columns (`q_<joint>`, every moving joint): the first part of
+    /// [`joint_columns`](ArmModel::joint_columns).
+    fn urdf_columns(&self) -> &[JointColumn] {
+        let c = self.joint_columns();
+        &c[..paper_start(c)]
+    }
+
+    /// The paper's columns (`theta1..`, one per limited joint) where the arm has that
+    /// convention, as the youBot does, else none: the rest of
+    /// [`joint_columns`](ArmModel::joint_columns).
+    fn paper_columns(&self) -> &[JointColumn] {
+        let c = self.joint_columns();
+        &c[paper_start(c)..]
+    }
+
+    /// The limited joints as the paper measures them ([`paper_columns`](ArmModel::paper_columns))
+    /// where the arm has that convention; [`angles`](ArmModel::angles) otherwise.
     fn paper_angles(&self, q: &Actuated) -> JointAngles {
+        let paper = self.paper_columns();
+        if paper.is_empty() || paper.len() != self.joint_count() {
+            return self.angles(q);
+        }
         let mut theta_rad = [0.0; 4];
-        let mut n = 0;
-        for c in self
-            .joint_columns()
-            .iter()
-            .filter(|c| c.name.starts_with("theta"))
-        {
-            if n < theta_rad.len() {
-                theta_rad[n] = c.value.eval(q);
-            }
-            n += 1;
+        for (t, c) in theta_rad.iter_mut().zip(paper) {
+            *t = c.value.eval(q);
         }
-        if n == self.joint_count() && n > 0 {
-            JointAngles { theta_rad }
-        } else {
-            self.angles(q)
-        }
+        JointAngles { theta_rad }
     }
 
     /// Slack of `limit` at `q`: positive inside, zero on the surface, negative beyond.
     fn slack(&self, limit: &Limit, q: &Actuated) -> f64 {
         limit.slack(self.joint_affine(limit.joint).eval(q))
     }
+}
+
+/// Where the paper's `theta` columns start among an arm's joint columns.
+fn paper_start(columns: &[JointColumn]) -> usize {
+    columns
+        .iter()
+        .position(|c| c.name.starts_with("theta"))
+        .unwrap_or(columns.len())
+}
+
+/// The configuration at which three columns take `values` (radians); None when the
+/// columns do not determine it (their rows are dependent).
+pub fn actuated_from_columns(columns: [&JointColumn; 3], values: &[f64; 3]) -> Option<Actuated> {
+    let m = nalgebra::Matrix3::from_fn(|i, j| columns[i].value.coefficients[j]);
+    let b = nalgebra::Vector3::from_fn(|i, _| values[i] - columns[i].value.offset_rad);
+    let q = m.lu().solve(&b)?;
+    q.iter().all(|x| x.is_finite()).then(|| [q[0], q[1], q[2]])
 }
 
 /// The inverse kinematics' input check: every coordinate of `p` finite, else the error

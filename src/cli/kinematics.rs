@@ -76,18 +76,8 @@ fn output_columns<A: ArmModel + ?Sized>(
     convention: Convention,
 ) -> Result<Vec<JointColumn>> {
     let columns: Vec<JointColumn> = match convention {
-        Convention::Paper => arm
-            .joint_columns()
-            .iter()
-            .filter(|c| c.name.starts_with("theta"))
-            .cloned()
-            .collect(),
-        Convention::Urdf => arm
-            .joint_columns()
-            .iter()
-            .filter(|c| c.name.starts_with("q_"))
-            .cloned()
-            .collect(),
+        Convention::Paper => arm.paper_columns().to_vec(),
+        Convention::Urdf => arm.urdf_columns().to_vec(),
         Convention::Driver => arm.command_joints().to_vec(),
     };
     if columns.is_empty() {
@@ -125,13 +115,8 @@ fn input_columns<A: ArmModel + ?Sized>(
 
 /// The configuration whose three `columns` take the values `v` (radians).
 fn actuated_of(columns: &[JointColumn], v: &[f64]) -> Result<Actuated> {
-    let m = nalgebra::Matrix3::from_fn(|i, j| columns[i].value.coefficients[j]);
-    let b = nalgebra::Vector3::from_fn(|i, _| v[i] - columns[i].value.offset_rad);
-    let q = m
-        .lu()
-        .solve(&b)
-        .context("the convention's columns do not determine the positioning joints")?;
-    Ok([q[0], q[1], q[2]])
+    limen::arm::actuated_from_columns([&columns[0], &columns[1], &columns[2]], &[v[0], v[1], v[2]])
+        .context("the convention's columns do not determine the positioning joints")
 }
 
 pub fn run_fk(args: KinematicsArgs) -> Result<()> {
@@ -171,11 +156,7 @@ pub fn run_fk(args: KinematicsArgs) -> Result<()> {
 
 /// The paper's convention where the arm has one, else the URDF's.
 fn default_convention<A: ArmModel + ?Sized>(arm: &A) -> Convention {
-    if arm
-        .joint_columns()
-        .iter()
-        .any(|c| c.name.starts_with("theta"))
-    {
+    if !arm.paper_columns().is_empty() {
         Convention::Paper
     } else {
         Convention::Urdf

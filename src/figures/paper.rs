@@ -9,7 +9,7 @@ use plotters::coord::Shift;
 use plotters::prelude::*;
 
 use super::canvas::{cube_ranges_mm, surface_colour, write_figure};
-use crate::arm::{Actuated, ArmModel, Side, Surface, SurfaceKind};
+use crate::arm::{actuated_from_columns, Actuated, ArmModel, Side, Surface, SurfaceKind};
 use crate::retrieval::LocalRetrieval;
 use crate::sampling::JointLimitCloud;
 use crate::Result;
@@ -270,19 +270,8 @@ fn stem_word(label: &str) -> String {
 /// The configuration at paper angles `theta` (the arm's `theta1..theta3` columns), if the
 /// arm has them.
 fn from_paper<A: ArmModel + ?Sized>(arm: &A, theta: &Actuated) -> Option<Actuated> {
-    let columns: Vec<_> = arm
-        .joint_columns()
-        .iter()
-        .filter(|c| c.name.starts_with("theta"))
-        .take(3)
-        .collect();
-    if columns.len() < 3 {
-        return None;
-    }
-    let m = nalgebra::Matrix3::from_fn(|i, j| columns[i].value.coefficients[j]);
-    let b = nalgebra::Vector3::from_fn(|i, _| theta[i] - columns[i].value.offset_rad);
-    let q = m.lu().solve(&b)?;
-    Some([q[0], q[1], q[2]])
+    let p = arm.paper_columns();
+    (p.len() >= 3).then(|| actuated_from_columns([&p[0], &p[1], &p[2]], theta))?
 }
 
 /// A configuration 5 degrees beyond each of `surfaces` (joint limits), starting from the
