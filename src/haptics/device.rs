@@ -67,46 +67,37 @@ pub struct DeviceMapping {
 }
 
 impl Default for DeviceMapping {
-    /// The default mapping puts an Omni's usable workspace (160 W x 120 H x 70 D mm) over
-    /// the youBot's reachable region in front of its A1 axis: scale 5 (0.80 x 0.60 x
-    /// 0.35 m), device right to robot -y, up to +z, towards the operator to -x (the
-    /// operator stands behind the robot, looking the way it looks), device origin at
-    /// (0.17, 0, 0.12) m.
+    /// The youBot's ([`DeviceDefaults::YOUBOT`](crate::arm::DeviceDefaults::YOUBOT)): an
+    /// Omni's usable workspace (160 W x 120 H x 70 D mm) over the youBot's reachable region
+    /// in front of its A1 axis: scale 5 (0.80 x 0.60 x 0.35 m), device right to robot -y, up
+    /// to +z, towards the operator to -x (the operator stands behind the robot, looking the
+    /// way it looks), device origin at (0.17, 0, 0.12) m.
     fn default() -> Self {
-        DeviceMapping {
-            scale: 5.0,
-            rotation: Matrix3::new(0.0, 0.0, -1.0, -1.0, 0.0, 0.0, 0.0, 1.0, 0.0),
-            offset_in_robot_m: Vector3::new(0.17, 0.0, 0.12),
-        }
+        DeviceMapping::from_parts(&crate::arm::DeviceDefaults::YOUBOT)
     }
 }
 
 impl DeviceMapping {
     /// The mapping an arm file proposes ([`DeviceDefaults`](crate::arm::DeviceDefaults)).
     pub fn from_defaults(d: &crate::arm::DeviceDefaults) -> Result<DeviceMapping> {
+        check_scale(d.scale)?;
+        Ok(DeviceMapping::from_parts(d))
+    }
+
+    /// The mapping of `d`'s numbers, unchecked.
+    fn from_parts(d: &crate::arm::DeviceDefaults) -> DeviceMapping {
         let r = &d.robot_from_device;
-        let rotation = Matrix3::new(
-            r[0][0], r[0][1], r[0][2], r[1][0], r[1][1], r[1][2], r[2][0], r[2][1], r[2][2],
-        );
         let o = d.offset_in_robot_m;
-        let m = DeviceMapping {
+        DeviceMapping {
             scale: d.scale,
-            rotation,
+            rotation: Matrix3::from_fn(|i, j| r[i][j]),
             offset_in_robot_m: Vector3::new(o[0], o[1], o[2]),
-        };
-        DeviceMapping::with_scale(d.scale).map(|_| m)
+        }
     }
 
     /// The default mapping with another scale.
     pub fn with_scale(scale: f64) -> Result<DeviceMapping> {
-        if !(scale.is_finite() && scale > 0.0) {
-            return Err(Error::InvalidParameter {
-                name: "scale",
-                problem: format!(
-                    "must be a positive number of robot metres per device metre, got {scale}"
-                ),
-            });
-        }
+        check_scale(scale)?;
         Ok(DeviceMapping {
             scale,
             ..DeviceMapping::default()
@@ -132,6 +123,19 @@ impl DeviceMapping {
     pub fn device_direction(&self, v_in_robot: &Vector3<f64>) -> Vector3<f64> {
         self.rotation.transpose() * v_in_robot
     }
+}
+
+/// A scale must be a positive number of robot metres per device metre.
+fn check_scale(scale: f64) -> Result<()> {
+    if !(scale.is_finite() && scale > 0.0) {
+        return Err(Error::InvalidParameter {
+            name: "scale",
+            problem: format!(
+                "must be a positive number of robot metres per device metre, got {scale}"
+            ),
+        });
+    }
+    Ok(())
 }
 
 #[cfg(test)]
