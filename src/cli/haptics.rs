@@ -391,37 +391,39 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
     Ok(())
 }
 
-/// One arm's row of `limen bench --arms`; `given`: the cloud and HIP stream of the same
-/// arm measured already (for its numerical-IK twin, whose sessions are the same).
+/// An arm's cloud at `--spacing` and the HIP stream of its demo sessions, and how long
+/// both took, milliseconds.
+fn arm_sessions<A: ArmModel + Sync + ?Sized>(
+    arm: &A,
+    config: &limen::haptics::TickConfig,
+    args: &BenchArgs,
+) -> Result<(limen::sampling::JointLimitCloud, Vec<Point3<f64>>, f64)> {
+    let started = Instant::now();
+    let cloud = args.haptic.sample(arm)?;
+    let stream = session_stream(arm, &cloud, config)?;
+    if stream.is_empty() {
+        bail!("{}: no sessions to replay", arm.name());
+    }
+    Ok((cloud, stream, started.elapsed().as_secs_f64() * 1e3))
+}
+
+/// One arm's row of `limen bench --arms`, on `cloud` and `stream`; `sampled_ms`: None for
+/// a numerical-IK twin that reuses its arm's (measured with the exact renderer only).
+#[allow(clippy::too_many_arguments)]
 fn bench_arm<A: ArmModel + Sync + ?Sized>(
     label: &str,
     arm: &A,
     ik: &str,
     config: &limen::haptics::TickConfig,
     args: &BenchArgs,
-    given: Option<&(limen::sampling::JointLimitCloud, Vec<Point3<f64>>)>,
-) -> Result<(limen::sampling::JointLimitCloud, Vec<Point3<f64>>)> {
-    let started = Instant::now();
-    let (cloud, stream) = match given {
-        Some((c, s)) => (c.clone(), s.clone()),
-        None => {
-            let cloud = args.haptic.sample(arm)?;
-            let stream = session_stream(arm, &cloud, config)?;
-            (cloud, stream)
-        }
+    cloud: &limen::sampling::JointLimitCloud,
+    stream: &[Point3<f64>],
+    sampled_ms: Option<f64>,
+) -> Result<()> {
+    let sampling = match sampled_ms {
+        Some(ms) => format!("{:>9} {:>8.0}", cloud.len(), ms),
+        None => format!("{:>9} {:>8}", "same", "-"),
     };
-    let sampling = if given.is_some() {
-        format!("{:>9} {:>8}", "same", "-")
-    } else {
-        format!(
-            "{:>9} {:>8.0}",
-            cloud.len(),
-            started.elapsed().as_secs_f64() * 1e3
-        )
-    };
-    if stream.is_empty() {
-        bail!("{label}: no sessions to replay");
-    }
     let n = args.ticks.max(1);
     let mut cells = Vec::new();
     for choice in [
@@ -431,13 +433,13 @@ fn bench_arm<A: ArmModel + Sync + ?Sized>(
         // The cloud renderer reads the base angle of every sample's offset point when it is
         // built: with the IK numerical that is minutes on a large cloud, so the twin is
         // measured with the exact renderer only.
-        if given.is_some() && choice.needs_cloud() {
+        if sampled_ms.is_none() && choice.needs_cloud() {
             cells.push(format!("{:>7} {:>8} {:>7}", "-", "-", "-"));
             continue;
         }
-        let renderer = choice.build(arm, Some(&cloud), &args.haptic.proxy_params())?;
+        let renderer = choice.build(arm, Some(cloud), &args.haptic.proxy_params())?;
         let mut t = Teleoperator::new(arm, renderer, config.clone())?;
-        let l = time_ticks(choice.label(), n, &stream, |h| {
+        let l = time_ticks(choice.label(), n, stream, |h| {
             std::hint::black_box(t.tick(h));
         });
         cells.push(format!("{:>7.2} {:>8.2} {:>7.1}", l.median, l.p999, l.max));
@@ -446,7 +448,7 @@ fn bench_arm<A: ArmModel + Sync + ?Sized>(
         "{label:<34} {ik:<10} {sampling}   {}   {}",
         cells[0], cells[1]
     );
-    Ok((cloud, stream))
+    Ok(())
 }
 
 /// `limen bench --arms`: every arm side by side.
@@ -466,21 +468,29 @@ fn bench_arms(args: &BenchArgs) -> Result<()> {
     let builtin = LoadedArm::youbot();
     let config = args.haptic.config(&builtin)?;
     let analytic = limen::arm::LevelledArm::youbot();
+    let (cloud, stream, ms) = arm_sessions(&analytic, &config, args)?;
+    let label = "youBot, analytic (LevelledArm)";
     bench_arm(
-        "youBot, analytic (LevelledArm)",
+        label,
         &analytic,
         "closed",
         &config,
         args,
-        None,
+        &cloud,
+        &stream,
+        Some(ms),
     )?;
+    let (cloud, stream, ms) = arm_sessions(&builtin.arm, &config, args)?;
+    let label = "youBot, built in (URDF)";
     bench_arm(
-        "youBot, built in (URDF)",
+        label,
         &builtin.arm,
         "closed",
         &config,
         args,
-        None,
+        &cloud,
+        &stream,
+        Some(ms),
     )?;
     for path in &args.arms {
         let loaded = LoadedArm::from_file(path)
@@ -489,14 +499,16 @@ fn bench_arms(args: &BenchArgs) -> Result<()> {
         let name = path
             .file_stem()
             .map_or(String::new(), |s| s.to_string_lossy().into_owned());
-        let ik = if loaded.arm.is_closed_form() {
+        let arm = &loaded.arm;
+        let ik = if arm.is_closed_form() {
             "closed"
         } else {
             "numerical"
         };
-        let measured = bench_arm(&name, &loaded.arm, ik, &config, args, None)?;
-        if loaded.arm.is_closed_form() {
-            let numerical = loaded.arm.with_numerical_ik();
+        let (cloud, stream, ms) = arm_sessions(arm, &config, args)?;
+        bench_arm(&name, arm, ik, &config, args, &cloud, &stream, Some(ms))?;
+        if arm.is_closed_form() {
+            let numerical = arm.with_numerical_ik();
             let label = format!("{name}, IK numerical");
             bench_arm(
                 &label,
@@ -504,7 +516,9 @@ fn bench_arms(args: &BenchArgs) -> Result<()> {
                 "numerical",
                 &config,
                 args,
-                Some(&measured),
+                &cloud,
+                &stream,
+                None,
             )?;
         }
     }
