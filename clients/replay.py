@@ -7,7 +7,8 @@ A reference client for driver authors, standard library only (docs/protocol.md).
 
 Input: CSV with columns t,x,y,z (seconds, metres, device frame: x right, y up, z towards
 the operator); a header row is optional. Output: one row per sent state with the round
-trip time and every field of the reply (empty fields when no reply came within 5 ms).
+trip time and every field of the reply (empty fields when no reply came within 5 ms): the
+joint command q1..q8, of which the first joint_count are the arm's joints in chain order.
 """
 import argparse
 import csv
@@ -17,14 +18,18 @@ import sys
 import time
 
 MAGIC = 0x4E4D494C
-VERSION = 2
+VERSION = 3
 HEADER = struct.Struct("<IBBHI")            # magic, version, kind, flags, seq
 DEVICE_STATE = struct.Struct("<IBBHIQ3d")   # header + t_us + x, y, z: 44 bytes
-REPLY = struct.Struct("<IBBHIQQ3d4d5dHBBf")  # 132 bytes
-assert DEVICE_STATE.size == 44 and REPLY.size == 132
+JOINT_SLOTS = 8
+# header + t_us + server_time_us + force[3] + theta[4] + q[8] + active, state, flags,
+# force_scale, joint_count + 3 reserved bytes: 160 bytes
+REPLY = struct.Struct("<IBBHIQQ3d4d8dHBBfB3x")
+assert DEVICE_STATE.size == 44 and REPLY.size == 160
 
-COLUMNS = ["seq", "rtt_us", "force_x", "force_y", "force_z", "theta1", "theta2", "theta3",
-           "theta4", "q1", "q2", "q3", "q4", "q5", "active", "state", "flags", "force_scale"]
+COLUMNS = (["seq", "rtt_us", "force_x", "force_y", "force_z", "theta1", "theta2", "theta3",
+            "theta4"] + [f"q{k}" for k in range(1, JOINT_SLOTS + 1)]
+           + ["active", "state", "flags", "force_scale", "joint_count"])
 
 
 def read_positions(path):
@@ -76,7 +81,7 @@ def main():
             if len(data) != REPLY.size:
                 continue
             fields = REPLY.unpack(data)
-            if fields[0] == MAGIC and fields[2] == 2 and fields[4] == seq:
+            if fields[0] == MAGIC and fields[1] == VERSION and fields[2] == 2 and fields[4] == seq:
                 reply = fields
                 break
         if reply is None:

@@ -8,7 +8,9 @@ use std::io::Write;
 use std::net::UdpSocket;
 use std::time::{Duration, Instant};
 
-use limen::bridge::protocol::{decode_reply, encode_device_state, DeviceState, FLAG_WATCHDOG};
+use limen::bridge::protocol::{
+    decode_reply, encode_device_state, DeviceState, FLAG_WATCHDOG, JOINT_SLOTS,
+};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
@@ -25,9 +27,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let socket = UdpSocket::bind("0.0.0.0:0")?;
     socket.set_read_timeout(Some(Duration::from_millis(5)))?;
     let mut out = std::io::BufWriter::new(std::fs::File::create(output)?);
+    let q_columns: String = (1..=JOINT_SLOTS).map(|k| format!(",q{k}")).collect();
     writeln!(
         out,
-        "seq,rtt_us,force_x,force_y,force_z,theta1,theta2,theta3,theta4,active,state,flags"
+        "seq,rtt_us,force_x,force_y,force_z,theta1,theta2,theta3,theta4{q_columns},active,state,flags,joint_count"
     )?;
     let start = Instant::now();
     let mut buf = [0u8; 512];
@@ -56,9 +59,10 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         match reply {
             Some(r) => {
                 let t = r.theta_rad;
+                let q: String = r.q_rad.iter().map(|q| format!(",{q}")).collect();
                 writeln!(
                     out,
-                    "{seq},{:.1},{},{},{},{},{},{},{},{},{},{}",
+                    "{seq},{:.1},{},{},{},{},{},{},{}{q},{},{},{},{}",
                     sent.elapsed().as_secs_f64() * 1e6,
                     r.force_n[0],
                     r.force_n[1],
@@ -69,12 +73,14 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                     t[3],
                     r.active,
                     r.state,
-                    r.flags
+                    r.flags,
+                    r.joint_count
                 )?;
             }
             None => {
                 lost += 1;
-                writeln!(out, "{seq},,,,,,,,,,,")?;
+                let empty = ",".repeat(12 + JOINT_SLOTS);
+                writeln!(out, "{seq}{empty}")?;
             }
         }
     }

@@ -1,5 +1,5 @@
 /*
- * limen bridge protocol, version 2: the datagrams between a haptic device driver, limen
+ * limen bridge protocol, version 3: the datagrams between a haptic device driver, limen
  * and the robot. Specification: docs/protocol.md. Little-endian, fixed sizes, no padding.
  *
  * Use the structs with memcpy on a little-endian host (x86, ARM); on a big-endian host,
@@ -11,7 +11,8 @@
 #include <stdint.h>
 
 #define LIMEN_MAGIC 0x4E4D494Cu /* "LIMN" */
-#define LIMEN_VERSION 2u
+#define LIMEN_VERSION 3u
+#define LIMEN_JOINT_SLOTS 8 /* joint slots in replies and robot commands; joint_count are used */
 
 enum limen_kind {
     LIMEN_DEVICE_STATE = 1,  /* driver -> limen */
@@ -42,26 +43,29 @@ struct limen_device_state {    /* 44 bytes */
     double hip[3];             /* stylus, device frame (x right, y up, z towards the operator), m */
 };
 
-struct limen_reply {           /* 132 bytes */
+struct limen_reply {           /* 160 bytes */
     struct limen_header header;
     uint64_t t_us;             /* echo of the device state's t_us */
     uint64_t server_time_us;   /* limen's clock */
     double force[3];           /* N, device frame: apply as is */
-    double theta[4];           /* joint command, paper convention, rad */
-    double q[5];               /* joint command, youbot_driver convention, rad */
-    uint16_t active;           /* bit per limit surface in contact (0 A1min ... 8 workspace) */
+    double theta[4];           /* youBot: paper convention; other arms: the limited joints, rad */
+    double q[LIMEN_JOINT_SLOTS]; /* joint command, controller convention, chain order, rad */
+    uint16_t active;           /* bit per limit surface in contact (youBot: 0 A1min ... 8 workspace) */
     uint8_t state;             /* 0 free, 1 contact, 2 penetrating, 3 holding */
     uint8_t flags;             /* LIMEN_REPLY_* */
     float force_scale;         /* ramp, 0..1, already applied */
+    uint8_t joint_count;       /* slots of q used (youBot 5, Panda 7); the rest are 0 */
+    uint8_t reserved[3];
 };
 
-struct limen_robot_command {   /* 108 bytes */
+struct limen_robot_command {   /* 152 bytes */
     struct limen_header header;
     uint64_t server_time_us;
-    double q[5];               /* youbot_driver convention, rad */
-    double qd[5];              /* the command's velocity, youbot_driver convention, rad/s */
+    double q[LIMEN_JOINT_SLOTS];  /* controller convention, chain order, rad (youBot: youbot_driver) */
+    double qd[LIMEN_JOINT_SLOTS]; /* the command's velocity, the same joints, rad/s */
     uint8_t flags;             /* LIMEN_ROBOT_HOLD */
-    uint8_t reserved[7];
+    uint8_t joint_count;       /* slots of q and qd used; the rest are 0 */
+    uint8_t reserved[2];
 };
 
 struct limen_stats_reply {     /* 156 bytes */
@@ -78,8 +82,8 @@ struct limen_stats_reply {     /* 156 bytes */
 #if defined(__STDC_VERSION__) && __STDC_VERSION__ >= 201112L
 _Static_assert(sizeof(struct limen_header) == 12, "header is 12 bytes");
 _Static_assert(sizeof(struct limen_device_state) == 44, "device state is 44 bytes");
-_Static_assert(sizeof(struct limen_reply) == 132, "reply is 132 bytes");
-_Static_assert(sizeof(struct limen_robot_command) == 108, "robot command is 108 bytes");
+_Static_assert(sizeof(struct limen_reply) == 160, "reply is 160 bytes");
+_Static_assert(sizeof(struct limen_robot_command) == 152, "robot command is 152 bytes");
 _Static_assert(sizeof(struct limen_stats_reply) == 156, "stats reply is 156 bytes");
 #endif
 

@@ -621,17 +621,3 @@ fn bad_arm_files_name_the_file_the_field_and_what_to_do() {
     assert!(err.contains("closed loop"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
-
-/// The bridge carries five joints: it takes the UR5 and the SO-101, and refuses the Panda
-/// (seven) by name, in the library as in `limen serve`.
-#[test]
-fn the_bridge_refuses_arms_it_cannot_carry() {
-    assert!(limen::bridge::check_arm(&load("ur5.toml")).is_ok());
-    assert!(limen::bridge::check_arm(&load("so101.toml")).is_ok());
-    assert!(limen::bridge::check_arm(&LoadedArm::youbot().arm).is_ok());
-    let err = limen::bridge::check_arm(&load("panda.toml")).unwrap_err();
-    assert!(
-        err.contains("panda_joint7") && err.contains("carries 5 joints"),
-        "{err}"
-    );
-}

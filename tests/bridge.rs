@@ -61,7 +61,12 @@ fn check_reply(r: &Reply) {
         "command beyond the limits: {:?}",
         r.theta_rad
     );
+    assert_eq!(r.joint_count, 5, "the youBot commands q1..q5");
     assert!(r.q_rad.iter().all(|q| q.is_finite()));
+    assert!(
+        r.q_rad[5..].iter().all(|q| *q == 0.0),
+        "unused slots are zero"
+    );
 }
 
 fn stats(socket: &UdpSocket, server: SocketAddr) -> [u64; STATS_FIELDS] {
@@ -79,30 +84,54 @@ fn field(f: &[u64; STATS_FIELDS], name: &str) -> u64 {
     f[STATS_NAMES.iter().position(|n| *n == name).unwrap()]
 }
 
+/// The robot's side of the bridge: a socket and a thread that collects every command.
+struct RobotSide {
+    addr: SocketAddr,
+    commands: Arc<Mutex<Vec<RobotCommand>>>,
+    done: Arc<std::sync::atomic::AtomicBool>,
+    collector: std::thread::JoinHandle<()>,
+}
+
+impl RobotSide {
+    fn start() -> RobotSide {
+        let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
+        robot
+            .set_read_timeout(Some(Duration::from_millis(50)))
+            .unwrap();
+        let addr = robot.local_addr().unwrap();
+        let commands: Arc<Mutex<Vec<RobotCommand>>> = Arc::default();
+        let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
+        let collector = {
+            let (commands, done) = (Arc::clone(&commands), Arc::clone(&done));
+            std::thread::spawn(move || {
+                let mut buf = [0u8; 512];
+                while !done.load(std::sync::atomic::Ordering::Relaxed) {
+                    if let Ok((n, _)) = robot.recv_from(&mut buf) {
+                        commands
+                            .lock()
+                            .unwrap()
+                            .push(decode_robot_command(&buf[..n]).expect("robot commands decode"));
+                    }
+                }
+            })
+        };
+        RobotSide {
+            addr,
+            commands,
+            done,
+            collector,
+        }
+    }
+}
+
 #[test]
 fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
-    // The robot side: collect every command.
-    let robot = UdpSocket::bind("127.0.0.1:0").unwrap();
-    robot
-        .set_read_timeout(Some(Duration::from_millis(50)))
-        .unwrap();
-    let robot_addr = robot.local_addr().unwrap();
-    let commands: Arc<Mutex<Vec<RobotCommand>>> = Arc::default();
-    let done = Arc::new(std::sync::atomic::AtomicBool::new(false));
-    let collector = {
-        let (commands, done) = (Arc::clone(&commands), Arc::clone(&done));
-        std::thread::spawn(move || {
-            let mut buf = [0u8; 256];
-            while !done.load(std::sync::atomic::Ordering::Relaxed) {
-                if let Ok((n, _)) = robot.recv_from(&mut buf) {
-                    commands
-                        .lock()
-                        .unwrap()
-                        .push(decode_robot_command(&buf[..n]).expect("robot commands decode"));
-                }
-            }
-        })
-    };
+    let RobotSide {
+        addr: robot_addr,
+        commands,
+        done,
+        collector,
+    } = RobotSide::start();
     let mut server = start(robot_addr);
     let device = UdpSocket::bind("127.0.0.1:0").unwrap();
     device
@@ -296,7 +325,10 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
     let arm = arm();
     let commands_so_far = commands.lock().unwrap().clone();
     for c in &commands_so_far {
-        let angles = arm.from_driver(&DriverAngles { q_rad: c.q_rad });
+        assert_eq!(c.joint_count, 5);
+        let angles = arm.from_driver(&DriverAngles {
+            q_rad: c.joints().try_into().unwrap(),
+        });
         assert!(
             command_violation(&arm, &angles) <= 1e-9,
             "robot command beyond the limits: {:?}",
@@ -343,7 +375,7 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
     );
     assert_eq!(
         c.last().unwrap().qd_rad_s,
-        [0.0; 5],
+        [0.0; JOINT_SLOTS],
         "the robot is at rest when limen stops"
     );
     check_followable(&arm, &c);
@@ -400,4 +432,127 @@ fn check_followable(arm: &LevelledArm, commands: &[RobotCommand]) {
         }
     }
     assert!(pairs > commands.len() / 2, "{pairs} consecutive pairs");
+}
+
+/// A seven-joint arm goes through the bridge whole: `limen serve --arm arms/panda.toml`
+/// names the seven joints it commands, every reply and robot command fills seven slots in
+/// that order, every command is within the URDF's limits (read here with urdf-rs), the held
+/// joints stay at their values, joint 6 follows q2 - q4, and consecutive commands step by
+/// their velocity times the 1 ms tick.
+#[test]
+fn a_seven_joint_arm_is_served_whole() {
+    use std::io::BufRead;
+    let root = env!("CARGO_MANIFEST_DIR");
+    let robot = RobotSide::start();
+    let mut server = start_server(&[
+        "--arm",
+        &format!("{root}/arms/panda.toml"),
+        "--robot-out",
+        &robot.addr.to_string(),
+    ]);
+    let mut line = String::new();
+    server.out.read_line(&mut line).unwrap();
+    let names: Vec<String> = (1..=7).map(|k| format!("panda_joint{k}")).collect();
+    assert!(
+        line.starts_with("joint command: 7 slots") && line.trim_end().ends_with(&names.join(", ")),
+        "limen serve names the command's joints in order: {line}"
+    );
+    let urdf = urdf_rs::read_file(format!("{root}/arms/urdf/panda.urdf")).unwrap();
+    let limits: Vec<(f64, f64)> = names
+        .iter()
+        .map(|n| {
+            let j = urdf.joints.iter().find(|j| &j.name == n).unwrap();
+            (j.limit.lower, j.limit.upper)
+        })
+        .collect();
+    let within = |q: &[f64], what: &str| {
+        assert_eq!(q.len(), 7, "{what}: seven joints");
+        for (k, (&v, &(lo, hi))) in q.iter().zip(&limits).enumerate() {
+            assert!(
+                v >= lo - 1e-9 && v <= hi + 1e-9,
+                "{what}: {} = {v} rad, outside [{lo}, {hi}]",
+                names[k]
+            );
+        }
+        assert_eq!(q[2], 0.0, "{what}: joint 3 held at 0");
+        assert_eq!(q[4], 0.0, "{what}: joint 5 held at 0");
+        assert_eq!(q[6], 0.0, "{what}: joint 7 held at 0");
+        assert!(
+            (q[5] - (q[1] - q[3])).abs() < 1e-12,
+            "{what}: joint 6 = q2 - q4"
+        );
+    };
+    let device = UdpSocket::bind("127.0.0.1:0").unwrap();
+    device
+        .set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    // Rest while the arm comes over from home, then circle wide enough to meet the limits.
+    let (mut replies, mut limited) = (0, 0);
+    for seq in 1..=3000u32 {
+        let t = f64::from(seq.saturating_sub(1500)) * 1e-3;
+        let hip = [
+            0.09 * (2.0 * t).sin(),
+            0.07 * (1.3 * t).sin(),
+            0.09 * (1.7 * t).cos() - 0.09,
+        ];
+        device.send_to(&state(seq, hip), server.addr).unwrap();
+        let mut buf = [0u8; 512];
+        let deadline = Instant::now() + Duration::from_millis(500);
+        while Instant::now() < deadline {
+            let Ok((n, _)) = device.recv_from(&mut buf) else {
+                continue;
+            };
+            let r = decode_reply(&buf[..n]).expect("replies decode");
+            assert_eq!(r.joint_count, 7);
+            assert!(r.q_rad[7] == 0.0, "the unused slot is zero");
+            within(r.joints(), "reply");
+            if r.seq == seq && r.flags & FLAG_WATCHDOG == 0 {
+                replies += 1;
+                limited += usize::from(r.active != 0);
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_micros(300));
+    }
+    assert!(replies >= 2900, "{replies} of 3000 states answered");
+    assert!(
+        limited > 100,
+        "the path met the limits ({limited} replies in contact)"
+    );
+    let status = Command::new("kill")
+        .args(["-TERM", &server.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(server.child.wait().unwrap().success());
+    std::thread::sleep(Duration::from_millis(100));
+    robot.done.store(true, std::sync::atomic::Ordering::Relaxed);
+    robot.collector.join().unwrap();
+    let commands = robot.commands.lock().unwrap();
+    assert!(commands.len() >= 2900, "{} robot commands", commands.len());
+    let mut pairs = 0;
+    for w in commands.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        assert_eq!(b.joint_count, 7);
+        within(b.joints(), "robot command");
+        if b.seq != a.seq.wrapping_add(1) {
+            continue;
+        }
+        pairs += 1;
+        for k in 0..7 {
+            let step = b.q_rad[k] - a.q_rad[k];
+            assert!(
+                (step - b.qd_rad_s[k] * 0.001).abs() <= 1e-9,
+                "{}: step {step} rad at {} rad/s",
+                names[k],
+                b.qd_rad_s[k]
+            );
+        }
+    }
+    assert!(pairs > commands.len() / 2, "{pairs} consecutive pairs");
+    assert_eq!(
+        commands.last().unwrap().velocities(),
+        &[0.0; 7],
+        "at rest at the end"
+    );
 }

@@ -47,6 +47,8 @@ fn the_python_client_replays_a_csv_at_1khz() {
     let rows: Vec<&str> = text.lines().collect();
     assert_eq!(rows.len(), 2101);
     assert!(rows[0].starts_with("seq,rtt_us,force_x"));
+    let header: Vec<&str> = rows[0].split(',').collect();
+    let count_at = header.iter().position(|c| *c == "joint_count").unwrap();
     let answered = rows[1..]
         .iter()
         .filter(|r| r.split(',').nth(1).is_some_and(|c| !c.is_empty()))
@@ -55,6 +57,7 @@ fn the_python_client_replays_a_csv_at_1khz() {
     // At the end the stylus is far beyond the workspace limit: a force pushes it back (+z).
     let last: Vec<&str> = rows[2100].split(',').collect();
     assert!(last[4].parse::<f64>().unwrap() > 0.1, "{}", rows[2100]);
+    assert_eq!(last[count_at], "5", "the youBot commands five joints");
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
@@ -94,6 +97,17 @@ fn the_rust_example_replays_a_csv_too() {
     );
     let text = std::fs::read_to_string(&output).unwrap();
     assert_eq!(text.lines().count(), 301);
+    let header: Vec<&str> = text.lines().next().unwrap().split(',').collect();
+    assert_eq!(
+        header.len(),
+        21,
+        "seq, rtt, force, theta, q1..q8, active, state, flags, count"
+    );
+    for row in text.lines().skip(1) {
+        let cells: Vec<&str> = row.split(',').collect();
+        assert_eq!(cells.len(), header.len(), "{row}");
+        assert!(cells[20].is_empty() || cells[20] == "5", "{row}");
+    }
     assert!(String::from_utf8_lossy(&run.stdout).contains("300 states sent"));
     std::fs::remove_dir_all(&dir).unwrap();
 }
@@ -116,16 +130,18 @@ int main(void) {
     s.header.seq = 7; s.t_us = 123456; s.hip[0] = 0.01; s.hip[1] = -0.02; s.hip[2] = 0.03;
     const unsigned char *b = (const unsigned char *)&s;
     for (size_t i = 0; i < sizeof s; i++) printf("%02x", b[i]);
-    printf("\n%zu %zu %zu %zu %zu %zu %zu %zu\n", sizeof(struct limen_reply), offsetof(struct limen_reply, force),
+    printf("\n%zu %zu %zu %zu %zu %zu %zu %zu %zu %zu\n", sizeof(struct limen_reply), offsetof(struct limen_reply, force),
            offsetof(struct limen_reply, active), offsetof(struct limen_reply, force_scale),
+           offsetof(struct limen_reply, joint_count),
            offsetof(struct limen_robot_command, qd), offsetof(struct limen_robot_command, flags),
+           offsetof(struct limen_robot_command, joint_count),
            sizeof(struct limen_robot_command), sizeof(struct limen_stats_reply));
     struct limen_robot_command c;
     memset(&c, 0, sizeof c);
     c.header.magic = LIMEN_MAGIC; c.header.version = LIMEN_VERSION; c.header.kind = LIMEN_ROBOT_COMMAND;
     c.header.seq = 9; c.server_time_us = 777;
-    for (int k = 0; k < 5; k++) { c.q[k] = 0.5 + k; c.qd[k] = 0.25 * (double)(0 - k); }
-    c.flags = LIMEN_ROBOT_HOLD;
+    for (int k = 0; k < 7; k++) { c.q[k] = 0.5 + k; c.qd[k] = 0.25 * (double)(0 - k); }
+    c.flags = LIMEN_ROBOT_HOLD; c.joint_count = 7;
     const unsigned char *r = (const unsigned char *)&c;
     for (size_t i = 0; i < sizeof c; i++) printf("%02x", r[i]);
     printf("\n");
@@ -170,13 +186,19 @@ int main(void) {
         hex(&state),
         "C and Rust encode a device state alike"
     );
-    assert_eq!(lines.next().unwrap(), "132 28 124 128 60 100 108 156");
+    // The offsets docs/protocol.md gives: reply force 28, active 148, force_scale 152,
+    // joint_count 156; robot command qd 84, flags 148, joint_count 149.
+    assert_eq!(
+        lines.next().unwrap(),
+        "160 28 148 152 156 84 148 149 152 156"
+    );
     let command = encode_robot_command(&RobotCommand {
         seq: 9,
         server_time_us: 777,
-        q_rad: [0.5, 1.5, 2.5, 3.5, 4.5],
-        qd_rad_s: [0.0, -0.25, -0.5, -0.75, -1.0],
+        q_rad: [0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 0.0],
+        qd_rad_s: [0.0, -0.25, -0.5, -0.75, -1.0, -1.25, -1.5, 0.0],
         flags: FLAG_HOLD,
+        joint_count: 7,
     });
     assert_eq!(
         lines.next().unwrap(),

@@ -6,5 +6,5 @@
 pub mod protocol;
 mod server;
 
-pub use protocol::COMMAND_JOINTS;
-pub use server::{check_arm, run, BridgeConfig, Stats, STATS_NAMES};
+pub use protocol::JOINT_SLOTS;
+pub use server::{run, BridgeConfig, Stats, STATS_NAMES};

@@ -2,13 +2,18 @@
 //! versioned, little-endian datagrams. docs/protocol.md is the specification; this file
 //! is the reference implementation (decoding never panics and never allocates).
 
+use crate::arm::MAX_CHAIN_JOINTS;
+
 /// `"LIMN"` read as a little-endian u32: the first four bytes of every datagram.
 pub const MAGIC: u32 = u32::from_le_bytes(*b"LIMN");
 /// The protocol version this implementation speaks.
-pub const VERSION: u8 = 2;
+pub const VERSION: u8 = 3;
 
-/// Joints in a reply and a robot command: the arm's first five commanded joints.
-pub const COMMAND_JOINTS: usize = 5;
+/// Joint slots in a reply and a robot command: room for every commanded joint of any arm
+/// limen loads (a chain has at most [`MAX_CHAIN_JOINTS`]); `joint_count` says how many are
+/// used, and the rest are zero.
+pub const JOINT_SLOTS: usize = 8;
+const _: () = assert!(JOINT_SLOTS >= MAX_CHAIN_JOINTS);
 /// Size of the common header: magic u32, version u8, kind u8, flags u16, seq u32.
 pub const HEADER_LEN: usize = 12;
 
@@ -31,9 +36,9 @@ pub enum Kind {
 /// Lengths of each kind, header included.
 pub const DEVICE_STATE_LEN: usize = 44;
 /// Length of a [`Reply`].
-pub const REPLY_LEN: usize = 132;
+pub const REPLY_LEN: usize = 160;
 /// Length of a [`RobotCommand`].
-pub const ROBOT_COMMAND_LEN: usize = 108;
+pub const ROBOT_COMMAND_LEN: usize = 152;
 /// Length of a statistics request.
 pub const STATS_REQUEST_LEN: usize = 12;
 /// Number of u64 counters in a statistics reply.
@@ -101,10 +106,14 @@ pub struct Reply {
     pub server_time_us: u64,
     /// Force to apply, device frame, newtons.
     pub force_n: [f64; 3],
-    /// Joint command, paper convention, radians.
+    /// Joint command, radians: the youBot's paper convention (theta1..theta4); another
+    /// arm's limited joints (the positioning three, then the coupled one or 0).
     pub theta_rad: [f64; 4],
-    /// Joint command, youbot_driver convention, radians.
-    pub q_rad: [f64; COMMAND_JOINTS],
+    /// Joint command in the robot controller's convention, radians: the arm's commanded
+    /// joints in chain order in the first `joint_count` slots, zero after them.
+    pub q_rad: [f64; JOINT_SLOTS],
+    /// How many slots of `q_rad` the arm uses (the youBot's 5, the Panda's 7).
+    pub joint_count: u8,
     /// Surfaces in contact: bit `code` for each (see the surface table).
     pub active: u16,
     /// 0 free, 1 contact, 2 penetrating, 3 holding (no valid input).
@@ -122,12 +131,35 @@ pub struct RobotCommand {
     pub seq: u32,
     /// Server time, microseconds since start.
     pub server_time_us: u64,
-    /// youbot_driver convention, radians (A5 at its fixed value).
-    pub q_rad: [f64; COMMAND_JOINTS],
-    /// The command's velocity, youbot_driver convention, radians per second (A5: 0).
-    pub qd_rad_s: [f64; COMMAND_JOINTS],
+    /// Joint positions in the controller's convention, radians: the arm's commanded joints
+    /// in chain order in the first `joint_count` slots (youBot: youbot_driver convention,
+    /// A5 at its fixed value), zero after them.
+    pub q_rad: [f64; JOINT_SLOTS],
+    /// The command's velocity, the same joints, radians per second (held joints: 0).
+    pub qd_rad_s: [f64; JOINT_SLOTS],
     /// [`FLAG_HOLD`].
     pub flags: u8,
+    /// How many slots of `q_rad` and `qd_rad_s` the arm uses.
+    pub joint_count: u8,
+}
+
+impl Reply {
+    /// The joint command's used slots (at most [`JOINT_SLOTS`], whatever `joint_count` says).
+    pub fn joints(&self) -> &[f64] {
+        &self.q_rad[..usize::from(self.joint_count).min(JOINT_SLOTS)]
+    }
+}
+
+impl RobotCommand {
+    /// The positions' used slots (at most [`JOINT_SLOTS`], whatever `joint_count` says).
+    pub fn joints(&self) -> &[f64] {
+        &self.q_rad[..usize::from(self.joint_count).min(JOINT_SLOTS)]
+    }
+
+    /// The velocities' used slots.
+    pub fn velocities(&self) -> &[f64] {
+        &self.qd_rad_s[..usize::from(self.joint_count).min(JOINT_SLOTS)]
+    }
 }
 
 fn u32_at(b: &[u8], at: usize) -> u32 {
@@ -232,10 +264,11 @@ pub fn encode_reply(r: &Reply) -> [u8; REPLY_LEN] {
     put_f64s(&mut out, 28, &r.force_n);
     put_f64s(&mut out, 52, &r.theta_rad);
     put_f64s(&mut out, 84, &r.q_rad);
-    out[124..126].copy_from_slice(&r.active.to_le_bytes());
-    out[126] = r.state;
-    out[127] = r.flags;
-    out[128..132].copy_from_slice(&r.force_scale.to_le_bytes());
+    out[148..150].copy_from_slice(&r.active.to_le_bytes());
+    out[150] = r.state;
+    out[151] = r.flags;
+    out[152..156].copy_from_slice(&r.force_scale.to_le_bytes());
+    out[156] = r.joint_count;
     out
 }
 
@@ -250,10 +283,10 @@ pub fn decode_reply(b: &[u8]) -> Result<Reply, DecodeError> {
             *o = f64_at(b, at + 8 * k);
         }
     };
-    let (mut force_n, mut theta_rad, mut q_rad) = ([0.0; 3], [0.0; 4], [0.0; COMMAND_JOINTS]);
+    let (mut force_n, mut theta_rad, mut q_rad) = ([0.0; 3], [0.0; 4], [0.0; JOINT_SLOTS]);
     f(28, 3, &mut force_n);
     f(52, 4, &mut theta_rad);
-    f(84, 5, &mut q_rad);
+    f(84, JOINT_SLOTS, &mut q_rad);
     Ok(Reply {
         seq: h.seq,
         t_us: u64_at(b, 12),
@@ -261,10 +294,11 @@ pub fn decode_reply(b: &[u8]) -> Result<Reply, DecodeError> {
         force_n,
         theta_rad,
         q_rad,
-        active: u16::from_le_bytes([b[124], b[125]]),
-        state: b[126],
-        flags: b[127],
-        force_scale: f32::from_le_bytes([b[128], b[129], b[130], b[131]]),
+        joint_count: b[156],
+        active: u16::from_le_bytes([b[148], b[149]]),
+        state: b[150],
+        flags: b[151],
+        force_scale: f32::from_le_bytes([b[152], b[153], b[154], b[155]]),
     })
 }
 
@@ -274,8 +308,9 @@ pub fn encode_robot_command(c: &RobotCommand) -> [u8; ROBOT_COMMAND_LEN] {
     header(&mut out, Kind::RobotCommand, c.seq);
     out[12..20].copy_from_slice(&c.server_time_us.to_le_bytes());
     put_f64s(&mut out, 20, &c.q_rad);
-    put_f64s(&mut out, 60, &c.qd_rad_s);
-    out[100] = c.flags;
+    put_f64s(&mut out, 84, &c.qd_rad_s);
+    out[148] = c.flags;
+    out[149] = c.joint_count;
     out
 }
 
@@ -285,17 +320,18 @@ pub fn decode_robot_command(b: &[u8]) -> Result<RobotCommand, DecodeError> {
     if h.kind != Kind::RobotCommand {
         return Err(DecodeError::BadKind);
     }
-    let (mut q_rad, mut qd_rad_s) = ([0.0; COMMAND_JOINTS], [0.0; COMMAND_JOINTS]);
-    for k in 0..5 {
+    let (mut q_rad, mut qd_rad_s) = ([0.0; JOINT_SLOTS], [0.0; JOINT_SLOTS]);
+    for k in 0..JOINT_SLOTS {
         q_rad[k] = f64_at(b, 20 + 8 * k);
-        qd_rad_s[k] = f64_at(b, 60 + 8 * k);
+        qd_rad_s[k] = f64_at(b, 84 + 8 * k);
     }
     Ok(RobotCommand {
         seq: h.seq,
         server_time_us: u64_at(b, 12),
         q_rad,
         qd_rad_s,
-        flags: b[100],
+        flags: b[148],
+        joint_count: b[149],
     })
 }
 
@@ -350,7 +386,7 @@ mod tests {
         let mut bad = b;
         bad[0] = b'X';
         assert_eq!(decode_device_state(&bad), Err(DecodeError::BadMagic));
-        for old_or_new in [1, VERSION + 1] {
+        for old_or_new in [1, 2, VERSION + 1] {
             let mut bad = b;
             bad[4] = old_or_new;
             assert_eq!(decode_device_state(&bad), Err(DecodeError::BadVersion));
@@ -370,20 +406,25 @@ mod tests {
             server_time_us: 6,
             force_n: [1.0, 2.0, 3.0],
             theta_rad: [0.1, 0.2, 0.3, 0.4],
-            q_rad: [1.0, 1.1, 1.2, 1.3, 1.4],
+            q_rad: [1.0, 1.1, 1.2, 1.3, 1.4, 1.5, 1.6, 0.0],
+            joint_count: 7,
             active: 0b1000,
             state: 1,
             flags: FLAG_RAMPING,
             force_scale: 0.5,
         };
         assert_eq!(decode_reply(&encode_reply(&r)), Ok(r));
+        assert_eq!(r.joints().len(), 7);
         let c = RobotCommand {
             seq: 3,
             server_time_us: 8,
-            q_rad: [0.5; 5],
-            qd_rad_s: [-0.25, 0.125, 0.0, 1.5, 0.0],
+            q_rad: [0.5, 0.5, 0.5, 0.5, 0.5, 0.0, 0.0, 0.0],
+            qd_rad_s: [-0.25, 0.125, 0.0, 1.5, 0.0, 0.0, 0.0, 0.0],
             flags: FLAG_HOLD,
+            joint_count: 5,
         };
+        assert_eq!(c.joints(), &[0.5; 5]);
+        assert_eq!(c.velocities().len(), 5);
         assert_eq!(decode_robot_command(&encode_robot_command(&c)), Ok(c));
         let fields = [42u64; STATS_FIELDS];
         assert_eq!(

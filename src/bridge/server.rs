@@ -154,39 +154,15 @@ struct Device {
     last_valid: Instant,
 }
 
-/// Whether the protocol can carry `arm`'s command: at most [`COMMAND_JOINTS`] joints. The
-/// error names them and what to do.
-pub fn check_arm<A: ArmModel + ?Sized>(arm: &A) -> Result<(), String> {
-    let joints = arm.command_joints();
-    if joints.len() <= COMMAND_JOINTS {
-        return Ok(());
-    }
-    Err(format!(
-        "the bridge's protocol (version {VERSION}) carries {COMMAND_JOINTS} joints, and {} \
-         commands {} ({}); choose a tip nearer the base in the arm file, or drive this arm \
-         with `limen simulate`",
-        arm.name(),
-        joints.len(),
-        joints
-            .iter()
-            .map(|j| j.name.as_str())
-            .collect::<Vec<_>>()
-            .join(", ")
-    ))
-}
-
 /// Run the bridge on `socket` until `stop` is set; returns the statistics. The last
 /// datagram to the device is a zero-force reply flagged [`FLAG_SHUTDOWN`], and the robot's
-/// last command says hold. An arm the protocol cannot carry ([`check_arm`]) is refused
-/// (`InvalidInput`) before anything is sent.
+/// last command says hold.
 pub fn run<A: ArmModel + ?Sized, R: Renderer>(
     socket: &UdpSocket,
     teleop: &mut Teleoperator<'_, A, R>,
     config: &BridgeConfig,
     stop: &AtomicBool,
 ) -> std::io::Result<Stats> {
-    check_arm(teleop.arm())
-        .map_err(|e| std::io::Error::new(std::io::ErrorKind::InvalidInput, e))?;
     let started = Instant::now();
     let mut stats = Stats::default();
     let mut device: Option<Device> = None;
@@ -195,6 +171,11 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
     let mut command_seq = 0u32;
     let mut buf = [0u8; 2048];
     let micros = |t: Instant| t.duration_since(started).as_micros() as u64;
+    let wire = Wire {
+        socket,
+        config,
+        joint_count: teleop.arm().command_joints().len(),
+    };
     // The bridge's own 1 kHz tick: a clock thread sends a one-byte datagram to the socket
     // every period, so the loop blocks on one receive for both (socket time-outs are too
     // coarse on Linux, a few milliseconds).
@@ -270,8 +251,7 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                             3,
                         );
                         answer(
-                            socket,
-                            config,
+                            &wire,
                             &mut stats,
                             &held,
                             Some(d.addr),
@@ -362,8 +342,7 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                 state_code(out.state),
             );
             answer(
-                socket,
-                config,
+                &wire,
                 &mut stats,
                 &out,
                 Some(from),
@@ -401,7 +380,7 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
             for _ in 0..SHUTDOWN_TICKS_MAX {
                 command_seq = command_seq.wrapping_add(1);
                 let t = micros(Instant::now());
-                send_robot(socket, config, &mut stats, &held, command_seq, t, FLAG_HOLD);
+                send_robot(&wire, &mut stats, &held, command_seq, t, FLAG_HOLD);
                 if held.command_velocity_rad_s == [0.0; 4] {
                     break;
                 }
@@ -432,12 +411,13 @@ fn state_code(s: ProxyState) -> u8 {
     }
 }
 
-/// The joints protocol version 2 carries: the first five of the command (the bridge
-/// refuses arms that command more, [`COMMAND_JOINTS`]).
-fn first_five(q: &[f64]) -> [f64; COMMAND_JOINTS] {
-    let mut out = [0.0; COMMAND_JOINTS];
-    out.copy_from_slice(&q[..COMMAND_JOINTS]);
-    out
+/// The command's joints in the protocol's slots, and how many there are (every chain fits:
+/// [`JOINT_SLOTS`] is at least [`crate::arm::MAX_CHAIN_JOINTS`]).
+fn slots(joint_count: usize, q: &[f64]) -> ([f64; JOINT_SLOTS], u8) {
+    let n = joint_count.min(JOINT_SLOTS).min(q.len());
+    let mut out = [0.0; JOINT_SLOTS];
+    out[..n].copy_from_slice(&q[..n]);
+    (out, n as u8)
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -452,13 +432,15 @@ fn reply_of<A: ArmModel + ?Sized>(
     state: u8,
 ) -> Reply {
     let f = out.force_in_device_n * force_factor;
+    let (q_rad, joint_count) = slots(arm.command_joints().len(), &out.command_joints_rad);
     Reply {
         seq,
         t_us,
         server_time_us,
         force_n: [f.x, f.y, f.z],
         theta_rad: arm.paper_angles(&out.command.actuated()).theta_rad,
-        q_rad: first_five(&out.command_joints_rad),
+        q_rad,
+        joint_count,
         active: out.active.bits(),
         state,
         flags,
@@ -466,11 +448,17 @@ fn reply_of<A: ArmModel + ?Sized>(
     }
 }
 
+/// Where and how the bridge sends: its socket, the robot's address, and how many joint
+/// slots the arm's command fills.
+struct Wire<'a> {
+    socket: &'a UdpSocket,
+    config: &'a BridgeConfig,
+    joint_count: usize,
+}
+
 /// Send `reply` to the device at `to` (when there is one) and the matching robot command.
-#[allow(clippy::too_many_arguments)]
 fn answer(
-    socket: &UdpSocket,
-    config: &BridgeConfig,
+    wire: &Wire<'_>,
     stats: &mut Stats,
     out: &TickOutput,
     to: Option<SocketAddr>,
@@ -479,14 +467,13 @@ fn answer(
     robot_flags: u8,
 ) {
     if let Some(to) = to {
-        if socket.send_to(&encode_reply(reply), to).is_ok() {
+        if wire.socket.send_to(&encode_reply(reply), to).is_ok() {
             stats.bump(2);
         }
     }
     *command_seq = command_seq.wrapping_add(1);
     send_robot(
-        socket,
-        config,
+        wire,
         stats,
         out,
         *command_seq,
@@ -495,24 +482,23 @@ fn answer(
     );
 }
 
-fn send_robot(
-    socket: &UdpSocket,
-    config: &BridgeConfig,
-    stats: &mut Stats,
-    out: &TickOutput,
-    seq: u32,
-    t: u64,
-    flags: u8,
-) {
-    if let Some(robot) = config.robot_out {
+fn send_robot(wire: &Wire<'_>, stats: &mut Stats, out: &TickOutput, seq: u32, t: u64, flags: u8) {
+    if let Some(robot) = wire.config.robot_out {
+        let (q_rad, joint_count) = slots(wire.joint_count, &out.command_joints_rad);
+        let (qd_rad_s, _) = slots(wire.joint_count, &out.command_joints_velocity_rad_s);
         let c = RobotCommand {
             seq,
             server_time_us: t,
-            q_rad: first_five(&out.command_joints_rad),
-            qd_rad_s: first_five(&out.command_joints_velocity_rad_s),
+            q_rad,
+            qd_rad_s,
             flags,
+            joint_count,
         };
-        if socket.send_to(&encode_robot_command(&c), robot).is_ok() {
+        if wire
+            .socket
+            .send_to(&encode_robot_command(&c), robot)
+            .is_ok()
+        {
             stats.bump(3);
         }
     }

@@ -52,7 +52,6 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
     let loaded: &'static LoadedArm = Box::leak(Box::new(load_arm(args.haptic.arm.as_ref())?));
     let arm: &'static UrdfArm = &loaded.arm;
     let config = args.haptic.config(loaded)?;
-    limen::bridge::check_arm(arm).map_err(anyhow::Error::msg)?;
     let cloud: Option<&'static JointLimitCloud> = args
         .haptic
         .sample_for(arm, args.renderer)?
@@ -78,6 +77,16 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
     println!(
         "limen serve: listening on udp://{local}, robot commands to {}; protocol in docs/protocol.md; Ctrl-C stops",
         args.robot_out.map_or("nowhere".to_string(), |a| format!("udp://{a}"))
+    );
+    println!(
+        "joint command: {} slots of {} in replies and robot commands, in this order, driver convention: {}",
+        limen::arm::ArmModel::command_joints(arm).len(),
+        limen::bridge::JOINT_SLOTS,
+        limen::arm::ArmModel::command_joints(arm)
+            .iter()
+            .map(|j| j.name.as_str())
+            .collect::<Vec<_>>()
+            .join(", ")
     );
     use std::io::Write;
     std::io::stdout().flush()?;
