@@ -539,12 +539,11 @@ fn a_seven_joint_arm_is_served_whole() {
             continue;
         }
         pairs += 1;
-        for k in 0..7 {
+        for (k, name) in names.iter().enumerate() {
             let step = b.q_rad[k] - a.q_rad[k];
             assert!(
                 (step - b.qd_rad_s[k] * 0.001).abs() <= 1e-9,
-                "{}: step {step} rad at {} rad/s",
-                names[k],
+                "{name}: step {step} rad at {} rad/s",
                 b.qd_rad_s[k]
             );
         }
