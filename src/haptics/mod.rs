@@ -16,6 +16,7 @@ mod limiter;
 mod offset;
 mod proxy;
 mod renderer;
+mod thin;
 mod tick;
 
 pub use choice::RendererChoice;
@@ -25,4 +26,5 @@ pub use limiter::{CommandLimiter, CommandStep};
 pub use offset::{base_angles, base_limit, offset_positions, outward_normal_at, outward_normals};
 pub use proxy::{CloudRenderer, Neighbourhood, ProxyParams};
 pub use renderer::{Contact, ProxyState, Renderer};
+pub use thin::thin_by_spacing;
 pub use tick::{command_violation, Teleoperator, TickConfig, TickOutput};

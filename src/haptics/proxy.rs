@@ -41,11 +41,12 @@ use nalgebra::{Point3, Vector3};
 use super::base::{base_angle_near, base_range, base_target, wrap, BaseAxis};
 use super::offset::{base_angles, base_limit, offset_positions, outward_normals};
 use super::renderer::{Contact, ProxyState, Renderer};
+use super::thin::thin_by_spacing;
 use crate::arm::{
     feasible_configuration_near, home_configuration, project_to_limits, ArmModel, Limit, Surface,
     SurfaceSet,
 };
-use crate::retrieval::{GlobalKdTree, LocalRetrieval, SampleTree};
+use crate::retrieval::{GlobalKdTree, LocalRetrieval, SampleTree, VoxelIndex};
 use crate::sampling::JointLimitCloud;
 use crate::{Error, Result};
 
@@ -96,6 +97,10 @@ pub struct ProxyParams {
     /// limit). Default 1 degree, 17 rad/s at 1 kHz: it only binds near the A1 axis, where
     /// a short step of the proxy turns theta1 a long way.
     pub max_base_step_rad: f64,
+    /// The points the proxy runs against are thinned so that no two of one surface are
+    /// closer than this ([`thin_by_spacing`]): what bounds the points a tick reads where
+    /// the samples crowd (next to the A1 axis). Default w / 2; 0 keeps every sample.
+    pub min_point_spacing_m: f64,
 }
 
 impl ProxyParams {
@@ -111,6 +116,7 @@ impl ProxyParams {
             max_iterations: 8,
             neighbourhood: Neighbourhood::Table,
             max_base_step_rad: 1f64.to_radians(),
+            min_point_spacing_m: 0.5 * spacing_m,
         }
     }
 
@@ -131,10 +137,24 @@ impl ProxyParams {
             ("normal_radius_m", self.normal_radius_m),
             ("max_step_m", self.max_step_m),
             ("friction", self.friction),
+            ("min_point_spacing_m", self.min_point_spacing_m),
         ] {
             if !(v.is_finite() && v >= 0.0) {
                 return bad(name, format!("must be finite and >= 0, got {v}"));
             }
+        }
+        // Gaps grow to below w + 2 * spacing (from w), and the sphere must not fall through.
+        let widest = spacing_m + 2.0 * self.min_point_spacing_m;
+        if self.radius_m < widest / std::f64::consts::SQRT_2 {
+            return bad(
+                "min_point_spacing_m",
+                format!(
+                    "is {} m; with radius_m {} m it must be at most (sqrt 2 radius_m - w) / 2 = {} m or the proxy falls through the thinned cloud",
+                    self.min_point_spacing_m,
+                    self.radius_m,
+                    (std::f64::consts::SQRT_2 * self.radius_m - spacing_m) / 2.0
+                ),
+            );
         }
         if self.max_step_m <= 0.0 || self.max_iterations == 0 {
             return bad("max_step_m", "and max_iterations must be positive".into());
@@ -155,6 +175,9 @@ const SETTLED_M: f64 = 1e-7;
 
 /// A proxy this close to its radius from the nearest point is resting on it, metres.
 const RESTING_M: f64 = 1e-9;
+
+/// Most gathers in one tick ([`CloudRenderer::visit_bound`]).
+const GATHERS_PER_TICK: usize = 2;
 
 /// Most local points kept at once; more are ignored (counted in `overflows`).
 const BUFFER: usize = 1 << 15;
@@ -190,8 +213,13 @@ fn earliest(lanes: &mut [f64; LANES], values: &[f64]) {
 pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     arm: &'a A,
     cloud: &'a JointLimitCloud,
-    retrieval: LocalRetrieval<'a, A>,
+    /// The samples the proxy runs against ([`thin_by_spacing`]), with their own table,
+    /// and for each its index in `cloud`.
+    thinned: std::sync::Arc<(JointLimitCloud, Vec<u32>)>,
     tree: Option<SampleTree>,
+    /// The table's windows read by Cartesian cube ([`VoxelIndex`]), for the table
+    /// neighbourhood.
+    voxels: Option<VoxelIndex>,
     kd: Option<GlobalKdTree>,
     offset: Vec<[f64; 3]>,
     normals: Vec<[f64; 3]>,
@@ -238,6 +266,10 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     gather_radius_m: f64,
     gathered: bool,
     overflows: u64,
+    /// Points read in this update ([`Renderer::points_visited`]).
+    visits: std::cell::Cell<usize>,
+    /// The most points one gather reads ([`visit_bound`](Self::visit_bound)).
+    max_read: Option<usize>,
 }
 
 impl<'a, A: ArmModel + ?Sized> std::fmt::Debug for CloudRenderer<'a, A> {
@@ -267,16 +299,27 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             .max(params.radius_m + params.contact_band_m)
             .max(params.radius_m + params.max_step_m);
         let gather_radius_m = reach + travel_m;
-        let retrieval = LocalRetrieval::new(arm, cloud, gather_radius_m)?;
-        let tree = (params.neighbourhood == Neighbourhood::Tree).then(|| SampleTree::build(cloud));
+        LocalRetrieval::new(arm, cloud, gather_radius_m)?;
+        let keep = thin_by_spacing(cloud, &offset, params.min_point_spacing_m);
+        let thinned = cloud.subset(&keep);
+        let kept: Vec<u32> = (0..cloud.len() as u32)
+            .filter(|&i| keep[i as usize])
+            .collect();
+        let tree =
+            (params.neighbourhood == Neighbourhood::Tree).then(|| SampleTree::build(&thinned));
+        let kept_offset: Vec<[f64; 3]> = kept.iter().map(|&i| offset[i as usize]).collect();
+        let cubes = VoxelIndex::build(&thinned, &kept_offset, gather_radius_m);
+        // The kd-tree's radius query reads within the same 27 cubes' points.
+        let max_read = (params.neighbourhood != Neighbourhood::Tree).then(|| cubes.max_read());
+        let voxels = (params.neighbourhood == Neighbourhood::Table).then_some(cubes);
         let kd = match params.neighbourhood {
             Neighbourhood::KdTree => {
-                Some(
-                    GlobalKdTree::build_from(&offset).ok_or_else(|| Error::InvalidParameter {
+                Some(GlobalKdTree::build_from(&kept_offset).ok_or_else(|| {
+                    Error::InvalidParameter {
                         name: "cloud",
                         problem: "is empty".into(),
-                    })?,
-                )
+                    }
+                })?)
             }
             _ => None,
         };
@@ -289,8 +332,9 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         Ok(CloudRenderer {
             arm,
             cloud,
-            retrieval,
+            thinned: std::sync::Arc::new((thinned, kept)),
             tree,
+            voxels,
             kd,
             offset,
             normals,
@@ -318,12 +362,29 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             gather_radius_m,
             gathered: false,
             overflows: 0,
+            visits: std::cell::Cell::new(0),
+            max_read,
         })
     }
 
     /// The parameters.
     pub fn params(&self) -> &ProxyParams {
         &self.params
+    }
+
+    /// The most points one tick can read ([`Renderer::points_visited`]), for the table and
+    /// the kd-tree neighbourhoods (`None` for the tree, whose windows next to the A1 axis
+    /// hold every value of the base joint). A tick gathers at most twice, each gather
+    /// reads at most M points (the most the 27 cubes round any position hold, of the
+    /// thinned offset cloud: [`VoxelIndex::max_read`]) and keeps at most M; each of its
+    /// `max_iterations` iterations probes, sweeps, bounds the turn and re-sorts the wall
+    /// points at most once (4 M), and the tick ends with a turn, a probe and two
+    /// push-outs (7 M): `(2 * 2 + 4 * max_iterations + 7) M`. M depends on the spacing
+    /// (through the thinning at `min_point_spacing_m`) and on the proxy's radii (the
+    /// cubes' side is the gather radius), not on where the proxy is.
+    pub fn visit_bound(&self) -> Option<usize> {
+        let m = self.max_read?;
+        Some((2 * GATHERS_PER_TICK + 4 * self.params.max_iterations + 7) * m)
     }
 
     /// Times the local buffer was full and points were left out.
@@ -351,7 +412,12 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let centre = self.proxy;
         let r2 = self.gather_radius_m * self.gather_radius_m;
         let mut overflow = false;
+        let mut visited = 0usize;
+        let mut visits_here = 0usize;
+        let counted = self.params.neighbourhood != Neighbourhood::Table;
         let mut keep = |this: &mut Self, i: usize| {
+            // The table's reads are counted by the voxel index; the others' here.
+            visits_here += usize::from(counted);
             let y = this.offset[i];
             let d2 =
                 (y[0] - centre.x).powi(2) + (y[1] - centre.y).powi(2) + (y[2] - centre.z).powi(2);
@@ -375,37 +441,46 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                     .kd
                     .as_ref()
                     .map(|kd| kd.within(&centre, self.gather_radius_m));
+                let thinned = std::sync::Arc::clone(&self.thinned);
                 for i in found.into_iter().flatten() {
-                    keep(self, i);
+                    keep(self, thinned.1[i] as usize);
                 }
             }
             mode => {
                 if let Ok(ik) = self.arm.inverse(&centre) {
                     let q = ik.angles.actuated();
                     // The offset points are up to r1 further out than the samples.
-                    let local = self
-                        .retrieval
-                        .around(&q, self.gather_radius_m + self.params.radius_m);
-                    if mode == Neighbourhood::Tree {
-                        if let Some(tree) = self.tree.take() {
-                            for i in tree.points(&local) {
-                                keep(self, i);
+                    let radius = self.gather_radius_m + self.params.radius_m;
+                    // A second handle, so that the points are read while `keep` writes.
+                    let thinned = std::sync::Arc::clone(&self.thinned);
+                    let (thinned, kept) = (&thinned.0, &thinned.1);
+                    let local = LocalRetrieval::new(self.arm, thinned, radius)
+                        .map(|r| r.around(&q, radius));
+                    if let Ok(local) = local {
+                        if mode == Neighbourhood::Tree {
+                            if let Some(tree) = self.tree.take() {
+                                for i in tree.points(&local) {
+                                    keep(self, kept[i] as usize);
+                                }
+                                self.tree = Some(tree);
                             }
-                            self.tree = Some(tree);
-                        }
-                    } else {
-                        for i in local.points(self.cloud) {
-                            keep(self, i);
+                        } else if let Some(voxels) = self.voxels.take() {
+                            visited += voxels.gather(&local, &centre, self.gather_radius_m, |i| {
+                                keep(self, kept[i] as usize);
+                            });
+                            self.voxels = Some(voxels);
                         }
                     }
                 }
             }
         }
+        self.count_visits(visited + visits_here);
         if overflow {
             self.overflows += 1;
         }
         // The A1 wall points after the others.
         let n = self.local_x.len();
+        self.count_visits(n);
         let mut walls = 0;
         for k in 0..n {
             if self.local_turn[k].is_nan() {
@@ -419,6 +494,10 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         self.probed = None;
         self.gathered_at = centre;
         self.gathered = true;
+    }
+
+    fn count_visits(&self, n: usize) {
+        self.visits.set(self.visits.get() + n);
     }
 
     /// Swap local points `i` and `j`.
@@ -455,6 +534,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         const SLACK_RAD: f64 = 1e-9;
         let (mut below, mut above) = (PI, PI);
         let mut seen = self.walls;
+        self.count_visits(self.local_x.len() - self.walls);
         for k in self.walls..self.local_x.len() {
             let off = wrap(self.local_turn[k] - theta1);
             below = below.min(PI - off);
@@ -584,6 +664,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         // branch is predicted, where one on b would be mispredicted half the time.
         let (mut bs, mut discs) = ([0.0; BLOCK], [0.0; BLOCK]);
         let n = self.seen;
+        self.count_visits(n);
         for from in (0..n).step_by(BLOCK) {
             let to = n.min(from + BLOCK);
             for ((((b, disc), px), py), pz) in bs
@@ -628,6 +709,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let contact = self.params.radius_m + self.params.contact_band_m;
         let bound = (self.gather_radius_m - (x - self.gathered_at).norm()).max(0.0);
         let n = self.seen;
+        self.count_visits(n);
         let (r3_sq, contact_sq) = (r3 * r3, contact * contact);
         // Squared distances, in one branch-free pass the compiler vectorises.
         let d2 = &mut self.scratch[..n];
@@ -701,7 +783,12 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
         self.gathered = false;
     }
 
+    fn points_visited(&self) -> usize {
+        self.visits.get()
+    }
+
     fn update(&mut self, hip_in_robot: &Point3<f64>) -> Contact {
+        self.visits.set(0);
         let p = self.params.clone(); // no heap fields: a copy
         let (r1, r2) = (p.radius_m, p.radius_m + p.contact_band_m);
         let cos_cone = (1.0 / (1.0 + p.friction * p.friction)).sqrt(); // cos(atan(mu))
@@ -716,13 +803,20 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
         // This tick's room for the base angle: every move below stays within it.
         let budget = (theta1 - p.max_base_step_rad, theta1 + p.max_base_step_rad);
         let mut turn_limited = false;
+        let mut gathers = 0;
         if !self.gathered || (x - self.gathered_at).norm() > travel {
             self.gather();
+            gathers += 1;
         }
         self.follow_walls(theta1);
         let mut state = ProxyState::Free;
         for _ in 0..p.max_iterations {
             if (x - self.gathered_at).norm() > travel {
+                // At most two gathers a tick: a proxy that has gone further goes on next tick.
+                if gathers == GATHERS_PER_TICK {
+                    break;
+                }
+                gathers += 1;
                 self.proxy = x;
                 self.gather();
                 self.follow_walls(theta1);

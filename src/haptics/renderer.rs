@@ -55,6 +55,14 @@ pub trait Renderer {
 
     /// Move the proxy towards `hip_in_robot` for one tick. Never allocates.
     fn update(&mut self, hip_in_robot: &Point3<f64>) -> Contact;
+
+    /// The work of the last [`update`](Self::update), counted in cloud points read: every
+    /// point a gather looked at and every point a probe or a sweep went over. 0 for a
+    /// renderer that reads no points (the exact renderer's work is a fixed number of
+    /// iterations on the model).
+    fn points_visited(&self) -> usize {
+        0
+    }
 }
 
 impl<R: Renderer + ?Sized> Renderer for &mut R {
@@ -69,6 +77,10 @@ impl<R: Renderer + ?Sized> Renderer for &mut R {
     fn update(&mut self, hip_in_robot: &Point3<f64>) -> Contact {
         (**self).update(hip_in_robot)
     }
+
+    fn points_visited(&self) -> usize {
+        (**self).points_visited()
+    }
 }
 
 impl<R: Renderer + ?Sized> Renderer for Box<R> {
@@ -82,5 +94,9 @@ impl<R: Renderer + ?Sized> Renderer for Box<R> {
 
     fn update(&mut self, hip_in_robot: &Point3<f64>) -> Contact {
         (**self).update(hip_in_robot)
+    }
+
+    fn points_visited(&self) -> usize {
+        (**self).points_visited()
     }
 }

@@ -2,12 +2,16 @@
 //!
 //! [`LocalRetrieval`] computes the windows in constant time and reads them from the
 //! cloud's cell table; [`SampleTree`] is the paper's tree over the same windows;
-//! [`GlobalKdTree`] is the Cartesian baseline that does not know about joint space.
+//! [`VoxelIndex`] reads the same windows through Cartesian cubes, so that a gather reads
+//! a bounded number of points wherever it is; [`GlobalKdTree`] is the Cartesian baseline
+//! that does not know about joint space.
 
 mod kdtree;
 mod local;
 mod tree;
+mod voxels;
 
 pub use kdtree::GlobalKdTree;
 pub use local::{LocalCloud, LocalRetrieval, Window, MAX_WINDOWS};
 pub use tree::SampleTree;
+pub use voxels::VoxelIndex;

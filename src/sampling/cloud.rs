@@ -170,6 +170,72 @@ pub struct JointLimitCloud {
 }
 
 impl JointLimitCloud {
+    /// The samples for which `keep[i]` holds, with every face's cell index rebuilt over
+    /// them (the same grids, faces and table; a face may be left with empty cells). The
+    /// kept samples keep their order; `keep` has one entry per sample (missing entries
+    /// count as kept). A face left with no samples is dropped.
+    pub fn subset(&self, keep: &[bool]) -> JointLimitCloud {
+        let kept = |i: usize| keep.get(i).copied().unwrap_or(true);
+        let mut out = JointLimitCloud {
+            positions: Vec::new(),
+            angles: Vec::new(),
+            surfaces: Vec::new(),
+            faces: Vec::with_capacity(self.faces.len()),
+            ..self.clone_meta()
+        };
+        for face in &self.faces {
+            let base = out.positions.len() as u32;
+            let cells = face.grid.cell_count();
+            let mut cell_start = vec![0u32; cells + 1];
+            for c in 0..cells {
+                let (a, b) = (face.cell_start[c] as usize, face.cell_start[c + 1] as usize);
+                let mut n = 0;
+                for i in a..b {
+                    if kept(i) {
+                        out.positions.push(self.positions[i]);
+                        out.angles.push(self.angles[i]);
+                        out.surfaces.push(self.surfaces[i]);
+                        n += 1;
+                    }
+                }
+                cell_start[c + 1] = cell_start[c] + n;
+            }
+            if cell_start[cells] == 0 {
+                continue;
+            }
+            let nearest_filled = nearest_filled_cells(face.grid.count, &cell_start);
+            for s in cell_start.iter_mut() {
+                *s += base;
+            }
+            out.face_of[face.surface().index()] = Some(out.faces.len() as u8);
+            out.faces.push(Face {
+                grid: face.grid.clone(),
+                points: base as usize..out.positions.len(),
+                cell_start,
+                nearest_filled,
+            });
+        }
+        out
+    }
+
+    /// Everything but the samples and the faces.
+    fn clone_meta(&self) -> JointLimitCloud {
+        JointLimitCloud {
+            arm_name: self.arm_name.clone(),
+            frame: self.frame.clone(),
+            spacing_m: self.spacing_m,
+            positions: Vec::new(),
+            angles: Vec::new(),
+            surfaces: Vec::new(),
+            faces: Vec::new(),
+            face_of: [None; Surface::MAX],
+            table: self.table.clone(),
+            columns: self.columns.clone(),
+            provenance: self.provenance.clone(),
+            unreachable: self.unreachable.clone(),
+        }
+    }
+
     /// Number of samples.
     pub fn len(&self) -> usize {
         self.positions.len()
