@@ -210,3 +210,119 @@ fn around_a_configuration_holds_every_sample_within_the_radius() {
     }
     assert!(checked > 1000, "{checked}");
 }
+
+/// The renderer's gather through the Cartesian cubes returns exactly the points within
+/// the gather radius whose configuration is in the preimage box round the query's
+/// (computed here by brute force from the kd-tree's answer), which the windows read
+/// whole (the paper's tree) hold too; at points round the boundary (and, on the youBot,
+/// round the A1 axis). On the UR5, whose shoulder pan turns +-360 degrees, every place
+/// in front of it is on two turns: the kd-tree returns both, the table only the query's.
+#[test]
+fn the_cubes_gather_the_points_of_the_query_s_joint_space_and_nothing_else() {
+    let youbot = LevelledArm::youbot();
+    gather_against_brute_force(&youbot, 0.002, true, false);
+    let ur5 = limen::arm::LoadedArm::from_file(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("arms/ur5.toml"),
+    )
+    .unwrap()
+    .arm;
+    gather_against_brute_force(&ur5, 0.004, false, true);
+}
+
+fn gather_against_brute_force<A: ArmModel>(arm: &A, spacing: f64, round_axis: bool, turns: bool) {
+    use limen::haptics::{CloudRenderer, Neighbourhood, ProxyParams};
+    let cloud = sample_boundary(arm, spacing).unwrap();
+    let build = |neighbourhood| {
+        let params = ProxyParams {
+            neighbourhood,
+            ..ProxyParams::for_spacing(spacing)
+        };
+        CloudRenderer::new(arm, &cloud, params).unwrap()
+    };
+    let (mut table, mut tree, mut kd) = (
+        build(Neighbourhood::Table),
+        build(Neighbourhood::Tree),
+        build(Neighbourhood::KdTree),
+    );
+    let box_radius = table.gather_radius_m() + table.params().radius_m;
+    // Proxy positions: samples (where a resting proxy's centre is, the offset points
+    // being a radius further out), and points round the A1 axis.
+    let mut rng = SplitMix64::new(11);
+    // Each with the base angle of its turn.
+    let mut at: Vec<(Point3<f64>, f64)> = (0..2000)
+        .map(|_| {
+            let i = (rng.unit() * cloud.len() as f64) as usize;
+            (cloud.position(i), cloud.angles()[i][0])
+        })
+        .collect();
+    if round_axis {
+        for k in 0..400 {
+            let a = k as f64 * 0.37;
+            let r = 0.001 + 0.03 * rng.unit();
+            at.push((
+                Point3::new(0.024 + r * a.cos(), r * a.sin(), 0.15 + 0.27 * rng.unit()),
+                a.sin().atan2(a.cos()),
+            ));
+        }
+    }
+    let (mut a, mut b, mut c) = (Vec::new(), Vec::new(), Vec::new());
+    let (mut nonempty, mut kd_more) = (0, 0);
+    for (p, base) in &at {
+        table.gather_at(p, *base, &mut a);
+        tree.gather_at(p, *base, &mut b);
+        kd.gather_at(p, *base, &mut c);
+        let sa: BTreeSet<usize> = a.iter().copied().collect();
+        let sb: BTreeSet<usize> = b.iter().copied().collect();
+        let sc: BTreeSet<usize> = c.iter().copied().collect();
+        // Brute force: the kd-tree's points (every point within the radius) whose
+        // configuration is in the box.
+        let brute: BTreeSet<usize> = match arm.inverse(p) {
+            Ok(ik) => {
+                let mut q = ik.angles.actuated();
+                // On the query's turn.
+                q[0] += std::f64::consts::TAU * ((base - q[0]) / std::f64::consts::TAU).round();
+                let within = arm.preimage_box(&q, box_radius);
+                sc.iter()
+                    .copied()
+                    .filter(|&i| {
+                        let q = cloud.angles()[i];
+                        (0..3).all(|j| within[j].lo.is_nan() || q[j] >= within[j].lo)
+                            && (0..3).all(|j| within[j].hi.is_nan() || q[j] <= within[j].hi)
+                    })
+                    .collect()
+            }
+            Err(_) => BTreeSet::new(),
+        };
+        assert_eq!(
+            sa,
+            brute,
+            "{}, at {p}: the cubes and brute force differ",
+            arm.name()
+        );
+        assert!(
+            sa.is_subset(&sb),
+            "{}, at {p}: a point the windows do not hold",
+            arm.name()
+        );
+        nonempty += usize::from(!sa.is_empty());
+        kd_more += usize::from(sc.len() > sa.len());
+    }
+    // (Samples on an axis have no normal and no offset point: nothing is near them.)
+    assert!(
+        nonempty > at.len() / 2,
+        "{}: {nonempty} gathers found points",
+        arm.name()
+    );
+    eprintln!(
+        "{}: {nonempty} of {} gathers found points; the kd-tree found more at {kd_more}",
+        arm.name(),
+        at.len()
+    );
+    if turns {
+        assert!(
+            kd_more > at.len() / 4,
+            "{}: the kd-tree returned another turn's points at only {kd_more} places",
+            arm.name()
+        );
+    }
+}

@@ -305,7 +305,7 @@ fn print_row(s: &SessionSummary, width: usize) {
 #[derive(Args, Debug)]
 pub struct BenchArgs {
     /// Ticks per renderer.
-    #[arg(long, default_value_t = 20_000)]
+    #[arg(long, default_value_t = 100_000)]
     ticks: usize,
     /// Instead: every arm side by side, in one run: samples and sampling time at
     /// `--spacing`, and the tick with the cloud (table) and exact renderers, and with the
@@ -323,14 +323,16 @@ pub struct BenchArgs {
     haptic: HapticArgs,
 }
 
-/// Latency figures of one renderer, microseconds.
+/// Latency figures of one renderer, microseconds, and the most points a tick read.
 struct Latency {
     name: String,
     median: f64,
     p99: f64,
     p999: f64,
+    p9999: f64,
     max: f64,
     per_second: f64,
+    max_visits: usize,
 }
 
 pub fn run_bench(args: BenchArgs) -> Result<()> {
@@ -360,12 +362,19 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
     rows.push(time_ticks("baseline: IK only", n, &stream, |h| {
         let p = config.mapping.robot_from_device(h);
         std::hint::black_box(limen::arm::ArmModel::inverse(arm, &p).is_ok());
+        0
     }));
+    let mut proxies = Vec::new();
     for choice in RendererChoice::ALL {
         let renderer = choice.build(arm, Some(&cloud), &args.haptic.proxy_params())?;
         let mut t = Teleoperator::new(arm, renderer, config.clone())?;
+        let record = choice == RendererChoice::Cloud(Neighbourhood::Table);
         rows.push(time_ticks(choice.label(), n, &stream, |h| {
-            std::hint::black_box(t.tick(h));
+            let out = std::hint::black_box(t.tick(h));
+            if record && proxies.len() < n {
+                proxies.push((out.proxy_in_robot, out.command.theta_rad[0]));
+            }
+            t.renderer().points_visited()
         }));
     }
     let table = rows
@@ -373,21 +382,115 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
         .find(|r| r.name == RendererChoice::Cloud(Neighbourhood::Table).label())
         .map_or(1.0, |r| r.median);
     println!(
-        "\n{:<20} {:>10} {:>10} {:>10} {:>10} {:>12} {:>14}",
-        "renderer", "median us", "p99 us", "p99.9 us", "max us", "ticks/s", "median / table"
+        "\n{:<20} {:>10} {:>10} {:>10} {:>10} {:>10} {:>11} {:>10} {:>14}",
+        "renderer",
+        "median us",
+        "p99 us",
+        "p99.9 us",
+        "p99.99 us",
+        "max us",
+        "ticks/s",
+        "max points",
+        "median / table"
     );
     for r in &rows {
         println!(
-            "{:<20} {:>10.2} {:>10.2} {:>10.2} {:>10.1} {:>12.0} {:>14.2}",
+            "{:<20} {:>10.2} {:>10.2} {:>10.2} {:>10.2} {:>10.1} {:>11.0} {:>10} {:>14.2}",
             r.name,
             r.median,
             r.p99,
             r.p999,
+            r.p9999,
             r.max,
             r.per_second,
+            r.max_visits,
             r.median / table
         );
     }
+    if let Some(bound) = limen::haptics::CloudRenderer::new(arm, &cloud, args.haptic.proxy_params())
+        .ok()
+        .and_then(|r| r.visit_bound())
+    {
+        println!("(max points: the most cloud points one tick read; the table's bound is {bound})");
+    }
+    bench_gathers(arm, &cloud, &args.haptic.proxy_params(), &proxies)
+}
+
+/// One gather (the local points round a proxy position) through each neighbourhood, at
+/// the proxy positions of the table's run: mean and p99 per gather, side by side.
+fn bench_gathers<A: ArmModel + ?Sized>(
+    arm: &A,
+    cloud: &limen::sampling::JointLimitCloud,
+    params: &limen::haptics::ProxyParams,
+    proxies: &[(Point3<f64>, f64)],
+) -> Result<()> {
+    use limen::haptics::CloudRenderer;
+    // Every tenth: consecutive proxies are close, and a tick gathers once per r1 of travel.
+    let at: Vec<(Point3<f64>, f64)> = proxies.iter().step_by(10).copied().collect();
+    if at.is_empty() {
+        return Ok(());
+    }
+    println!(
+        "\none gather, at {} proxy positions of the table's run (the points within the gather radius)",
+        at.len()
+    );
+    println!(
+        "{:<20} {:>10} {:>10} {:>10} {:>12} {:>16}",
+        "neighbourhood", "mean us", "p99 us", "max us", "mean points", "kdtree / this"
+    );
+    let mut rows = Vec::new();
+    for hood in [
+        Neighbourhood::Table,
+        Neighbourhood::Tree,
+        Neighbourhood::KdTree,
+    ] {
+        let mut renderer = CloudRenderer::new(
+            arm,
+            cloud,
+            limen::haptics::ProxyParams {
+                neighbourhood: hood,
+                ..params.clone()
+            },
+        )?;
+        let mut found = Vec::with_capacity(1 << 15);
+        let (mut us, mut points) = (Vec::with_capacity(at.len()), 0usize);
+        for (p, base) in at.iter().take(100) {
+            renderer.gather_at(p, *base, &mut found);
+        }
+        for (p, base) in &at {
+            let t = Instant::now();
+            renderer.gather_at(p, *base, &mut found);
+            us.push(t.elapsed().as_secs_f64() * 1e6);
+            points += found.len();
+        }
+        let mean = us.iter().sum::<f64>() / us.len() as f64;
+        us.sort_by(f64::total_cmp);
+        let p99 = us[((0.99 * us.len() as f64).ceil() as usize).clamp(1, us.len()) - 1];
+        rows.push((
+            hood,
+            mean,
+            p99,
+            us[us.len() - 1],
+            points as f64 / at.len() as f64,
+        ));
+    }
+    let kd = rows
+        .iter()
+        .find(|r| r.0 == Neighbourhood::KdTree)
+        .map_or((1.0, 1.0), |r| (r.1, r.2));
+    for (hood, mean, p99, max, points) in &rows {
+        println!(
+            "{:<20} {:>10.2} {:>10.2} {:>10.1} {:>12.1} {:>7.2} / {:<7.2}",
+            hood.name(),
+            mean,
+            p99,
+            max,
+            points,
+            kd.0 / mean,
+            kd.1 / p99
+        );
+    }
+    println!("(kdtree / this: how many times faster than the kd-tree, on the mean / at p99; the kd-tree's points include other surfaces' where they overlap)");
     Ok(())
 }
 
@@ -441,6 +544,7 @@ fn bench_arm<A: ArmModel + Sync + ?Sized>(
         let mut t = Teleoperator::new(arm, renderer, config.clone())?;
         let l = time_ticks(choice.label(), n, stream, |h| {
             std::hint::black_box(t.tick(h));
+            t.renderer().points_visited()
         });
         cells.push(format!("{:>7.2} {:>8.2} {:>7.1}", l.median, l.p999, l.max));
     }
@@ -529,9 +633,10 @@ fn time_ticks(
     name: &str,
     n: usize,
     stream: &[Point3<f64>],
-    mut tick: impl FnMut(&Point3<f64>),
+    mut tick: impl FnMut(&Point3<f64>) -> usize,
 ) -> Latency {
     let mut us = Vec::with_capacity(n);
+    let mut max_visits = 0;
     // Warm up on the first hundred samples.
     for h in stream.iter().take(100) {
         tick(h);
@@ -540,8 +645,9 @@ fn time_ticks(
     for k in 0..n {
         let h = &stream[k % stream.len()];
         let t = Instant::now();
-        tick(h);
+        let visits = tick(h);
         us.push(t.elapsed().as_secs_f64() * 1e6);
+        max_visits = max_visits.max(visits);
     }
     let total = started.elapsed().as_secs_f64();
     us.sort_by(f64::total_cmp);
@@ -551,8 +657,10 @@ fn time_ticks(
         median: at(0.5),
         p99: at(0.99),
         p999: at(0.999),
+        p9999: at(0.9999),
         max: us[n - 1],
         per_second: n as f64 / total,
+        max_visits,
     }
 }
 

@@ -249,6 +249,8 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     local_normal: Vec<[f64; 3]>,
     local_code: Vec<u8>,
     local_turn: Vec<f64>,
+    /// The local points' indices in the cloud.
+    local_index: Vec<u32>,
     scratch: Vec<f64>,
     /// Scratch: the indices of the points within r3 of a probe.
     within: Vec<u32>,
@@ -308,8 +310,9 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let tree =
             (params.neighbourhood == Neighbourhood::Tree).then(|| SampleTree::build(&thinned));
         let kept_offset: Vec<[f64; 3]> = kept.iter().map(|&i| offset[i as usize]).collect();
+        // Cubes of the gather radius: a gather reads at most 27 of them.
         let cubes = VoxelIndex::build(&thinned, &kept_offset, gather_radius_m);
-        // The kd-tree's radius query reads within the same 27 cubes' points.
+        // The kd-tree's radius query returns points within the same 27 cubes.
         let max_read = (params.neighbourhood != Neighbourhood::Tree).then(|| cubes.max_read());
         let voxels = (params.neighbourhood == Neighbourhood::Table).then_some(cubes);
         let kd = match params.neighbourhood {
@@ -351,6 +354,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             local_normal: Vec::with_capacity(BUFFER),
             local_code: Vec::with_capacity(BUFFER),
             local_turn: Vec::with_capacity(BUFFER),
+            local_index: Vec::with_capacity(BUFFER),
             scratch: vec![0.0; BUFFER],
             within: vec![0; BUFFER],
             walls: 0,
@@ -375,7 +379,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     /// The most points one tick can read ([`Renderer::points_visited`]), for the table and
     /// the kd-tree neighbourhoods (`None` for the tree, whose windows next to the A1 axis
     /// hold every value of the base joint). A tick gathers at most twice, each gather
-    /// reads at most M points (the most the 27 cubes round any position hold, of the
+    /// reads at most M points (the most any 27 cubes round a position hold, of the
     /// thinned offset cloud: [`VoxelIndex::max_read`]) and keeps at most M; each of its
     /// `max_iterations` iterations probes, sweeps, bounds the turn and re-sorts the wall
     /// points at most once (4 M), and the tick ends with a turn, a probe and two
@@ -385,6 +389,34 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     pub fn visit_bound(&self) -> Option<usize> {
         let m = self.max_read?;
         Some((2 * GATHERS_PER_TICK + 4 * self.params.max_iterations + 7) * m)
+    }
+
+    /// The radius of a gather, metres: the proxy's reach in one iteration and its travel
+    /// between gathers.
+    pub fn gather_radius_m(&self) -> f64 {
+        self.gather_radius_m
+    }
+
+    /// Gather the local points round `proxy_in_robot` as a tick does when its proxy has
+    /// moved far enough, and return the cloud indices of those kept (into `out`, cleared
+    /// first; `out` is the caller's, so that a benchmark measures the gather, not an
+    /// allocation). The next update gathers afresh round its own proxy.
+    /// `base_angle_rad` is the proxy's base angle (a gather takes the points of the
+    /// proxy's turn of the base joint, its value near this one).
+    pub fn gather_at(
+        &mut self,
+        proxy_in_robot: &Point3<f64>,
+        base_angle_rad: f64,
+        out: &mut Vec<usize>,
+    ) {
+        let (proxy, theta1) = (self.proxy, self.theta1);
+        self.proxy = *proxy_in_robot;
+        self.theta1 = base_angle_rad;
+        self.gather();
+        (self.proxy, self.theta1) = (proxy, theta1);
+        self.gathered = false;
+        out.clear();
+        out.extend(self.local_index.iter().map(|&i| i as usize));
     }
 
     /// Times the local buffer was full and points were left out.
@@ -409,6 +441,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         self.local_normal.clear();
         self.local_code.clear();
         self.local_turn.clear();
+        self.local_index.clear();
         let centre = self.proxy;
         let r2 = self.gather_radius_m * self.gather_radius_m;
         let mut overflow = false;
@@ -429,6 +462,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                     this.local_normal.push(this.normals[i]);
                     this.local_code.push(this.cloud.surfaces()[i].code());
                     this.local_turn.push(this.turns[i]);
+                    this.local_index.push(i as u32);
                 } else {
                     overflow = true;
                 }
@@ -448,28 +482,31 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             }
             mode => {
                 if let Ok(ik) = self.arm.inverse(&centre) {
-                    let q = ik.angles.actuated();
+                    // On the proxy's own turn of the base joint (the IK's is one of them: a
+                    // UR5's shoulder pan has two turns, and only the outer ones have its
+                    // limits).
+                    let mut q = ik.angles.actuated();
+                    q[0] = base_angle_near(self.arm, &centre, self.theta1);
                     // The offset points are up to r1 further out than the samples.
                     let radius = self.gather_radius_m + self.params.radius_m;
                     // A second handle, so that the points are read while `keep` writes.
                     let thinned = std::sync::Arc::clone(&self.thinned);
                     let (thinned, kept) = (&thinned.0, &thinned.1);
-                    let local = LocalRetrieval::new(self.arm, thinned, radius)
-                        .map(|r| r.around(&q, radius));
-                    if let Ok(local) = local {
-                        if mode == Neighbourhood::Tree {
-                            if let Some(tree) = self.tree.take() {
-                                for i in tree.points(&local) {
-                                    keep(self, kept[i] as usize);
-                                }
-                                self.tree = Some(tree);
-                            }
-                        } else if let Some(voxels) = self.voxels.take() {
-                            visited += voxels.gather(&local, &centre, self.gather_radius_m, |i| {
+                    if mode == Neighbourhood::Tree {
+                        let local = LocalRetrieval::new(self.arm, thinned, radius)
+                            .map(|r| r.around(&q, radius));
+                        if let (Ok(local), Some(tree)) = (local, self.tree.take()) {
+                            for i in tree.points(&local) {
                                 keep(self, kept[i] as usize);
-                            });
-                            self.voxels = Some(voxels);
+                            }
+                            self.tree = Some(tree);
                         }
+                    } else if let Some(voxels) = self.voxels.take() {
+                        let within = self.arm.preimage_box(&q, radius);
+                        visited += voxels.gather(&within, &centre, self.gather_radius_m, |i| {
+                            keep(self, kept[i] as usize);
+                        });
+                        self.voxels = Some(voxels);
                     }
                 }
             }
@@ -509,6 +546,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             self.local_normal.swap(i, j);
             self.local_code.swap(i, j);
             self.local_turn.swap(i, j);
+            self.local_index.swap(i, j);
         }
     }
 
