@@ -231,12 +231,36 @@ fn forces_ramp_in_instead_of_kicking() {
         (peak - max).abs() < 1e-9,
         "the force never reached the device maximum: {peak}"
     );
-    // A bad sample closes the gate: zero force, command held, and no kick after it.
-    let t = teleop.tick(&Point3::new(f64::NAN, 0.0, 0.0));
-    assert_eq!(t.force_in_device_n.norm(), 0.0);
-    assert!(!t.input_valid);
-    let t = teleop.tick(&far);
-    assert_eq!(t.force_in_device_n.norm(), 0.0);
+    // A bad sample (NaN, or finite but infinite once mapped: 1.7e308 times the scale)
+    // gives zero force and a held command; after it the force ramps in again from zero
+    // (no kick), and comes back in full within the ramp though the stylus is still
+    // pressed into the limit.
+    for bad in [
+        Point3::new(f64::NAN, 0.0, 0.0),
+        Point3::new(0.0, 1.7e308, 0.0),
+    ] {
+        let t = teleop.tick(&bad);
+        assert_eq!(t.force_in_device_n.norm(), 0.0);
+        assert!(!t.input_valid);
+        let mut ticks = 0;
+        let mut last = 0.0;
+        loop {
+            let f = teleop.tick(&far).force_in_device_n.norm();
+            assert!(
+                f - last <= per_tick_ramp + 1e-9,
+                "a kick after a bad sample: {f} N"
+            );
+            last = f;
+            ticks += 1;
+            if (f - max).abs() < 1e-9 {
+                break;
+            }
+            assert!(
+                ticks <= 251,
+                "the force did not come back within the ramp: {f} N"
+            );
+        }
+    }
 }
 
 #[test]

@@ -193,13 +193,17 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                 if let Some(wait) = due.checked_duration_since(Instant::now()) {
                     std::thread::sleep(wait);
                 }
-                due += config.period;
+                // Behind by more than a period (the process was stopped or starved): the
+                // missed ticks are skipped, not sent in a burst.
+                due = (due + config.period).max(Instant::now());
                 let _ = clock.send_to(&[0], target);
             }
             // One more, so that the loop sees the stop.
             let _ = clock.send_to(&[0], target);
         });
         let mut last_clock = Instant::now();
+        // A tick of the clock is judged once the datagrams queued behind it are read.
+        let mut judge_pending = false;
         while !stop.load(Ordering::Relaxed) {
             let (n, from) = match socket.recv_from(&mut buf) {
                 Ok(x) => x,
@@ -211,56 +215,74 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                             | std::io::ErrorKind::Interrupted
                     ) =>
                 {
-                    continue
+                    if judge_pending && e.kind() == std::io::ErrorKind::WouldBlock {
+                        // The queue is empty: every state that arrived has been read, so
+                        // silence is silence.
+                        judge_pending = false;
+                        socket.set_nonblocking(false)?;
+                        let now = Instant::now();
+                        // The watchdog.
+                        if let (Some(d), Some(out)) = (&device, &last) {
+                            let silent = now.duration_since(d.last_valid);
+                            // Released after a second of silence, once the robot is at
+                            // rest (an arm that brakes for longer keeps its holds).
+                            let at_rest =
+                                teleop.limiter().velocity_rad_s().iter().all(|v| *v == 0.0);
+                            if silent > config.release_after && at_rest {
+                                device = None;
+                            } else if silent > config.watchdog {
+                                let since = *watchdog_since.get_or_insert_with(|| {
+                                    stats.bump(14);
+                                    teleop.hold_forces();
+                                    now
+                                });
+                                let fade = 1.0
+                                    - now.duration_since(since).as_secs_f64()
+                                        / config.ramp_down.as_secs_f64().max(1e-9);
+                                // The robot brakes to rest; the device's last force fades out.
+                                let mut held = teleop.hold();
+                                held.force_in_device_n = out.force_in_device_n;
+                                held.force_scale = out.force_scale;
+                                let reply = reply_of(
+                                    teleop.arm(),
+                                    &held,
+                                    d.last_seq,
+                                    d.last_t_us,
+                                    micros(now),
+                                    fade.max(0.0),
+                                    FLAG_WATCHDOG,
+                                    3,
+                                );
+                                answer(
+                                    &wire,
+                                    &mut stats,
+                                    &held,
+                                    Some(d.addr),
+                                    &reply,
+                                    &mut command_seq,
+                                    FLAG_HOLD,
+                                );
+                            }
+                        }
+                    }
+                    continue;
                 }
                 Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => continue,
                 Err(e) => return Err(e),
             };
             if from == clock_addr {
                 let now = Instant::now();
-                if now.duration_since(last_clock) > 2 * config.period {
-                    stats.bump(13); // late tick
-                }
-                last_clock = now;
-                // The watchdog.
-                if let (Some(d), Some(out)) = (&device, &last) {
-                    let silent = now.duration_since(d.last_valid);
-                    if silent > config.release_after {
-                        device = None;
-                    } else if silent > config.watchdog {
-                        let since = *watchdog_since.get_or_insert_with(|| {
-                            stats.bump(14);
-                            teleop.hold_forces();
-                            now
-                        });
-                        let fade = 1.0
-                            - now.duration_since(since).as_secs_f64()
-                                / config.ramp_down.as_secs_f64().max(1e-9);
-                        // The robot brakes to rest; the device's last force fades out.
-                        let mut held = teleop.hold();
-                        held.force_in_device_n = out.force_in_device_n;
-                        held.force_scale = out.force_scale;
-                        let reply = reply_of(
-                            teleop.arm(),
-                            &held,
-                            d.last_seq,
-                            d.last_t_us,
-                            micros(now),
-                            fade.max(0.0),
-                            FLAG_WATCHDOG,
-                            3,
-                        );
-                        answer(
-                            &wire,
-                            &mut stats,
-                            &held,
-                            Some(d.addr),
-                            &reply,
-                            &mut command_seq,
-                            FLAG_HOLD,
-                        );
+                if judge_pending || now.duration_since(last_clock) > 2 * config.period {
+                    // Late (the loop was held up), or queued behind a tick not yet judged:
+                    // counted, and skipped rather than replayed in a burst.
+                    stats.bump(13);
+                    if judge_pending {
+                        continue;
                     }
                 }
+                last_clock = now;
+                judge_pending = true;
+                socket.set_nonblocking(true)?;
                 continue;
             }
             let received = Instant::now();
@@ -285,12 +307,20 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                 }
             }
             let state = match decode_device_state(packet) {
+                // A position that is finite but not once mapped (y = 1e308 times the
+                // scale) is refused like a NaN: it never reaches the tick.
+                Ok(s) if !teleop.accepts(&nalgebra::Point3::from(s.hip_in_device)) => {
+                    count_drop(&mut stats, DecodeError::NonFinite);
+                    continue;
+                }
                 Ok(s) => s,
                 Err(e) => {
                     count_drop(&mut stats, e);
                     continue;
                 }
             };
+            // Wall-clock time since the last accepted state: the force ramps are timed by it.
+            let mut elapsed_s = config.period.as_secs_f64();
             match &mut device {
                 Some(d) if d.addr != from => {
                     stats.bump(12);
@@ -308,6 +338,7 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                     }
                     d.last_seq = state.seq;
                     d.last_t_us = state.t_us;
+                    elapsed_s = received.duration_since(d.last_valid).as_secs_f64();
                     d.last_valid = received;
                 }
                 None => {
@@ -323,9 +354,12 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
             if watchdog_since.take().is_some() {
                 // Resuming after the watchdog: ramp in from zero, never a jump.
                 teleop.ramp_in();
+                elapsed_s = config.period.as_secs_f64();
             }
+            // (A gap longer than the watchdog's is a resume, above.)
+            let elapsed_s = elapsed_s.min(config.watchdog.as_secs_f64());
             let [x, y, z] = state.hip_in_device;
-            let out = teleop.tick(&nalgebra::Point3::new(x, y, z));
+            let out = teleop.tick_after(&nalgebra::Point3::new(x, y, z), elapsed_s);
             let flags = if out.force_scale < 1.0 {
                 FLAG_RAMPING
             } else {
@@ -377,6 +411,9 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                     stats.bump(2);
                 }
             }
+            // One command a period, on deadlines (a sleep of one period after the work
+            // would space them by the period plus the work).
+            let mut due = Instant::now();
             for _ in 0..SHUTDOWN_TICKS_MAX {
                 command_seq = command_seq.wrapping_add(1);
                 let t = micros(Instant::now());
@@ -384,7 +421,10 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                 if held.command_velocity_rad_s == [0.0; 4] {
                     break;
                 }
-                std::thread::sleep(config.period);
+                due += config.period;
+                if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                    std::thread::sleep(wait);
+                }
                 held = teleop.hold();
             }
         }

@@ -244,17 +244,44 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
         self.quiet_ticks = 0;
     }
 
-    /// One servo tick for a stylus position (device frame, metres).
+    /// Whether a stylus position is usable: finite, and finite once mapped into the robot
+    /// frame (a coordinate of 1e308 is finite, and infinite after the mapping's scale).
+    pub fn accepts(&self, hip_in_device: &Point3<f64>) -> bool {
+        hip_in_device.coords.iter().all(|c| c.is_finite())
+            && self
+                .config
+                .mapping
+                .robot_from_device(hip_in_device)
+                .coords
+                .iter()
+                .all(|c| c.is_finite())
+    }
+
+    /// One servo tick for a stylus position (device frame, metres), one period after the
+    /// last.
     pub fn tick(&mut self, hip_in_device: &Point3<f64>) -> TickOutput {
+        self.tick_after(hip_in_device, self.config.period_s)
+    }
+
+    /// One servo tick, `elapsed_s` of wall-clock time after the last one (a driver that
+    /// sends at 500 Hz or 2 kHz, or a late packet): the start-up and resume ramps advance
+    /// by that time, so that they last `ramp_s` seconds whatever the rate; the command
+    /// still steps by one period (docs/protocol.md: a trajectory sampled every period).
+    /// An unusable position ([`accepts`](Self::accepts)) gives a held tick with zero
+    /// force, and once positions are usable again the force ramps in from zero (it does
+    /// not wait for the stylus to leave a limit it is pressed into).
+    pub fn tick_after(&mut self, hip_in_device: &Point3<f64>, elapsed_s: f64) -> TickOutput {
         let tick = self.tick;
         self.tick += 1;
-        let valid = hip_in_device.coords.iter().all(|c| c.is_finite());
-        let hip_in_robot = self.config.mapping.robot_from_device(hip_in_device);
-        let valid = valid && hip_in_robot.coords.iter().all(|c| c.is_finite());
-        if !valid {
-            self.hold_forces();
+        if !self.accepts(hip_in_device) {
+            if self.gate_open {
+                self.ramp_in();
+            } else {
+                self.hold_forces();
+            }
             return self.held(tick, hip_in_device);
         }
+        let hip_in_robot = self.config.mapping.robot_from_device(hip_in_device);
         let m = self.config.mapping.clone(); // stack only: no allocation
         if !self.started {
             // Start with the proxy at the HIP, or the nearest feasible point to it.
@@ -304,8 +331,13 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
                 self.gate_open = true;
             }
         } else if self.ramp < 1.0 {
+            let elapsed_s = if elapsed_s.is_finite() && elapsed_s > 0.0 {
+                elapsed_s
+            } else {
+                0.0
+            };
             let rate = if self.config.ramp_s > 0.0 {
-                self.config.period_s / self.config.ramp_s
+                elapsed_s / self.config.ramp_s
             } else {
                 1.0
             };
