@@ -286,7 +286,7 @@ fn counters_count_what_the_protocol_says() {
     let b = stats(&socket, server.addr);
     assert_eq!(field(&b, "packets"), field(&a, "packets") + 1);
     let before = stats(&socket, server.addr);
-    let mut send = |from: &UdpSocket, bytes: &[u8]| from.send_to(bytes, server.addr).unwrap();
+    let send = |from: &UdpSocket, bytes: &[u8]| from.send_to(bytes, server.addr).unwrap();
     // Short and a wrong magic: short.
     send(&socket, b"XXXX");
     // Wrong version and an unknown kind: the version.
