@@ -1,7 +1,8 @@
 //! The teleoperation tick with each renderer and retrieval, on the HIP stream of the
 //! demo's scripted sessions (w = 2 mm, Omni), and the command limiter's step alone.
 //! Baseline measured in the same run: one inverse kinematics call per tick. `limen bench` prints the latency distribution
-//! (median, p99, p99.9, max); this gives criterion's mean per tick.
+//! (median, p99, p99.9, max); this gives criterion's mean per tick, and per gather of the
+//! table against the kd-tree.
 //!
 //! Results: docs/BENCHMARKS.md.
 
@@ -70,5 +71,45 @@ fn tick(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, tick);
+/// One gather (the renderer's local points round a proxy position) per neighbourhood, at
+/// every tenth proxy position of the table renderer on the same stream: the table's
+/// against the kd-tree's, in one run (`limen bench` prints the mean and p99 side by side).
+fn gather(c: &mut Criterion) {
+    let arm = LevelledArm::youbot();
+    let cloud = sample_boundary(&arm, 0.002).unwrap();
+    let config = TickConfig::for_device(DevicePreset::OMNI);
+    let stream = session_stream(&arm, &cloud, &config).unwrap();
+    let table = CloudRenderer::new(&arm, &cloud, ProxyParams::for_spacing(0.002)).unwrap();
+    let mut t = Teleoperator::new(&arm, table, config.clone()).unwrap();
+    let at: Vec<_> = stream
+        .iter()
+        .map(|h| {
+            let out = t.tick(h);
+            (out.proxy_in_robot, out.command.theta_rad[0])
+        })
+        .step_by(10)
+        .collect();
+    let mut g = c.benchmark_group("gather");
+    g.warm_up_time(Duration::from_millis(600))
+        .measurement_time(Duration::from_secs(3));
+    for nb in [Neighbourhood::Table, Neighbourhood::KdTree] {
+        let params = ProxyParams {
+            neighbourhood: nb,
+            ..ProxyParams::for_spacing(0.002)
+        };
+        let mut r = CloudRenderer::new(&arm, &cloud, params).unwrap();
+        let mut found = Vec::with_capacity(1 << 15);
+        let mut k = 0usize;
+        g.bench_function(nb.name(), |b| {
+            b.iter(|| {
+                k = (k + 1) % at.len();
+                r.gather_at(&at[k].0, at[k].1, &mut found);
+                black_box(found.len())
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, tick, gather);
 criterion_main!(benches);

@@ -7,6 +7,7 @@ mod haptics;
 mod kinematics;
 mod options;
 mod progress;
+mod realtime;
 mod sample;
 mod serve;
 mod table;

@@ -25,16 +25,20 @@ pub struct ServeArgs {
     /// Where device drivers send (UDP); port 0 picks a free one (printed).
     #[arg(long, default_value = "127.0.0.1:7400", value_name = "ADDR")]
     bind: SocketAddr,
-    /// Where joint commands go (UDP, youbot_driver convention); none: not sent.
+    /// Where joint commands go (UDP, the arm's driver convention); none: not sent.
     #[arg(long, value_name = "ADDR")]
     robot_out: Option<SocketAddr>,
-    /// Renderer.
     /// Renderer: cloud (the paper's, constant-time table), cloud-tree, cloud-kdtree, exact.
     #[arg(long, value_parser = parse_renderer, default_value = "cloud", value_name = "NAME")]
     renderer: RendererChoice,
     /// Watchdog: no valid device packet for this long ramps the force out and holds the robot, ms.
     #[arg(long, default_value_t = 10.0, value_name = "MS")]
     watchdog_ms: f64,
+    /// Real-time practice: memory locked, the bridge's thread under SCHED_FIFO (priority
+    /// 80) pinned to the last core, a 1 MiB receive buffer; what the system refuses is a
+    /// warning, and the bridge runs on as a normal thread.
+    #[arg(long)]
+    realtime: bool,
     /// Print the statistics every this many seconds (0: only at shutdown).
     #[arg(long, default_value_t = 0.0, value_name = "S")]
     stats_every: f64,
@@ -111,12 +115,44 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
         });
     }
     // The real-time path on a thread of its own.
+    let mut setup = if args.realtime {
+        super::realtime::prepare_process(&socket)
+    } else {
+        super::realtime::Setup::default()
+    };
+    let (ready, thread_setup) = std::sync::mpsc::channel();
     let rt = {
         let stop = Arc::clone(&stop);
+        let realtime = args.realtime;
         std::thread::Builder::new()
             .name("limen-rt".into())
-            .spawn(move || run(&socket, &mut teleop, &bridge, &stop))?
+            .spawn(move || {
+                let setup = if realtime {
+                    super::realtime::prepare_thread()
+                } else {
+                    super::realtime::Setup::default()
+                };
+                let _ = ready.send(setup);
+                run(&socket, &mut teleop, &bridge, &stop)
+            })?
     };
+    if args.realtime {
+        if let Ok(thread) = thread_setup.recv() {
+            setup.merge(thread);
+        }
+        println!(
+            "realtime: {}",
+            if setup.applied.is_empty() {
+                "nothing applied".to_string()
+            } else {
+                setup.applied.join(", ")
+            }
+        );
+        for refused in &setup.refused {
+            eprintln!("limen serve: warning: {refused}");
+        }
+        std::io::stdout().flush()?;
+    }
     let stats = rt
         .join()
         .map_err(|_| anyhow::anyhow!("the real-time thread panicked"))??;

@@ -27,6 +27,8 @@ pub struct Server {
     pub addr: std::net::SocketAddr,
     /// Its standard output after the first line (the statistics at shutdown).
     pub out: std::io::BufReader<std::process::ChildStdout>,
+    /// Its standard error, when captured.
+    pub err: Option<std::process::ChildStderr>,
 }
 
 impl Drop for Server {
@@ -39,14 +41,35 @@ impl Drop for Server {
 /// read the address it prints.
 #[allow(dead_code)]
 pub fn start_server(extra: &[&str]) -> Server {
+    start_server_under(&[], extra, false)
+}
+
+/// [`start_server`] run under `wrapper` (a command that runs the rest of its arguments,
+/// such as `prlimit ... --`), with standard error piped into `err` when `capture_stderr`.
+#[allow(dead_code)]
+pub fn start_server_under(wrapper: &[&str], extra: &[&str], capture_stderr: bool) -> Server {
     use std::io::BufRead;
-    let mut child = std::process::Command::new(env!("CARGO_BIN_EXE_limen"))
+    let exe = env!("CARGO_BIN_EXE_limen");
+    let mut command = match wrapper.split_first() {
+        Some((program, args)) => {
+            let mut c = std::process::Command::new(program);
+            c.args(args).arg(exe);
+            c
+        }
+        None => std::process::Command::new(exe),
+    };
+    let mut child = command
         .args(["serve", "--bind", "127.0.0.1:0", "--renderer", "exact"])
         .args(extra)
         .stdout(std::process::Stdio::piped())
-        .stderr(std::process::Stdio::inherit())
+        .stderr(if capture_stderr {
+            std::process::Stdio::piped()
+        } else {
+            std::process::Stdio::inherit()
+        })
         .spawn()
         .unwrap();
+    let err = child.stderr.take();
     let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
     let mut line = String::new();
     out.read_line(&mut line).unwrap();
@@ -56,5 +79,10 @@ pub fn start_server(extra: &[&str]) -> Server {
         .and_then(|s| s.split(',').next())
         .and_then(|s| s.trim().parse().ok())
         .unwrap_or_else(|| panic!("limen serve printed no address: {line:?}"));
-    Server { child, addr, out }
+    Server {
+        child,
+        addr,
+        out,
+        err,
+    }
 }
