@@ -422,4 +422,8 @@ impl ArmModel for LevelledArm {
     fn preimage_box(&self, q: &Actuated, radius_m: f64) -> JointBox {
         self.core.preimage_box(q, radius_m)
     }
+
+    fn base_interval(&self, q: &Actuated, radius_m: f64) -> crate::arm::Interval {
+        self.core.base_interval(q, radius_m)
+    }
 }

@@ -175,6 +175,13 @@ pub trait ArmModel: Sync {
     /// within `radius_m` of `forward(q)`. Intervals may be unbounded.
     fn preimage_box(&self, q: &Actuated, radius_m: f64) -> JointBox;
 
+    /// The base joint's interval of [`preimage_box`](ArmModel::preimage_box), which is
+    /// what tells apart the places that overlap in space on different turns of the base
+    /// or on its far side: an arm may compute it alone, faster.
+    fn base_interval(&self, q: &Actuated, radius_m: f64) -> Interval {
+        self.preimage_box(q, radius_m)[0]
+    }
+
     /// All limited joint angles at `q`.
     fn angles(&self, q: &Actuated) -> JointAngles {
         let mut theta_rad = [0.0; 4];

@@ -1359,10 +1359,16 @@ impl ArmModel for UrdfArm {
             );
             Interval::new(lo.min(hi), lo.max(hi))
         });
-        out[0] = e
-            .core
-            .base_half_width(&theta, radius_m)
-            .map_or(Interval::EVERYTHING, |h| Interval::new(q[0] - h, q[0] + h));
+        out[0] = self.base_interval(q, radius_m);
         out
+    }
+
+    fn base_interval(&self, q: &Actuated, radius_m: f64) -> Interval {
+        let Some(e) = self.exact() else {
+            return Interval::EVERYTHING;
+        };
+        e.core
+            .base_half_width(&e.theta(q), radius_m)
+            .map_or(Interval::EVERYTHING, |h| Interval::new(q[0] - h, q[0] + h))
     }
 }

@@ -251,23 +251,27 @@ impl YawPitchPitch {
         (radius * dtheta[0]).hypot(planar)
     }
 
+    /// The base angle's interval of [`preimage_box`](Self::preimage_box).
+    pub fn base_interval(&self, theta: &Actuated, radius_m: f64) -> Interval {
+        let Some(half) = self.base_half_width(theta, radius_m.max(0.0)) else {
+            return Interval::EVERYTHING;
+        };
+        let (lo, hi) = (theta[0] - half, theta[0] + half);
+        // An interval that crosses theta1 = +-pi would need two index ranges; take all.
+        if lo > -std::f64::consts::PI && hi < std::f64::consts::PI {
+            Interval::new(lo, hi)
+        } else {
+            Interval::EVERYTHING
+        }
+    }
+
     /// A box of model angles that holds every branch configuration whose point is within
     /// `radius_m` of `forward(theta)`. Intervals may be unbounded.
     pub fn preimage_box(&self, theta: &Actuated, radius_m: f64) -> JointBox {
         const MARGIN: f64 = 1e-9;
         let r = radius_m.max(0.0);
         let (outward, up) = self.planar(theta[1], theta[2]);
-        let theta1 = if let Some(half) = self.base_half_width(theta, r) {
-            let (lo, hi) = (theta[0] - half, theta[0] + half);
-            // An interval that crosses theta1 = +-pi would need two index ranges; take all.
-            if lo > -std::f64::consts::PI && hi < std::f64::consts::PI {
-                Interval::new(lo, hi)
-            } else {
-                Interval::EVERYTHING
-            }
-        } else {
-            Interval::EVERYTHING
-        };
+        let theta1 = self.base_interval(theta, r);
         let d = outward.hypot(up);
         let d_lo = (d - r).max(self.inner_radius_m());
         let d_hi = (d + r).min(self.reach_m());

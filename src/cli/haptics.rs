@@ -454,12 +454,17 @@ fn bench_gathers<A: ArmModel + ?Sized>(
         )?;
         let mut found = Vec::with_capacity(1 << 15);
         let (mut us, mut points) = (Vec::with_capacity(at.len()), 0usize);
-        for (p, base) in at.iter().take(100) {
-            renderer.gather_at(p, *base, &mut found);
+        // The proxies' configurations, as the ticks had them.
+        let at: Vec<_> = at
+            .iter()
+            .filter_map(|(p, base)| Some((*p, renderer.configuration_of(p, *base)?)))
+            .collect();
+        for (p, q) in at.iter().take(100) {
+            renderer.gather_at(p, q, &mut found);
         }
-        for (p, base) in &at {
+        for (p, q) in &at {
             let t = Instant::now();
-            renderer.gather_at(p, *base, &mut found);
+            renderer.gather_at(p, q, &mut found);
             us.push(t.elapsed().as_secs_f64() * 1e6);
             points += found.len();
         }

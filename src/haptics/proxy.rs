@@ -43,8 +43,8 @@ use super::offset::{base_angles, base_limit, offset_positions, outward_normals};
 use super::renderer::{Contact, ProxyState, Renderer};
 use super::thin::thin_by_spacing;
 use crate::arm::{
-    feasible_configuration_near, home_configuration, project_to_limits, ArmModel, Limit, Surface,
-    SurfaceSet,
+    feasible_configuration_near, home_configuration, project_to_limits, Actuated, ArmModel, Limit,
+    Surface, SurfaceSet,
 };
 use crate::retrieval::{GlobalKdTree, LocalRetrieval, SampleTree, VoxelIndex};
 use crate::sampling::JointLimitCloud;
@@ -220,6 +220,11 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     /// The table's windows read by Cartesian cube ([`VoxelIndex`]), for the table
     /// neighbourhood.
     voxels: Option<VoxelIndex>,
+    /// For every point of `voxels`, in its order: normal, surface code, base angle of a
+    /// wall point and index in the cloud.
+    voxel_payload: Vec<([f64; 3], u8, f64, u32)>,
+    /// The proxy's configuration at the end of the last update, and where it was.
+    proxy_q: Option<(Point3<f64>, Actuated)>,
     kd: Option<GlobalKdTree>,
     offset: Vec<[f64; 3]>,
     normals: Vec<[f64; 3]>,
@@ -310,11 +315,18 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let tree =
             (params.neighbourhood == Neighbourhood::Tree).then(|| SampleTree::build(&thinned));
         let kept_offset: Vec<[f64; 3]> = kept.iter().map(|&i| offset[i as usize]).collect();
-        // Cubes of the gather radius: a gather reads at most 27 of them.
         let cubes = VoxelIndex::build(&thinned, &kept_offset, gather_radius_m);
-        // The kd-tree's radius query returns points within the same 27 cubes.
+        // The kd-tree's radius query returns points within the same cubes.
         let max_read = (params.neighbourhood != Neighbourhood::Tree).then(|| cubes.max_read());
         let voxels = (params.neighbourhood == Neighbourhood::Table).then_some(cubes);
+        let voxel_payload = voxels.as_ref().map_or_else(Vec::new, |v| {
+            (0..v.len())
+                .map(|k| {
+                    let i = kept[v.cloud_index(k)] as usize;
+                    (normals[i], cloud.surfaces()[i].code(), turns[i], i as u32)
+                })
+                .collect()
+        });
         let kd = match params.neighbourhood {
             Neighbourhood::KdTree => {
                 Some(GlobalKdTree::build_from(&kept_offset).ok_or_else(|| {
@@ -338,6 +350,8 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             thinned: std::sync::Arc::new((thinned, kept)),
             tree,
             voxels,
+            voxel_payload,
+            proxy_q: None,
             kd,
             offset,
             normals,
@@ -379,8 +393,8 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     /// The most points one tick can read ([`Renderer::points_visited`]), for the table and
     /// the kd-tree neighbourhoods (`None` for the tree, whose windows next to the A1 axis
     /// hold every value of the base joint). A tick gathers at most twice, each gather
-    /// reads at most M points (the most any 27 cubes round a position hold, of the
-    /// thinned offset cloud: [`VoxelIndex::max_read`]) and keeps at most M; each of its
+    /// reads at most M points (the most the cubes round any position hold, of the thinned
+    /// offset cloud: [`VoxelIndex::max_read`]) and keeps at most M; each of its
     /// `max_iterations` iterations probes, sweeps, bounds the turn and re-sorts the wall
     /// points at most once (4 M), and the tick ends with a turn, a probe and two
     /// push-outs (7 M): `(2 * 2 + 4 * max_iterations + 7) M`. M depends on the spacing
@@ -397,23 +411,39 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         self.gather_radius_m
     }
 
+    /// The configuration of a proxy at `proxy_in_robot` whose base angle is near
+    /// `base_angle_rad`: its inverse kinematics, on that turn of the base joint (what a
+    /// tick keeps for its proxy, and what [`gather_at`](Self::gather_at) takes).
+    pub fn configuration_of(
+        &self,
+        proxy_in_robot: &Point3<f64>,
+        base_angle_rad: f64,
+    ) -> Option<Actuated> {
+        let ik = self.arm.inverse(proxy_in_robot).ok()?;
+        let mut q = ik.angles.actuated();
+        q[0] = base_angle_near(self.arm, proxy_in_robot, base_angle_rad);
+        Some(q)
+    }
+
     /// Gather the local points round `proxy_in_robot` as a tick does when its proxy has
     /// moved far enough, and return the cloud indices of those kept (into `out`, cleared
     /// first; `out` is the caller's, so that a benchmark measures the gather, not an
-    /// allocation). The next update gathers afresh round its own proxy.
-    /// `base_angle_rad` is the proxy's base angle (a gather takes the points of the
-    /// proxy's turn of the base joint, its value near this one).
+    /// allocation). The next update gathers afresh round its own proxy. `proxy_q` is the
+    /// proxy's configuration (actuated joints, on its turn of the base joint), as a tick
+    /// has it from the last: the gather takes the points of the proxy's own part of
+    /// joint space round it.
     pub fn gather_at(
         &mut self,
         proxy_in_robot: &Point3<f64>,
-        base_angle_rad: f64,
+        proxy_q: &Actuated,
         out: &mut Vec<usize>,
     ) {
-        let (proxy, theta1) = (self.proxy, self.theta1);
+        let (proxy, theta1, known) = (self.proxy, self.theta1, self.proxy_q);
         self.proxy = *proxy_in_robot;
-        self.theta1 = base_angle_rad;
+        self.theta1 = proxy_q[0];
+        self.proxy_q = Some((*proxy_in_robot, *proxy_q));
         self.gather();
-        (self.proxy, self.theta1) = (proxy, theta1);
+        (self.proxy, self.theta1, self.proxy_q) = (proxy, theta1, known);
         self.gathered = false;
         out.clear();
         out.extend(self.local_index.iter().map(|&i| i as usize));
@@ -481,12 +511,22 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                 }
             }
             mode => {
-                if let Ok(ik) = self.arm.inverse(&centre) {
-                    // On the proxy's own turn of the base joint (the IK's is one of them: a
-                    // UR5's shoulder pan has two turns, and only the outer ones have its
-                    // limits).
-                    let mut q = ik.angles.actuated();
-                    q[0] = base_angle_near(self.arm, &centre, self.theta1);
+                // The proxy's configuration: the last tick's, when the proxy is where it
+                // left it (as at the start of a tick); else its IK, on the proxy's own turn
+                // of the base joint (the IK's is one of them: a UR5's shoulder pan has two
+                // turns, and only the outer ones have its limits).
+                let known = self
+                    .proxy_q
+                    .filter(|(at, q)| *at == centre && q.iter().all(|v| v.is_finite()))
+                    .map(|(_, q)| q);
+                let q = known.or_else(|| {
+                    self.arm.inverse(&centre).ok().map(|ik| {
+                        let mut q = ik.angles.actuated();
+                        q[0] = base_angle_near(self.arm, &centre, self.theta1);
+                        q
+                    })
+                });
+                if let Some(q) = q {
                     // The offset points are up to r1 further out than the samples.
                     let radius = self.gather_radius_m + self.params.radius_m;
                     // A second handle, so that the points are read while `keep` writes.
@@ -502,10 +542,27 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                             self.tree = Some(tree);
                         }
                     } else if let Some(voxels) = self.voxels.take() {
-                        let within = self.arm.preimage_box(&q, radius);
-                        visited += voxels.gather(&within, &centre, self.gather_radius_m, |i| {
-                            keep(self, kept[i] as usize);
+                        // The cubes give each point's place in their own order, where the
+                        // renderer keeps its payload too: the copy reads memory in order.
+                        let within = self.arm.base_interval(&q, radius);
+                        let mut full = false;
+                        let payload = &self.voxel_payload;
+                        visited += voxels.gather(&within, &centre, self.gather_radius_m, |k| {
+                            if self.local_x.len() < BUFFER {
+                                let [x, y, z] = voxels.position(k);
+                                let (normal, code, turn, index) = payload[k];
+                                self.local_x.push(x);
+                                self.local_y.push(y);
+                                self.local_z.push(z);
+                                self.local_normal.push(normal);
+                                self.local_code.push(code);
+                                self.local_turn.push(turn);
+                                self.local_index.push(index);
+                            } else {
+                                full = true;
+                            }
                         });
+                        overflow |= full;
                         self.voxels = Some(voxels);
                     }
                 }
@@ -941,6 +998,7 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
             .inverse(&x)
             .map_or([f64::NAN; 3], |ik| ik.angles.actuated());
         q[0] = theta1;
+        self.proxy_q = Some((x, q));
         let proxy_angles = self.arm.angles(&project_to_limits(self.arm, &q));
         Contact {
             proxy_in_robot: x,

@@ -9,17 +9,18 @@
 //! base joint and holds tens of thousands of samples, of which a few hundred are near the
 //! query. Filed by cube, a gather reads the points of a fixed volume round the query, and
 //! joint space still decides which points are the right ones: a point is kept when its
-//! configuration is in the preimage box of the ball round the query's configuration
-//! (the windows' own test, per point rather than per cell), so where surfaces overlap
-//! in space (turns of a base joint, the walls of the youBot's wedge) only those on the
-//! query's side of joint space come back.
+//! base angle is in the base joint's interval of the preimage box of the ball round the
+//! query's configuration. Within the ball, points of one base angle and one elbow branch
+//! are near in joint space too (the planar inverse kinematics is unique there); what
+//! overlaps in space is another turn of the base joint, or its far side (the youBot
+//! reaching over its top), and the base angle tells those apart.
 
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
 use nalgebra::Point3;
 
-use crate::arm::{Actuated, JointBox};
+use crate::arm::Interval;
 use crate::sampling::JointLimitCloud;
 
 /// A multiply-shift hash for the cube keys: the default SipHash costs more than the
@@ -53,18 +54,44 @@ fn cube_of(v: f64, cell_m: f64) -> i32 {
     (v / cell_m).floor().clamp(-1e9, 1e9) as i32
 }
 
-/// Every point of a cloud filed by cube, with its configuration.
+/// Positions farther than this from the origin are not filed (the renderer parks points
+/// that have no offset position far away), metres.
+const FAR_M: f64 = 1e3;
+
+/// Cubes per gather radius: a gather reads the columns and heights of `2 * CUBES + 1`
+/// cubes a side (finer cubes read fewer points beyond the ball, for more columns).
+const CUBES: i32 = 2;
+
+/// Slack of the single-precision first pass: a point it lets through is checked again in
+/// double precision, so this only has to cover f32 rounding (about 6e-5 m at 1 km).
+const PREFILTER_SLACK_M: f64 = 1e-4;
+const PREFILTER_SLACK_RAD: f64 = 1e-5;
+
+/// Every point of a cloud filed by cube, with its base angle: sorted by cube column
+/// (x, y), then by cube height, so that the cubes of a column a gather reads are one run
+/// of points, found through a dense directory of columns and a short list per column.
+/// A first pass reads compact single-precision records; what it lets through is checked
+/// exactly.
 #[derive(Clone, Debug)]
 pub struct VoxelIndex {
+    /// The gather radius this index is for, metres; cubes are `radius / CUBES` a side.
+    radius_m: f64,
     cell_m: f64,
-    cubes: HashMap<[i32; 3], (u32, u32), BuildHasherDefault<CubeHasher>>,
-    /// By cube: the point's index in the cloud, position and configuration (the
-    /// actuated joints, radians).
+    /// Cube coordinates of the directory's first column, and its size in columns.
+    origin: [i32; 2],
+    size: [usize; 2],
+    /// Per column: its range in `heights`.
+    columns: Vec<(u32, u32)>,
+    /// Per occupied cube, column by column and upwards: its height and the index of its
+    /// first point; a last entry holds the number of points.
+    heights: Vec<(i32, u32)>,
+    /// Points per cube, for [`max_read`](Self::max_read).
+    counts: HashMap<[i32; 3], usize, BuildHasherDefault<CubeHasher>>,
+    /// By cube: x, y, z and base angle in single precision, for the first pass.
+    compact: Vec<[f32; 4]>,
+    /// The same in double precision, and the point's index in the cloud.
+    exact: Vec<([f64; 3], f64)>,
     index: Vec<u32>,
-    x: Vec<f64>,
-    y: Vec<f64>,
-    z: Vec<f64>,
-    q: Vec<Actuated>,
 }
 
 impl std::fmt::Debug for CubeHasher {
@@ -75,76 +102,142 @@ impl std::fmt::Debug for CubeHasher {
 
 impl VoxelIndex {
     /// File every sample of `cloud` at `positions` (one per sample, in the cloud's order:
-    /// the samples' own or moved ones) by cubes of side `cell_m` (> 0). A gather of
-    /// radius up to `cell_m` reads at most 27 cubes.
-    pub fn build(cloud: &JointLimitCloud, positions: &[[f64; 3]], cell_m: f64) -> VoxelIndex {
-        let cell_m = if cell_m > 0.0 && cell_m.is_finite() {
-            cell_m
+    /// the samples' own or moved ones), for gathers of radius up to `radius_m` (> 0).
+    pub fn build(cloud: &JointLimitCloud, positions: &[[f64; 3]], radius_m: f64) -> VoxelIndex {
+        let radius_m = if radius_m > 0.0 && radius_m.is_finite() {
+            radius_m
         } else {
             1.0
         };
+        let cell_m = radius_m / f64::from(CUBES);
         let key = |p: &[f64; 3]| p.map(|c| cube_of(c, cell_m));
         let mut entries: Vec<([i32; 3], u32)> = (0..cloud.len().min(positions.len()))
-            .filter(|&k| positions[k].iter().all(|c| c.is_finite()))
+            .filter(|&k| {
+                positions[k]
+                    .iter()
+                    .all(|c| c.is_finite() && c.abs() < FAR_M)
+            })
             .map(|k| (key(&positions[k]), k as u32))
             .collect();
         entries.sort_unstable();
         let n = entries.len();
-        let mut out = VoxelIndex {
-            cell_m,
-            cubes: HashMap::default(),
-            index: Vec::with_capacity(n),
-            x: Vec::with_capacity(n),
-            y: Vec::with_capacity(n),
-            z: Vec::with_capacity(n),
-            q: Vec::with_capacity(n),
+        let (mut lo, mut hi) = ([i32::MAX; 2], [i32::MIN; 2]);
+        for (c, _) in &entries {
+            for a in 0..2 {
+                lo[a] = lo[a].min(c[a]);
+                hi[a] = hi[a].max(c[a]);
+            }
+        }
+        let size = if n == 0 {
+            [0, 0]
+        } else {
+            [0, 1].map(|a| (hi[a] - lo[a]) as usize + 1)
         };
+        let mut out = VoxelIndex {
+            radius_m,
+            cell_m,
+            origin: if n == 0 { [0, 0] } else { lo },
+            size,
+            columns: vec![(0, 0); size[0] * size[1]],
+            heights: Vec::new(),
+            counts: HashMap::default(),
+            compact: Vec::with_capacity(n),
+            exact: Vec::with_capacity(n),
+            index: Vec::with_capacity(n),
+        };
+        let mut last: Option<[i32; 3]> = None;
         for (at, (cube, k)) in entries.iter().enumerate() {
             let p = positions[*k as usize];
-            let a = cloud.angles()[*k as usize];
+            let base = cloud.angles()[*k as usize][0];
+            out.compact
+                .push([p[0] as f32, p[1] as f32, p[2] as f32, base as f32]);
+            out.exact.push((p, base));
             out.index.push(*k);
-            out.x.push(p[0]);
-            out.y.push(p[1]);
-            out.z.push(p[2]);
-            out.q.push([a[0], a[1], a[2]]);
-            let range = out.cubes.entry(*cube).or_insert((at as u32, at as u32));
-            range.1 = at as u32 + 1;
+            *out.counts.entry(*cube).or_default() += 1;
+            if last != Some(*cube) {
+                let column = out.column_of(cube[0], cube[1]).unwrap_or(0);
+                let h = out.heights.len() as u32;
+                let range = &mut out.columns[column];
+                if range.0 == range.1 {
+                    *range = (h, h);
+                }
+                range.1 = h + 1;
+                out.heights.push((cube[2], at as u32));
+                last = Some(*cube);
+            }
         }
+        out.heights.push((i32::MAX, n as u32));
         out
     }
 
+    /// The directory's slot of column (x, y), if it is within the directory.
+    fn column_of(&self, x: i32, y: i32) -> Option<usize> {
+        let (dx, dy) = (
+            i64::from(x) - i64::from(self.origin[0]),
+            i64::from(y) - i64::from(self.origin[1]),
+        );
+        (dx >= 0 && dy >= 0 && (dx as usize) < self.size[0] && (dy as usize) < self.size[1])
+            .then(|| dx as usize * self.size[1] + dy as usize)
+    }
+
     /// The most points one [`gather`](Self::gather) can read, wherever its centre: the
-    /// largest number of points in any 3 x 3 x 3 block of cubes.
+    /// largest number of points in any block of `2 CUBES + 1` cubes a side (summed one
+    /// axis at a time).
     pub fn max_read(&self) -> usize {
-        let mut block: HashMap<[i32; 3], usize, BuildHasherDefault<CubeHasher>> =
-            HashMap::default();
-        for (cube, &(from, to)) in &self.cubes {
-            for dx in -1..=1 {
-                for dy in -1..=1 {
-                    for dz in -1..=1 {
-                        *block
-                            .entry([cube[0] + dx, cube[1] + dy, cube[2] + dz])
-                            .or_default() += (to - from) as usize;
-                    }
+        type Sums = HashMap<[i32; 3], usize, BuildHasherDefault<CubeHasher>>;
+        let mut sums: Sums = self.counts.clone();
+        for axis in 0..3 {
+            let mut next: Sums = HashMap::default();
+            for (cube, &count) in &sums {
+                for d in -CUBES..=CUBES {
+                    let mut c = *cube;
+                    c[axis] += d;
+                    *next.entry(c).or_default() += count;
                 }
             }
+            sums = next;
         }
-        block.values().copied().max().unwrap_or(0)
+        sums.values().copied().max().unwrap_or(0)
     }
 
-    /// The cubes' side, metres.
-    pub fn cell_m(&self) -> f64 {
-        self.cell_m
+    /// The gather radius the index is for, metres.
+    pub fn radius_m(&self) -> f64 {
+        self.radius_m
     }
 
-    /// Call `found` with the cloud index of every point within `radius_m` of `centre`
-    /// whose configuration is in `within` (the preimage box of a ball round the query's
-    /// configuration: the points on its own turn and branch, which is what tells
-    /// surfaces that overlap in space apart); returns how many points were read. A
-    /// radius beyond `cell_m` is taken as `cell_m`. Allocation-free.
+    /// Position of the point at `k` in the index's own order (as [`gather`](Self::gather)
+    /// gives it), metres.
+    #[inline]
+    pub fn position(&self, k: usize) -> [f64; 3] {
+        self.exact[k].0
+    }
+
+    /// Index in the cloud of the point at `k` in the index's own order.
+    #[inline]
+    pub fn cloud_index(&self, k: usize) -> usize {
+        self.index[k] as usize
+    }
+
+    /// Number of points filed.
+    pub fn len(&self) -> usize {
+        self.index.len()
+    }
+
+    /// Whether no point is filed.
+    pub fn is_empty(&self) -> bool {
+        self.index.is_empty()
+    }
+
+    /// Call `found` with the place (in the index's own order: [`position`](Self::position),
+    /// [`cloud_index`](Self::cloud_index)) of every point within `radius_m` of `centre`
+    /// whose base angle is in `base` (the base joint's interval of the preimage box round
+    /// the query's configuration, [`ArmModel::base_interval`](crate::arm::ArmModel::base_interval):
+    /// the points on the query's turn and side of the base, which is what tells apart the
+    /// places that overlap in space); returns how many points were read. A radius beyond
+    /// the index's is taken as the index's. Allocation-free.
     pub fn gather(
         &self,
-        within: &JointBox,
+        base: &Interval,
         centre: &Point3<f64>,
         radius_m: f64,
         mut found: impl FnMut(usize),
@@ -152,33 +245,60 @@ impl VoxelIndex {
         if !(centre.coords.iter().all(|v| v.is_finite()) && radius_m >= 0.0) {
             return 0;
         }
-        let r = radius_m.min(self.cell_m);
+        let r = radius_m.min(self.radius_m);
         let r2 = r * r;
+        // A NaN bound (the interval could not be computed) excludes nothing.
+        let (b_lo, b_hi) = (
+            if base.lo.is_nan() {
+                f64::NEG_INFINITY
+            } else {
+                base.lo
+            },
+            if base.hi.is_nan() {
+                f64::INFINITY
+            } else {
+                base.hi
+            },
+        );
         let c = [centre.x, centre.y, centre.z];
         let lo = c.map(|v| cube_of(v - r, self.cell_m));
         let hi = c.map(|v| cube_of(v + r, self.cell_m));
-        // A NaN bound (the box could not be computed) excludes nothing.
-        let inside = |q: &Actuated| {
-            q.iter().zip(within).all(|(v, b)| {
-                v.partial_cmp(&b.lo) != Some(std::cmp::Ordering::Less)
-                    && v.partial_cmp(&b.hi) != Some(std::cmp::Ordering::Greater)
-            })
-        };
+        // The first pass, in single precision with slack.
+        let (fx, fy, fz) = (centre.x as f32, centre.y as f32, centre.z as f32);
+        let fr2 = ((r + PREFILTER_SLACK_M) * (r + PREFILTER_SLACK_M)) as f32;
+        let (f_lo, f_hi) = (
+            (b_lo - PREFILTER_SLACK_RAD) as f32,
+            (b_hi + PREFILTER_SLACK_RAD) as f32,
+        );
         let mut read = 0;
         for ix in lo[0]..=hi[0] {
             for iy in lo[1]..=hi[1] {
-                for iz in lo[2]..=hi[2] {
-                    let Some(&(from, to)) = self.cubes.get(&[ix, iy, iz]) else {
-                        continue;
-                    };
-                    let (from, to) = (from as usize, to as usize);
-                    read += to - from;
-                    for k in from..to {
-                        let d2 = (self.x[k] - centre.x).powi(2)
-                            + (self.y[k] - centre.y).powi(2)
-                            + (self.z[k] - centre.z).powi(2);
-                        if d2 <= r2 && inside(&self.q[k]) {
-                            found(self.index[k] as usize);
+                let Some(column) = self.column_of(ix, iy) else {
+                    continue;
+                };
+                let (from, to) = self.columns[column];
+                let cubes = &self.heights[from as usize..to as usize];
+                // The column's cubes from height lo[2] to hi[2]: one run of points.
+                let first = cubes.partition_point(|h| h.0 < lo[2]);
+                let last = cubes.partition_point(|h| h.0 <= hi[2]);
+                if first >= last {
+                    continue;
+                }
+                let start = cubes[first].1 as usize;
+                let end = self.heights[from as usize + last].1 as usize;
+                read += end - start;
+                for (k, p) in self.compact[start..end].iter().enumerate() {
+                    let d2 = (p[0] - fx) * (p[0] - fx)
+                        + (p[1] - fy) * (p[1] - fy)
+                        + (p[2] - fz) * (p[2] - fz);
+                    if d2 <= fr2 && p[3] >= f_lo && p[3] <= f_hi {
+                        let k = start + k;
+                        let (q, b) = self.exact[k];
+                        let d2 = (q[0] - centre.x).powi(2)
+                            + (q[1] - centre.y).powi(2)
+                            + (q[2] - centre.z).powi(2);
+                        if d2 <= r2 && b >= b_lo && b <= b_hi {
+                            found(k);
                         }
                     }
                 }
