@@ -84,9 +84,14 @@ pub struct ProxyParams {
     pub contact_band_m: f64,
     /// r3: points within this distance of the centre shape the normal. Default 1.5 r1.
     pub normal_radius_m: f64,
-    /// Coulomb friction coefficient mu: the proxy sticks while the HIP pushes within
-    /// atan(mu) of the normal. Default 0.1; 0 turns friction off.
+    /// Static friction coefficient mu_s: a proxy at rest on a limit sticks while the HIP
+    /// pushes within atan(mu_s) of the normal. Default 0.1; 0 turns friction off.
     pub friction: f64,
+    /// Dynamic friction as a fraction of static, mu_d / mu_s, in (0, 1]: once it slips,
+    /// the proxy slides just far enough to keep the HIP on the cone of atan(mu_d), so
+    /// that a steady slide pulls back with a steady mu_d times the normal force, and it
+    /// sticks again only when the HIP comes back inside that cone. Default 0.8.
+    pub dynamic_friction_ratio: f64,
     /// Longest step of one iteration. Default 0.5 r1.
     pub max_step_m: f64,
     /// Iterations per tick at most; the proxy converges over ticks too. Default 8.
@@ -112,6 +117,7 @@ impl ProxyParams {
             contact_band_m: 0.25 * r,
             normal_radius_m: 1.5 * r,
             friction: 0.1,
+            dynamic_friction_ratio: 0.8,
             max_step_m: 0.5 * r,
             max_iterations: 8,
             neighbourhood: Neighbourhood::Table,
@@ -153,6 +159,15 @@ impl ProxyParams {
                     self.min_point_spacing_m,
                     self.radius_m,
                     (std::f64::consts::SQRT_2 * self.radius_m - spacing_m) / 2.0
+                ),
+            );
+        }
+        if !(self.dynamic_friction_ratio > 0.0 && self.dynamic_friction_ratio <= 1.0) {
+            return bad(
+                "dynamic_friction_ratio",
+                format!(
+                    "must be in (0, 1] (dynamic friction is at most static), got {}",
+                    self.dynamic_friction_ratio
                 ),
             );
         }
@@ -275,6 +290,8 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     overflows: u64,
     /// Points read in this update ([`Renderer::points_visited`]).
     visits: std::cell::Cell<usize>,
+    /// Whether the proxy is slipping (dynamic friction) rather than sticking.
+    slipping: bool,
     /// The most points one gather reads ([`visit_bound`](Self::visit_bound)).
     max_read: Option<usize>,
 }
@@ -381,6 +398,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             gathered: false,
             overflows: 0,
             visits: std::cell::Cell::new(0),
+            slipping: false,
             max_read,
         })
     }
@@ -876,6 +894,7 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
         self.proxy = self.arm.forward(&q);
         self.theta1 = q[0];
         self.gathered = false;
+        self.slipping = false;
     }
 
     fn points_visited(&self) -> usize {
@@ -886,7 +905,6 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
         self.visits.set(0);
         let p = self.params.clone(); // no heap fields: a copy
         let (r1, r2) = (p.radius_m, p.radius_m + p.contact_band_m);
-        let cos_cone = (1.0 / (1.0 + p.friction * p.friction)).sqrt(); // cos(atan(mu))
         let travel = self.travel_m;
         let hip = if hip_in_robot.coords.iter().all(|c| c.is_finite()) {
             *hip_in_robot
@@ -937,6 +955,7 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
                 n * (r1 - d)
             } else if d > r2 || n == Vector3::zeros() {
                 state = ProxyState::Free;
+                self.slipping = false;
                 free_step(self)
             } else {
                 // In contact: along the normal, lift off towards the HIP or close the gap to
@@ -946,11 +965,26 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
                 let along_normal = n * un.clamp(-(d - r1).max(0.0), p.max_step_m);
                 let ut = u - n * un;
                 let len = ut.norm();
-                let sticking = un < 0.0 && p.friction > 0.0 && -un / dist >= cos_cone;
-                let slide = if sticking || len < 1e-12 {
+                // Friction: the HIP `depth` beyond the proxy along the normal may be
+                // `mu depth` off to the side before the proxy moves (static mu while it
+                // sticks, dynamic once it slips), and a slipping proxy slides only as far
+                // as keeps it so: no jump to the HIP, no sawtooth.
+                let depth = (-un).max(0.0);
+                let mu_d = p.friction * p.dynamic_friction_ratio;
+                let holds = if self.slipping { mu_d } else { p.friction } * depth;
+                if self.slipping && len < mu_d * depth * (1.0 - 1e-9) {
+                    self.slipping = false;
+                }
+                let excess = if p.friction > 0.0 && un < 0.0 {
+                    len - holds
+                } else {
+                    len
+                };
+                let slide = if excess <= 0.0 || len < 1e-12 {
                     Vector3::zeros()
                 } else {
-                    ut * (p.max_step_m.min(len) / len)
+                    self.slipping = p.friction > 0.0 && un < 0.0;
+                    ut * (p.max_step_m.min(excess) / len)
                 };
                 along_normal + slide
             };
