@@ -2,49 +2,21 @@
 //! points per tick, whatever the path (the demo's sessions, circles and lines that hug
 //! the A1 axis and cross its wedge, random walks about it). A count, not a time.
 
-use std::sync::OnceLock;
+mod common;
+use common::youbot::{arm, circle, cloud, line, random_walk, AXIS_X_M};
 
 use limen::arm::LevelledArm;
 use limen::haptics::{
     CloudRenderer, DevicePreset, Neighbourhood, ProxyParams, Renderer, Teleoperator, TickConfig,
 };
-use limen::sampling::{sample_boundary, JointLimitCloud};
 use nalgebra::Point3;
-
-const AXIS_X_M: f64 = 0.024;
-
-fn arm() -> &'static LevelledArm {
-    static ARM: OnceLock<LevelledArm> = OnceLock::new();
-    ARM.get_or_init(LevelledArm::youbot)
-}
-
-fn cloud() -> &'static JointLimitCloud {
-    static C2: OnceLock<JointLimitCloud> = OnceLock::new();
-    C2.get_or_init(|| sample_boundary(arm(), 0.002).unwrap())
-}
-
-fn circle(radius_m: f64, height_m: f64, ticks: usize, turns: f64) -> Vec<Point3<f64>> {
-    let n = (ticks as f64 * turns) as usize;
-    (0..=n)
-        .map(|k| {
-            let a = std::f64::consts::TAU * k as f64 / ticks as f64;
-            Point3::new(AXIS_X_M + radius_m * a.cos(), radius_m * a.sin(), height_m)
-        })
-        .collect()
-}
-
-fn line(a: Point3<f64>, b: Point3<f64>, ticks: usize) -> Vec<Point3<f64>> {
-    (0..=ticks)
-        .map(|k| a + (b - a) * (k as f64 / ticks as f64))
-        .collect()
-}
 
 /// Paths in the robot frame that hug the A1 axis and cross the wedge behind it.
 fn axis_paths() -> Vec<(String, Vec<Point3<f64>>)> {
     let mut out = Vec::new();
     for r in [0.002, 0.01, 0.03] {
         for z in [0.2, 0.3, 0.35, 0.4] {
-            out.push((format!("circle r {r} z {z}"), circle(r, z, 1500, 2.0)));
+            out.push((format!("circle r {r} z {z}"), circle(r, z, 1500, 2.0, 1.0)));
         }
     }
     for z in [0.2, 0.3, 0.38] {
@@ -73,38 +45,6 @@ fn axis_paths() -> Vec<(String, Vec<Point3<f64>>)> {
         ));
     }
     out
-}
-
-/// A random walk within 30 mm of the A1 axis, 0.15 m to 0.42 m up, with jumps.
-fn random_walk(seed: u64, ticks: usize) -> Vec<Point3<f64>> {
-    let mut rng = limen::sampling::gap::SplitMix64::new(seed);
-    let mut u = move || rng.range(-1.0, 1.0);
-    let mut p = Point3::new(AXIS_X_M + 0.005, 0.0, 0.3);
-    let mut v = nalgebra::Vector3::zeros();
-    (0..ticks)
-        .map(|_| {
-            v += nalgebra::Vector3::new(u(), u(), u()) * 1e-4;
-            if v.norm() > 1e-3 {
-                v *= 1e-3 / v.norm();
-            }
-            p += v;
-            if u() > 0.996 {
-                p += nalgebra::Vector3::new(u(), u(), u()) * 0.01;
-            }
-            let radial = nalgebra::Vector2::new(p.x - AXIS_X_M, p.y);
-            if radial.norm() > 0.03 {
-                let r = radial * (0.03 / radial.norm());
-                p.x = AXIS_X_M + r.x;
-                p.y = r.y;
-                v = -v;
-            }
-            if !(0.15..=0.42).contains(&p.z) {
-                p.z = p.z.clamp(0.15, 0.42);
-                v.z = -v.z;
-            }
-            p
-        })
-        .collect()
 }
 
 /// The table (the default) and the kd-tree: every tick of the demo's sessions and of the

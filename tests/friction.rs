@@ -6,24 +6,14 @@
 //! The path is on the true surface: the face's own parametrisation, moved out along the
 //! exact normal by the depth, stepped so that the HIP moves at the same speed every tick.
 
-use std::sync::OnceLock;
+mod common;
+use common::youbot::{arm, cloud};
 
-use limen::arm::{feasible_configuration_near, project_to_limits, ArmModel, LevelledArm};
+use limen::arm::{feasible_configuration_near, project_to_limits, ArmModel};
 use limen::haptics::{
     outward_normal_at, CloudRenderer, DevicePreset, ProxyParams, Teleoperator, TickConfig,
 };
-use limen::sampling::{sample_boundary, JointLimitCloud};
 use nalgebra::{Point3, Vector3};
-
-fn arm() -> &'static LevelledArm {
-    static ARM: OnceLock<LevelledArm> = OnceLock::new();
-    ARM.get_or_init(LevelledArm::youbot)
-}
-
-fn cloud() -> &'static JointLimitCloud {
-    static C2: OnceLock<JointLimitCloud> = OnceLock::new();
-    C2.get_or_init(|| sample_boundary(arm(), 0.002).unwrap())
-}
 
 /// Points of a slide along `face` from its sample `i`: one per tick, `speed_m_s` apart on
 /// the surface, along the face's first free parameter (either way, whichever stays within

@@ -8,20 +8,18 @@
 //! proxy, held on the axis, turned 46 degrees a tick once it came free. Both now turn
 //! theta1 by at most their budget, 1 degree a tick by default.
 
-use std::sync::OnceLock;
+mod common;
+use common::youbot::{arm, circle, cloud, line, random_walk, AXIS_X_M};
 
 use limen::arm::LevelledArm;
 use limen::haptics::{
     command_violation, CloudRenderer, Contact, DevicePreset, ExactParams, ExactRenderer,
     ProxyParams, Renderer, Teleoperator, TickConfig,
 };
-use limen::sampling::{sample_boundary, JointLimitCloud};
+use limen::sampling::sample_boundary;
 use nalgebra::Point3;
 
 const D: f64 = std::f64::consts::PI / 180.0;
-
-/// The A1 axis is vertical through (0.024, 0) in `arm_link_0`.
-const AXIS_X_M: f64 = 0.024;
 
 /// Largest step of theta1 from one tick to the next, degrees. Both renderers keep it
 /// within their budget (1 degree by default) by construction, and that is what they
@@ -29,16 +27,6 @@ const AXIS_X_M: f64 = 0.024;
 /// exact one's only for rounding.
 const CLOUD_MAX_STEP_DEG: f64 = 2.0;
 const EXACT_MAX_STEP_DEG: f64 = 1.0 + 1e-9;
-
-fn arm() -> &'static LevelledArm {
-    static ARM: OnceLock<LevelledArm> = OnceLock::new();
-    ARM.get_or_init(LevelledArm::youbot)
-}
-
-fn cloud() -> &'static JointLimitCloud {
-    static C2: OnceLock<JointLimitCloud> = OnceLock::new();
-    C2.get_or_init(|| sample_boundary(arm(), 0.002).unwrap())
-}
 
 /// A renderer that remembers its last answer, so that the test sees the proxy's own
 /// configuration as well as the tick's command.
@@ -124,31 +112,6 @@ fn both(name: &str, path: &[Point3<f64>]) {
     drive(name, exact, path, EXACT_MAX_STEP_DEG);
 }
 
-/// `revolutions` turns round the A1 axis at `radius_m` and `height_m`, one turn in
-/// `ticks_per_turn` ticks, anticlockwise seen from above for `sign` +1, starting in front.
-fn circle(
-    radius_m: f64,
-    height_m: f64,
-    ticks_per_turn: usize,
-    revolutions: f64,
-    sign: f64,
-) -> Vec<Point3<f64>> {
-    let ticks = (ticks_per_turn as f64 * revolutions).round() as usize;
-    (0..=ticks)
-        .map(|k| {
-            let a = sign * std::f64::consts::TAU * k as f64 / ticks_per_turn as f64;
-            Point3::new(AXIS_X_M + radius_m * a.cos(), radius_m * a.sin(), height_m)
-        })
-        .collect()
-}
-
-/// From `a` to `b` in `ticks` ticks.
-fn line(a: Point3<f64>, b: Point3<f64>, ticks: usize) -> Vec<Point3<f64>> {
-    (0..=ticks)
-        .map(|k| a + (b - a) * (k as f64 / ticks as f64))
-        .collect()
-}
-
 /// The path: 0.15 m round the axis, 0.2 m high, one turn in 0.5 s, 2 s and 8 s,
 /// both ways round, and several turns.
 #[test]
@@ -213,65 +176,6 @@ fn a_path_through_the_axis_behind_the_robot_keeps_theta1_continuous() {
             both(&name, &path);
         }
     }
-}
-
-/// SplitMix64: a seeded, deterministic generator.
-struct Rng(u64);
-
-impl Rng {
-    fn next(&mut self) -> f64 {
-        self.0 = self.0.wrapping_add(0x9E37_79B9_7F4A_7C15);
-        let mut z = self.0;
-        z = (z ^ (z >> 30)).wrapping_mul(0xBF58_476D_1CE4_E5B9);
-        z = (z ^ (z >> 27)).wrapping_mul(0x94D0_49BB_1331_11EB);
-        ((z ^ (z >> 31)) >> 11) as f64 / (1u64 << 53) as f64
-    }
-
-    fn range(&mut self, lo: f64, hi: f64) -> f64 {
-        lo + (hi - lo) * self.next()
-    }
-}
-
-/// A random walk within 30 mm of the A1 axis, from 0.15 m to 0.4 m up: a velocity that
-/// wanders (up to 1 m/s in the robot frame, 0.2 m/s at the stylus) and, every so often,
-/// a jump of up to 10 mm.
-fn random_walk(seed: u64, ticks: usize) -> Vec<Point3<f64>> {
-    let mut rng = Rng(seed);
-    let mut p = Point3::new(AXIS_X_M + 0.005, 0.0, 0.3);
-    let mut v = nalgebra::Vector3::zeros();
-    (0..ticks)
-        .map(|_| {
-            v += nalgebra::Vector3::new(
-                rng.range(-1.0, 1.0),
-                rng.range(-1.0, 1.0),
-                rng.range(-1.0, 1.0),
-            ) * 1e-4;
-            if v.norm() > 1e-3 {
-                v *= 1e-3 / v.norm();
-            }
-            p += v;
-            if rng.next() < 0.002 {
-                p += nalgebra::Vector3::new(
-                    rng.range(-1.0, 1.0),
-                    rng.range(-1.0, 1.0),
-                    rng.range(-1.0, 1.0),
-                ) * 0.01;
-            }
-            // Stay near the axis: reflect off a cylinder of 30 mm and the two heights.
-            let (dx, dy) = (p.x - AXIS_X_M, p.y);
-            let rho = dx.hypot(dy);
-            if rho > 0.03 {
-                p.x = AXIS_X_M + dx * (0.06 - rho) / rho;
-                p.y = dy * (0.06 - rho) / rho;
-                v = -v;
-            }
-            if !(0.15..=0.4).contains(&p.z) {
-                p.z = p.z.clamp(0.15, 0.4);
-                v.z = -v.z;
-            }
-            p
-        })
-        .collect()
 }
 
 #[test]

@@ -4,6 +4,8 @@
 pub mod adversarial;
 #[allow(dead_code)]
 pub mod oracle;
+#[allow(dead_code)]
+pub mod youbot;
 
 use std::path::PathBuf;
 
