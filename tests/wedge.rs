@@ -206,9 +206,14 @@ fn a_proxy_held_by_the_turn_budget_does_not_stick() {
         RendererChoice::Cloud(Neighbourhood::Table),
         RendererChoice::Exact,
     ] {
-        let renderer = choice
-            .build(&arm, Some(&cloud), &ProxyParams::for_spacing(0.002))
-            .unwrap();
+        // Without the jump limit: the stylus teleports between sessions, and the limit
+        // (0.5 mm a tick beyond the HIP's motion) makes the proxy catch up slowly by design;
+        // what is tested here is that it catches up at all.
+        let params = ProxyParams {
+            max_jump_m: f64::INFINITY,
+            ..ProxyParams::for_spacing(0.002)
+        };
+        let renderer = choice.build(&arm, Some(&cloud), &params).unwrap();
         let mut teleop = Teleoperator::new(&arm, renderer, config.clone()).unwrap();
         let n = stream
             .iter()

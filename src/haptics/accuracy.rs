@@ -186,6 +186,7 @@ pub fn measure<A: ArmModel + ?Sized>(
         }
         let inward = (truth - hip).normalize();
         let e = (contact.proxy_in_robot - truth).dot(&inward);
+
         felt.push(e.abs());
         signed.push(e);
         let force = contact.proxy_in_robot - hip;

@@ -102,6 +102,10 @@ pub struct ProxyParams {
     /// limit). Default 1 degree, 17 rad/s at 1 kHz: it only binds near the A1 axis, where
     /// a short step of the proxy turns theta1 a long way.
     pub max_base_step_rad: f64,
+    /// The proxy moves in one tick at most as far as the HIP did plus this, metres, so
+    /// that it never jumps (a proxy held back, by the turn budget or a gather, catches up
+    /// over ticks rather than in one). Default 0.5 mm; infinity: no limit.
+    pub max_jump_m: f64,
     /// The points the proxy runs against are thinned so that no two of one surface are
     /// closer than this ([`thin_by_spacing`]): what bounds the points a tick reads where
     /// the samples crowd (next to the A1 axis). Default w / 2; 0 keeps every sample.
@@ -122,6 +126,7 @@ impl ProxyParams {
             max_iterations: 8,
             neighbourhood: Neighbourhood::Table,
             max_base_step_rad: 1f64.to_radians(),
+            max_jump_m: 0.5e-3,
             min_point_spacing_m: 0.5 * spacing_m,
         }
     }
@@ -174,6 +179,12 @@ impl ProxyParams {
         if self.max_step_m <= 0.0 || self.max_iterations == 0 {
             return bad("max_step_m", "and max_iterations must be positive".into());
         }
+        if self.max_jump_m.is_nan() || self.max_jump_m <= 0.0 {
+            return bad(
+                "max_jump_m",
+                format!("must be positive, got {}", self.max_jump_m),
+            );
+        }
         if self.max_base_step_rad.is_nan() || self.max_base_step_rad <= 0.0 {
             return bad(
                 "max_base_step_rad",
@@ -222,6 +233,27 @@ fn earliest(lanes: &mut [f64; LANES], values: &[f64]) {
             };
         }
     }
+}
+
+/// `step` from `x`, shortened so that it ends within `jump` of `start` (where the tick
+/// began), and whether it had to be.
+fn within_jump(
+    start: &Point3<f64>,
+    x: &Point3<f64>,
+    step: Vector3<f64>,
+    jump: f64,
+) -> (Vector3<f64>, bool) {
+    let w = x - start;
+    if (w + step).norm() <= jump {
+        return (step, false);
+    }
+    // The largest t in [0, 1] with |w + t step| <= jump: a root of a quadratic.
+    let (a, b, c) = (step.dot(&step), 2.0 * w.dot(&step), w.dot(&w) - jump * jump);
+    if a < 1e-30 || c > 0.0 {
+        return (Vector3::zeros(), true);
+    }
+    let t = (-b + (b * b - 4.0 * a * c).max(0.0).sqrt()) / (2.0 * a);
+    (step * t.clamp(0.0, 1.0), true)
 }
 
 /// The point-cloud proxy renderer.
@@ -292,6 +324,8 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     visits: std::cell::Cell<usize>,
     /// Whether the proxy is slipping (dynamic friction) rather than sticking.
     slipping: bool,
+    /// The HIP of the last update, for the jump limit (none after a reset).
+    last_hip: Option<Point3<f64>>,
     /// The most points one gather reads ([`visit_bound`](Self::visit_bound)).
     max_read: Option<usize>,
 }
@@ -399,6 +433,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             overflows: 0,
             visits: std::cell::Cell::new(0),
             slipping: false,
+            last_hip: None,
             max_read,
         })
     }
@@ -895,6 +930,7 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
         self.theta1 = q[0];
         self.gathered = false;
         self.slipping = false;
+        self.last_hip = None;
     }
 
     fn points_visited(&self) -> usize {
@@ -913,6 +949,12 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
         };
         let mut x = self.proxy;
         let mut theta1 = self.theta1;
+        // This tick's room to move: the HIP's own motion and `max_jump_m`.
+        let start = x;
+        let jump = self
+            .last_hip
+            .map_or(f64::INFINITY, |h| (hip - h).norm() + p.max_jump_m);
+        self.last_hip = Some(hip);
         // This tick's room for the base angle: every move below stays within it.
         let budget = (theta1 - p.max_base_step_rad, theta1 + p.max_base_step_rad);
         let mut turn_limited = false;
@@ -991,17 +1033,34 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
             let swept = state == ProxyState::Free;
             let (step, turned, limited) = self.within_turn(&x, step, theta1, budget, swept);
             turn_limited |= limited;
+            let (step, capped) = within_jump(&start, &x, step, jump);
             x += step;
-            theta1 = turned;
+            theta1 = if capped {
+                base_angle_near(self.arm, &x, theta1).clamp(budget.0, budget.1)
+            } else {
+                turned
+            };
             self.follow_walls(theta1);
-            if step.norm() < SETTLED_M {
+            if capped || step.norm() < SETTLED_M {
                 break;
             }
         }
         if turn_limited {
-            // Held by the budget: on the axis, turn on the spot with what is left of it.
+            // Held by the budget: on the axis, turn on the spot with what is left of it
+            // (and of the jump limit).
             let free = state == ProxyState::Free;
-            (x, theta1) = self.turn_towards(&x, theta1, &hip, budget, free);
+            let (mut turned_x, mut turned) = self.turn_towards(&x, theta1, &hip, budget, free);
+            // Beyond the jump limit: a shorter turn about the axis, halving until within.
+            let delta = turned - theta1;
+            let mut f = 1.0;
+            while (turned_x - start).norm() > jump && f > 1e-3 {
+                f *= 0.5;
+                turned = theta1 + f * delta;
+                turned_x = self.axis.turn(&x, f * delta);
+            }
+            if (turned_x - start).norm() <= jump {
+                (x, theta1) = (turned_x, turned);
+            }
             self.follow_walls(theta1);
         }
         // Leave no penetration behind.
@@ -1011,8 +1070,13 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
                 break;
             }
             let (step, turned, _) = self.within_turn(&x, n * (r1 - d), theta1, budget, false);
+            let (step, capped) = within_jump(&start, &x, step, jump);
             x += step;
-            theta1 = turned;
+            theta1 = if capped {
+                base_angle_near(self.arm, &x, theta1).clamp(budget.0, budget.1)
+            } else {
+                turned
+            };
             self.follow_walls(theta1);
             (d, n, active) = self.probe(&x);
         }
