@@ -321,3 +321,20 @@ fn counters_count_what_the_protocol_says() {
     // Six datagrams and this request.
     assert_eq!(delta("packets"), 7);
 }
+
+/// The exit statuses docs/protocol.md gives: 1 for an address that cannot be bound (with
+/// the address on standard error), 2 for a bad option.
+#[test]
+fn exit_statuses_are_as_documented() {
+    let run = |args: &[&str]| {
+        Command::new(env!("CARGO_BIN_EXE_limen"))
+            .arg("serve")
+            .args(args)
+            .output()
+            .unwrap()
+    };
+    let unbindable = run(&["--bind", "192.0.2.1:7400"]);
+    assert_eq!(unbindable.status.code(), Some(1));
+    assert!(String::from_utf8_lossy(&unbindable.stderr).contains("cannot bind 192.0.2.1:7400"));
+    assert_eq!(run(&["--no-such-option"]).status.code(), Some(2));
+}
