@@ -237,7 +237,7 @@ fn earliest(lanes: &mut [f64; LANES], values: &[f64]) {
 
 /// `step` from `x`, shortened so that it ends within `jump` of `start` (where the tick
 /// began), and whether it had to be.
-fn within_jump(
+fn shortened_to_jump(
     start: &Point3<f64>,
     x: &Point3<f64>,
     step: Vector3<f64>,
@@ -366,10 +366,12 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let tree =
             (params.neighbourhood == Neighbourhood::Tree).then(|| SampleTree::build(&thinned));
         let kept_offset: Vec<[f64; 3]> = kept.iter().map(|&i| offset[i as usize]).collect();
-        let cubes = VoxelIndex::build(&thinned, &kept_offset, gather_radius_m);
-        // The kd-tree's radius query returns points within the same cubes.
-        let max_read = (params.neighbourhood != Neighbourhood::Tree).then(|| cubes.max_read());
-        let voxels = (params.neighbourhood == Neighbourhood::Table).then_some(cubes);
+        // The table reads the cubes; the kd-tree's radius query returns points within the
+        // same cubes, so they bound its reads too. The tree has no bound.
+        let cubes = (params.neighbourhood != Neighbourhood::Tree)
+            .then(|| VoxelIndex::build(&thinned, &kept_offset, gather_radius_m));
+        let max_read = cubes.as_ref().map(VoxelIndex::max_read);
+        let voxels = cubes.filter(|_| params.neighbourhood == Neighbourhood::Table);
         let voxel_payload = voxels.as_ref().map_or_else(Vec::new, |v| {
             (0..v.len())
                 .map(|k| {
@@ -529,26 +531,20 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let r2 = self.gather_radius_m * self.gather_radius_m;
         let mut overflow = false;
         let mut visited = 0usize;
-        let mut visits_here = 0usize;
-        let counted = self.params.neighbourhood != Neighbourhood::Table;
+        // The tree's and the kd-tree's points, by index in the cloud (the table's come
+        // with their payload, below).
         let mut keep = |this: &mut Self, i: usize| {
-            // The table's reads are counted by the voxel index; the others' here.
-            visits_here += usize::from(counted);
+            visited += 1;
             let y = this.offset[i];
             let d2 =
                 (y[0] - centre.x).powi(2) + (y[1] - centre.y).powi(2) + (y[2] - centre.z).powi(2);
             if d2 <= r2 {
-                if this.local_x.len() < BUFFER {
-                    this.local_x.push(y[0]);
-                    this.local_y.push(y[1]);
-                    this.local_z.push(y[2]);
-                    this.local_normal.push(this.normals[i]);
-                    this.local_code.push(this.cloud.surfaces()[i].code());
-                    this.local_turn.push(this.turns[i]);
-                    this.local_index.push(i as u32);
-                } else {
-                    overflow = true;
-                }
+                let payload = (
+                    this.normals[i],
+                    this.cloud.surfaces()[i].code(),
+                    this.turns[i],
+                );
+                overflow |= !this.push_local(y, payload, i as u32);
             }
         };
         match self.params.neighbourhood {
@@ -572,13 +568,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                     .proxy_q
                     .filter(|(at, q)| *at == centre && q.iter().all(|v| v.is_finite()))
                     .map(|(_, q)| q);
-                let q = known.or_else(|| {
-                    self.arm.inverse(&centre).ok().map(|ik| {
-                        let mut q = ik.angles.actuated();
-                        q[0] = base_angle_near(self.arm, &centre, self.theta1);
-                        q
-                    })
-                });
+                let q = known.or_else(|| self.configuration_of(&centre, self.theta1));
                 if let Some(q) = q {
                     // The offset points are up to r1 further out than the samples.
                     let radius = self.gather_radius_m + self.params.radius_m;
@@ -598,30 +588,22 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                         // The cubes give each point's place in their own order, where the
                         // renderer keeps its payload too: the copy reads memory in order.
                         let within = self.arm.base_interval(&q, radius);
+                        let payload = std::mem::take(&mut self.voxel_payload);
                         let mut full = false;
-                        let payload = &self.voxel_payload;
-                        visited += voxels.gather(&within, &centre, self.gather_radius_m, |k| {
-                            if self.local_x.len() < BUFFER {
-                                let [x, y, z] = voxels.position(k);
-                                let (normal, code, turn, index) = payload[k];
-                                self.local_x.push(x);
-                                self.local_y.push(y);
-                                self.local_z.push(z);
-                                self.local_normal.push(normal);
-                                self.local_code.push(code);
-                                self.local_turn.push(turn);
-                                self.local_index.push(index);
-                            } else {
-                                full = true;
-                            }
+                        let read = voxels.gather(&within, &centre, self.gather_radius_m, |k| {
+                            let (normal, code, turn, index) = payload[k];
+                            full |=
+                                !self.push_local(voxels.position(k), (normal, code, turn), index);
                         });
                         overflow |= full;
+                        self.count_visits(read);
+                        self.voxel_payload = payload;
                         self.voxels = Some(voxels);
                     }
                 }
             }
         }
-        self.count_visits(visited + visits_here);
+        self.count_visits(visited);
         if overflow {
             self.overflows += 1;
         }
@@ -641,6 +623,52 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         self.probed = None;
         self.gathered_at = centre;
         self.gathered = true;
+    }
+
+    /// Move the proxy at `x` (base angle `theta1`) by `step`, which
+    /// [`within_turn`](Self::within_turn) gave with the base angle `turned` it ends at,
+    /// shortened to the tick's jump limit `(start, jump)` (its base angle then read at the shorter end,
+    /// within the turn `budget`), and sort the wall points for the new angle. Returns how
+    /// far it moved and whether the jump limit shortened it.
+    fn take_step(
+        &mut self,
+        x: &mut Point3<f64>,
+        theta1: &mut f64,
+        step: Vector3<f64>,
+        turned: f64,
+        (start, jump): (&Point3<f64>, f64),
+        budget: (f64, f64),
+    ) -> (f64, bool) {
+        let (step, capped) = shortened_to_jump(start, x, step, jump);
+        *x += step;
+        *theta1 = if capped {
+            base_angle_near(self.arm, x, *theta1).clamp(budget.0, budget.1)
+        } else {
+            turned
+        };
+        self.follow_walls(*theta1);
+        (step.norm(), capped)
+    }
+
+    /// Add a local point (offset position; normal, surface code and base angle of a wall
+    /// point; index in the cloud), unless the buffer is full: then false.
+    fn push_local(
+        &mut self,
+        y: [f64; 3],
+        (normal, code, turn): ([f64; 3], u8, f64),
+        index: u32,
+    ) -> bool {
+        if self.local_x.len() >= BUFFER {
+            return false;
+        }
+        self.local_x.push(y[0]);
+        self.local_y.push(y[1]);
+        self.local_z.push(y[2]);
+        self.local_normal.push(normal);
+        self.local_code.push(code);
+        self.local_turn.push(turn);
+        self.local_index.push(index);
+        true
     }
 
     fn count_visits(&self, n: usize) {
@@ -1033,15 +1061,9 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
             let swept = state == ProxyState::Free;
             let (step, turned, limited) = self.within_turn(&x, step, theta1, budget, swept);
             turn_limited |= limited;
-            let (step, capped) = within_jump(&start, &x, step, jump);
-            x += step;
-            theta1 = if capped {
-                base_angle_near(self.arm, &x, theta1).clamp(budget.0, budget.1)
-            } else {
-                turned
-            };
-            self.follow_walls(theta1);
-            if capped || step.norm() < SETTLED_M {
+            let (moved, capped) =
+                self.take_step(&mut x, &mut theta1, step, turned, (&start, jump), budget);
+            if capped || moved < SETTLED_M {
                 break;
             }
         }
@@ -1070,14 +1092,7 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
                 break;
             }
             let (step, turned, _) = self.within_turn(&x, n * (r1 - d), theta1, budget, false);
-            let (step, capped) = within_jump(&start, &x, step, jump);
-            x += step;
-            theta1 = if capped {
-                base_angle_near(self.arm, &x, theta1).clamp(budget.0, budget.1)
-            } else {
-                turned
-            };
-            self.follow_walls(theta1);
+            self.take_step(&mut x, &mut theta1, step, turned, (&start, jump), budget);
             (d, n, active) = self.probe(&x);
         }
         self.proxy = x;

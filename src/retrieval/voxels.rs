@@ -67,6 +67,27 @@ const CUBES: i32 = 2;
 const PREFILTER_SLACK_M: f64 = 1e-4;
 const PREFILTER_SLACK_RAD: f64 = 1e-5;
 
+/// A count per cube.
+type Cubes = HashMap<[i32; 3], usize, BuildHasherDefault<CubeHasher>>;
+
+/// The largest sum of `counts` over a block of `2 CUBES + 1` cubes a side, summed one axis
+/// at a time.
+fn max_block_sum(counts: Cubes) -> usize {
+    let mut sums = counts;
+    for axis in 0..3 {
+        let mut next: Cubes = HashMap::default();
+        for (cube, &count) in &sums {
+            for d in -CUBES..=CUBES {
+                let mut c = *cube;
+                c[axis] += d;
+                *next.entry(c).or_default() += count;
+            }
+        }
+        sums = next;
+    }
+    sums.values().copied().max().unwrap_or(0)
+}
+
 /// Every point of a cloud filed by cube, with its base angle: sorted by cube column
 /// (x, y), then by cube height, so that the cubes of a column a gather reads are one run
 /// of points, found through a dense directory of columns and a short list per column.
@@ -85,8 +106,8 @@ pub struct VoxelIndex {
     /// Per occupied cube, column by column and upwards: its height and the index of its
     /// first point; a last entry holds the number of points.
     heights: Vec<(i32, u32)>,
-    /// Points per cube, for [`max_read`](Self::max_read).
-    counts: HashMap<[i32; 3], usize, BuildHasherDefault<CubeHasher>>,
+    /// The most points one gather reads ([`max_read`](Self::max_read)).
+    max_read: usize,
     /// By cube: x, y, z and base angle in single precision, for the first pass.
     compact: Vec<[f32; 4]>,
     /// The same in double precision, and the point's index in the cloud.
@@ -140,11 +161,12 @@ impl VoxelIndex {
             size,
             columns: vec![(0, 0); size[0] * size[1]],
             heights: Vec::new(),
-            counts: HashMap::default(),
+            max_read: 0,
             compact: Vec::with_capacity(n),
             exact: Vec::with_capacity(n),
             index: Vec::with_capacity(n),
         };
+        let mut counts: Cubes = HashMap::default();
         let mut last: Option<[i32; 3]> = None;
         for (at, (cube, k)) in entries.iter().enumerate() {
             let p = positions[*k as usize];
@@ -153,7 +175,7 @@ impl VoxelIndex {
                 .push([p[0] as f32, p[1] as f32, p[2] as f32, base as f32]);
             out.exact.push((p, base));
             out.index.push(*k);
-            *out.counts.entry(*cube).or_default() += 1;
+            *counts.entry(*cube).or_default() += 1;
             if last != Some(*cube) {
                 let column = out.column_of(cube[0], cube[1]).unwrap_or(0);
                 let h = out.heights.len() as u32;
@@ -167,6 +189,7 @@ impl VoxelIndex {
             }
         }
         out.heights.push((i32::MAX, n as u32));
+        out.max_read = max_block_sum(counts);
         out
     }
 
@@ -181,23 +204,9 @@ impl VoxelIndex {
     }
 
     /// The most points one [`gather`](Self::gather) can read, wherever its centre: the
-    /// largest number of points in any block of `2 CUBES + 1` cubes a side (summed one
-    /// axis at a time).
+    /// largest number of points in any block of `2 CUBES + 1` cubes a side.
     pub fn max_read(&self) -> usize {
-        type Sums = HashMap<[i32; 3], usize, BuildHasherDefault<CubeHasher>>;
-        let mut sums: Sums = self.counts.clone();
-        for axis in 0..3 {
-            let mut next: Sums = HashMap::default();
-            for (cube, &count) in &sums {
-                for d in -CUBES..=CUBES {
-                    let mut c = *cube;
-                    c[axis] += d;
-                    *next.entry(c).or_default() += count;
-                }
-            }
-            sums = next;
-        }
-        sums.values().copied().max().unwrap_or(0)
+        self.max_read
     }
 
     /// The gather radius the index is for, metres.
