@@ -207,67 +207,67 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
         while !stop.load(Ordering::Relaxed) {
             let (n, from) = match socket.recv_from(&mut buf) {
                 Ok(x) => x,
+                // The queue is empty with a clock tick pending: every state that arrived
+                // has been read, so silence is silence, and the watchdog judges.
+                Err(e) if e.kind() == std::io::ErrorKind::WouldBlock && judge_pending => {
+                    judge_pending = false;
+                    socket.set_nonblocking(false)?;
+                    let now = Instant::now();
+                    // The watchdog.
+                    if let (Some(d), Some(out)) = (&device, &last) {
+                        let silent = now.duration_since(d.last_valid);
+                        // Released after a second of silence, once the robot is at
+                        // rest (an arm that brakes for longer keeps its holds).
+                        let at_rest = teleop.limiter().velocity_rad_s().iter().all(|v| *v == 0.0);
+                        if silent > config.release_after && at_rest {
+                            device = None;
+                        } else if silent > config.watchdog {
+                            let since = *watchdog_since.get_or_insert_with(|| {
+                                stats.bump(14);
+                                teleop.hold_forces();
+                                now
+                            });
+                            let fade = 1.0
+                                - now.duration_since(since).as_secs_f64()
+                                    / config.ramp_down.as_secs_f64().max(1e-9);
+                            // The robot brakes to rest; the device's last force fades out.
+                            let mut held = teleop.hold();
+                            held.force_in_device_n = out.force_in_device_n;
+                            held.force_scale = out.force_scale;
+                            let reply = reply_of(
+                                teleop.arm(),
+                                &held,
+                                d.last_seq,
+                                d.last_t_us,
+                                micros(now),
+                                fade.max(0.0),
+                                FLAG_WATCHDOG,
+                                3,
+                            );
+                            answer(
+                                &wire,
+                                &mut stats,
+                                &held,
+                                Some(d.addr),
+                                &reply,
+                                &mut command_seq,
+                                FLAG_HOLD,
+                            );
+                        }
+                    }
+                    continue;
+                }
                 Err(e)
                     if matches!(
                         e.kind(),
                         std::io::ErrorKind::WouldBlock
                             | std::io::ErrorKind::TimedOut
                             | std::io::ErrorKind::Interrupted
+                            | std::io::ErrorKind::ConnectionRefused
                     ) =>
                 {
-                    if judge_pending && e.kind() == std::io::ErrorKind::WouldBlock {
-                        // The queue is empty: every state that arrived has been read, so
-                        // silence is silence.
-                        judge_pending = false;
-                        socket.set_nonblocking(false)?;
-                        let now = Instant::now();
-                        // The watchdog.
-                        if let (Some(d), Some(out)) = (&device, &last) {
-                            let silent = now.duration_since(d.last_valid);
-                            // Released after a second of silence, once the robot is at
-                            // rest (an arm that brakes for longer keeps its holds).
-                            let at_rest =
-                                teleop.limiter().velocity_rad_s().iter().all(|v| *v == 0.0);
-                            if silent > config.release_after && at_rest {
-                                device = None;
-                            } else if silent > config.watchdog {
-                                let since = *watchdog_since.get_or_insert_with(|| {
-                                    stats.bump(14);
-                                    teleop.hold_forces();
-                                    now
-                                });
-                                let fade = 1.0
-                                    - now.duration_since(since).as_secs_f64()
-                                        / config.ramp_down.as_secs_f64().max(1e-9);
-                                // The robot brakes to rest; the device's last force fades out.
-                                let mut held = teleop.hold();
-                                held.force_in_device_n = out.force_in_device_n;
-                                held.force_scale = out.force_scale;
-                                let reply = reply_of(
-                                    teleop.arm(),
-                                    &held,
-                                    d.last_seq,
-                                    d.last_t_us,
-                                    micros(now),
-                                    fade.max(0.0),
-                                    FLAG_WATCHDOG,
-                                    3,
-                                );
-                                answer(
-                                    &wire,
-                                    &mut stats,
-                                    &held,
-                                    Some(d.addr),
-                                    &reply,
-                                    &mut command_seq,
-                                    FLAG_HOLD,
-                                );
-                            }
-                        }
-                    }
-                    continue;
+                    continue
                 }
-                Err(e) if e.kind() == std::io::ErrorKind::ConnectionRefused => continue,
                 Err(e) => return Err(e),
             };
             if from == clock_addr {

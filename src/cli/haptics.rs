@@ -470,7 +470,7 @@ fn bench_gathers<A: ArmModel + ?Sized>(
         }
         let mean = us.iter().sum::<f64>() / us.len() as f64;
         us.sort_by(f64::total_cmp);
-        let p99 = us[((0.99 * us.len() as f64).ceil() as usize).clamp(1, us.len()) - 1];
+        let p99 = quantile(&us, 0.99);
         rows.push((
             hood,
             mean,
@@ -656,7 +656,7 @@ fn time_ticks(
     }
     let total = started.elapsed().as_secs_f64();
     us.sort_by(f64::total_cmp);
-    let at = |q: f64| us[((q * n as f64).ceil() as usize).clamp(1, n) - 1];
+    let at = |q: f64| quantile(&us, q);
     Latency {
         name: name.to_string(),
         median: at(0.5),
@@ -667,6 +667,15 @@ fn time_ticks(
         per_second: n as f64 / total,
         max_visits,
     }
+}
+
+/// The nearest-rank `q` quantile of `sorted` (ascending; 0 when empty).
+pub(super) fn quantile(sorted: &[f64], q: f64) -> f64 {
+    let n = sorted.len();
+    if n == 0 {
+        return 0.0;
+    }
+    sorted[((q * n as f64).ceil() as usize).clamp(1, n) - 1]
 }
 
 /// Force and path plots of one session, into `out/plots`.

@@ -253,13 +253,7 @@ pub fn run_bridge_bench(seconds: f64) -> Result<()> {
         .status();
     let _ = server.wait();
     rtt_us.sort_by(f64::total_cmp);
-    let n = rtt_us.len().max(1);
-    let at = |q: f64| {
-        rtt_us
-            .get(((q * n as f64).ceil() as usize).clamp(1, n) - 1)
-            .copied()
-            .unwrap_or(0.0)
-    };
+    let at = |q: f64| super::haptics::quantile(&rtt_us, q);
     println!("\nround trip, device packet sent -> reply received (client side):");
     println!(
         "  median {:.1} us, p99 {:.1} us, p99.9 {:.1} us, max {:.1} us",
