@@ -80,7 +80,7 @@ pub fn run_view(args: ViewArgs) -> Result<()> {
         meta_json: meta_json(arm, cloud),
         web,
     });
-    let frame = Arc::new(Mutex::new(String::from("{}")));
+    let frame = Arc::new(Mutex::new(String::from(NO_FRAME)));
     let listener = TcpListener::bind((args.bind.as_str(), args.port))
         .with_context(|| format!("cannot listen on {}:{}", args.bind, args.port))?;
     let addr: SocketAddr = listener.local_addr()?;
@@ -365,7 +365,13 @@ fn respond(stream: &mut TcpStream, status: &str, kind: &str, body: &[u8]) -> std
     stream.flush()
 }
 
-/// Server-sent events: the latest frame about 60 times a second, until the page goes.
+/// The frame before the first tick: an empty object for `/frame.json`, and nothing on
+/// `/events` (a page that connects while the renderer is still being built must not get
+/// a frame without fields).
+const NO_FRAME: &str = "{}";
+
+/// Server-sent events: the latest frame about 60 times a second, from the first tick on,
+/// until the page goes.
 fn events(
     stream: &mut TcpStream,
     frame: &Mutex<String>,
@@ -381,7 +387,7 @@ fn events(
             return Ok(());
         }
         let f = frame.lock().map(|f| f.clone()).unwrap_or_default();
-        if f != last {
+        if f != last && f != NO_FRAME && !f.is_empty() {
             write!(stream, "data: {f}\n\n")?;
             stream.flush()?;
             last = f;
