@@ -364,11 +364,14 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
         std::hint::black_box(limen::arm::ArmModel::inverse(arm, &p).is_ok());
         0
     }));
-    let mut proxies = Vec::new();
+    let (mut proxies, mut table_bound) = (Vec::new(), None);
     for choice in RendererChoice::ALL {
         let renderer = choice.build(arm, Some(&cloud), &args.haptic.proxy_params())?;
         let mut t = Teleoperator::new(arm, renderer, config.clone())?;
         let record = choice == RendererChoice::Cloud(Neighbourhood::Table);
+        if record {
+            table_bound = t.renderer().visit_bound();
+        }
         rows.push(time_ticks(choice.label(), n, &stream, |h| {
             let out = std::hint::black_box(t.tick(h));
             if record && proxies.len() < n {
@@ -407,10 +410,7 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
             r.median / table
         );
     }
-    if let Some(bound) = limen::haptics::CloudRenderer::new(arm, &cloud, args.haptic.proxy_params())
-        .ok()
-        .and_then(|r| r.visit_bound())
-    {
+    if let Some(bound) = table_bound {
         println!("(max points: the most cloud points one tick read; the table's bound is {bound})");
     }
     bench_gathers(arm, &cloud, &args.haptic.proxy_params(), &proxies)

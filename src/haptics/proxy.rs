@@ -341,7 +341,9 @@ impl<'a, A: ArmModel + ?Sized> std::fmt::Debug for CloudRenderer<'a, A> {
 
 impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     /// A renderer on `cloud` (sampled from `arm`). Computes the surface normals and the
-    /// offset cloud once (about 0.2 s for the 2 mm youBot cloud).
+    /// offset cloud once, thins it and files it by cube (about 1.1 s on 2 cores for the
+    /// 2 mm youBot cloud of 471,000 samples: 0.25 s the normals and offsets, 0.4 s the
+    /// thinning, 0.4 s the cubes).
     pub fn new(arm: &'a A, cloud: &'a JointLimitCloud, params: ProxyParams) -> Result<Self> {
         params.validate(cloud.spacing_m())?;
         let normals = outward_normals(arm, cloud);
@@ -443,21 +445,6 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     /// The parameters.
     pub fn params(&self) -> &ProxyParams {
         &self.params
-    }
-
-    /// The most points one tick can read ([`Renderer::points_visited`]), for the table and
-    /// the kd-tree neighbourhoods (`None` for the tree, whose windows next to the A1 axis
-    /// hold every value of the base joint). A tick gathers at most twice, each gather
-    /// reads at most M points (the most the cubes round any position hold, of the thinned
-    /// offset cloud: [`VoxelIndex::max_read`]) and keeps at most M; each of its
-    /// `max_iterations` iterations probes, sweeps, bounds the turn and re-sorts the wall
-    /// points at most once (4 M), and the tick ends with a turn, a probe and two
-    /// push-outs (7 M): `(2 * 2 + 4 * max_iterations + 7) M`. M depends on the spacing
-    /// (through the thinning at `min_point_spacing_m`) and on the proxy's radii (the
-    /// cubes' side is the gather radius), not on where the proxy is.
-    pub fn visit_bound(&self) -> Option<usize> {
-        let m = self.max_read?;
-        Some((2 * GATHERS_PER_TICK + 4 * self.params.max_iterations + 7) * m)
     }
 
     /// The radius of a gather, metres: the proxy's reach in one iteration and its travel
@@ -963,6 +950,21 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
 
     fn points_visited(&self) -> usize {
         self.visits.get()
+    }
+
+    /// The most points one tick can read ([`Renderer::points_visited`]), for the table and
+    /// the kd-tree neighbourhoods (`None` for the tree, whose windows next to the A1 axis
+    /// hold every value of the base joint). A tick gathers at most twice, each gather
+    /// reads at most M points (the most the cubes round any position hold, of the thinned
+    /// offset cloud: [`VoxelIndex::max_read`]) and keeps at most M; each of its
+    /// `max_iterations` iterations probes, sweeps, bounds the turn and re-sorts the wall
+    /// points at most once (4 M), and the tick ends with a turn, a probe and two
+    /// push-outs (7 M): `(2 * 2 + 4 * max_iterations + 7) M`. M depends on the spacing
+    /// (through the thinning at `min_point_spacing_m`) and on the proxy's radii (the
+    /// cubes' side is the gather radius), not on where the proxy is.
+    fn visit_bound(&self) -> Option<usize> {
+        let m = self.max_read?;
+        Some((2 * GATHERS_PER_TICK + 4 * self.params.max_iterations + 7) * m)
     }
 
     fn update(&mut self, hip_in_robot: &Point3<f64>) -> Contact {

@@ -63,6 +63,12 @@ pub trait Renderer {
     fn points_visited(&self) -> usize {
         0
     }
+
+    /// The most points any one update can read ([`points_visited`](Self::points_visited)),
+    /// when the renderer bounds it; `None` when it does not (or reads no points).
+    fn visit_bound(&self) -> Option<usize> {
+        None
+    }
 }
 
 impl<R: Renderer + ?Sized> Renderer for &mut R {
@@ -81,6 +87,10 @@ impl<R: Renderer + ?Sized> Renderer for &mut R {
     fn points_visited(&self) -> usize {
         (**self).points_visited()
     }
+
+    fn visit_bound(&self) -> Option<usize> {
+        (**self).visit_bound()
+    }
 }
 
 impl<R: Renderer + ?Sized> Renderer for Box<R> {
@@ -98,5 +108,9 @@ impl<R: Renderer + ?Sized> Renderer for Box<R> {
 
     fn points_visited(&self) -> usize {
         (**self).points_visited()
+    }
+
+    fn visit_bound(&self) -> Option<usize> {
+        (**self).visit_bound()
     }
 }

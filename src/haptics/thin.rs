@@ -11,8 +11,7 @@
 //! in any ball of radius R are at most about (2R / spacing + 1)^2, wherever the ball is.
 //! That is what bounds the work of every tick.
 
-use std::collections::HashMap;
-
+use crate::retrieval::voxels::{cube_of, CubeMap};
 use crate::sampling::JointLimitCloud;
 
 /// For every sample of `cloud`, whether it is kept: a sample is dropped when an earlier
@@ -29,9 +28,9 @@ pub fn thin_by_spacing(
         return keep;
     }
     let d2 = min_spacing_m * min_spacing_m;
-    let key = |p: &[f64; 3]| p.map(|c| (c / min_spacing_m).floor() as i64);
+    let key = |p: &[f64; 3]| p.map(|c| cube_of(c, min_spacing_m));
     for face in cloud.faces() {
-        let mut kept: HashMap<[i64; 3], Vec<[f64; 3]>> = HashMap::new();
+        let mut kept: CubeMap<Vec<[f64; 3]>> = CubeMap::default();
         for i in face.points.clone() {
             let p = positions[i];
             if !p.iter().all(|c| c.is_finite()) {

@@ -9,7 +9,7 @@
 mod kdtree;
 mod local;
 mod tree;
-mod voxels;
+pub(crate) mod voxels;
 
 pub use kdtree::GlobalKdTree;
 pub use local::{LocalCloud, LocalRetrieval, Window, MAX_WINDOWS};

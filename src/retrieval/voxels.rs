@@ -26,7 +26,7 @@ use crate::sampling::JointLimitCloud;
 /// A multiply-shift hash for the cube keys: the default SipHash costs more than the
 /// lookups it serves.
 #[derive(Default, Clone, Copy)]
-struct CubeHasher(u64);
+pub(crate) struct CubeHasher(u64);
 
 impl Hasher for CubeHasher {
     fn finish(&self) -> u64 {
@@ -34,8 +34,11 @@ impl Hasher for CubeHasher {
     }
 
     fn write(&mut self, bytes: &[u8]) {
-        for &b in bytes {
-            self.write_u64(u64::from(b));
+        // An [i32; 3] key comes as its 12 bytes: four at a time.
+        for chunk in bytes.chunks(4) {
+            let mut word = [0u8; 4];
+            word[..chunk.len()].copy_from_slice(chunk);
+            self.write_u64(u64::from(u32::from_le_bytes(word)));
         }
     }
 
@@ -50,7 +53,7 @@ impl Hasher for CubeHasher {
 
 /// The cube coordinate of `v` (far enough from the ends of i32 that its neighbours are
 /// too).
-fn cube_of(v: f64, cell_m: f64) -> i32 {
+pub(crate) fn cube_of(v: f64, cell_m: f64) -> i32 {
     (v / cell_m).floor().clamp(-1e9, 1e9) as i32
 }
 
@@ -67,8 +70,11 @@ const CUBES: i32 = 2;
 const PREFILTER_SLACK_M: f64 = 1e-4;
 const PREFILTER_SLACK_RAD: f64 = 1e-5;
 
+/// A map keyed by cube, hashed by [`CubeHasher`] (the thinning uses it too).
+pub(crate) type CubeMap<V> = HashMap<[i32; 3], V, BuildHasherDefault<CubeHasher>>;
+
 /// A count per cube.
-type Cubes = HashMap<[i32; 3], usize, BuildHasherDefault<CubeHasher>>;
+type Cubes = CubeMap<usize>;
 
 /// The largest sum of `counts` over a block of `2 CUBES + 1` cubes a side, summed one axis
 /// at a time.
