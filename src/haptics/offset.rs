@@ -126,7 +126,7 @@ pub fn base_limit<A: ArmModel + ?Sized>(arm: &A, surface: Surface) -> Option<Lim
 /// side of the wedge, and the renderer decides per proxy configuration
 /// ([`base_angles`]); dropping them would leave a hole in the wedge's wall next to the
 /// axis, through which a proxy could cross to the other side. Such points of the other
-/// limits are dropped ([`DROPPED`]).
+/// limits are dropped (`DROPPED`).
 pub fn offset_positions<A: ArmModel + ?Sized>(
     arm: &A,
     cloud: &JointLimitCloud,
