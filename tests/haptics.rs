@@ -30,26 +30,33 @@ fn cloud(w_mm: u32) -> &'static JointLimitCloud {
     cell.get_or_init(|| sample_boundary(arm(), f64::from(w_mm) * 1e-3).unwrap())
 }
 
-/// The targets at w = 2 mm: felt surface within 0.5 mm of the boundary, force
-/// within 5 degrees of the normal away from edges (friction off).
+/// The targets at w = 2 mm: felt surface within 0.25 mm of the boundary, force within 3
+/// degrees of the normal away from edges, and at convex edges within 10 degrees of the
+/// exact renderer's force (friction off).
 #[test]
 fn sampled_renderer_meets_the_accuracy_targets_at_2mm() {
     let options = AccuracyOptions {
         probes: 120,
-        paths: 6,
+        paths: 24,
         ..AccuracyOptions::default()
     };
     let r = measure(arm(), cloud(2), &options).unwrap();
     assert!(r.felt_surface_m.count >= 100, "{r:?}");
     assert!(
-        r.felt_surface_m.max <= 0.0005,
+        r.felt_surface_m.max <= 0.00025,
         "felt surface {} m from the boundary",
         r.felt_surface_m.max
     );
     assert!(
-        r.force_angle_deg.max <= 5.0,
+        r.force_angle_deg.max <= 3.0,
         "force {} deg off the normal",
         r.force_angle_deg.max
+    );
+    assert!(r.edge_force_angle_deg.count >= 20, "{r:?}");
+    assert!(
+        r.edge_force_angle_deg.max <= 10.0,
+        "force at an edge {} deg off the exact renderer's",
+        r.edge_force_angle_deg.max
     );
     // The proxy radius is 3 mm: a renderer that felt the surface one radius early would
     // show a signed error of +3 mm.

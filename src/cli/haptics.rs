@@ -231,11 +231,13 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
     );
     println!();
     println!(
-        "sampled vs exact, {} probes away from edges: felt surface within {:.3} mm of the boundary (p95 {:.3}), force within {:.2} deg of the normal",
+        "sampled vs exact, {} probes away from edges: felt surface within {:.3} mm of the boundary (p95 {:.3}), force within {:.2} deg of the normal; at {} convex edges, force within {:.2} deg of the exact renderer's",
         acc.felt_surface_m.count,
         acc.felt_surface_m.max * 1e3,
         acc.felt_surface_m.p95 * 1e3,
-        acc.force_angle_deg.max
+        acc.force_angle_deg.max,
+        acc.edge_force_angle_deg.count,
+        acc.edge_force_angle_deg.max
     );
     println!(
         "force continuity at 50 mm/s, largest change from one tick to the next: sliding {:.3} N (exact {:.3} N), across an edge {:.3} N (exact {:.3} N)",

@@ -8,16 +8,20 @@
 //!   normal at the same probe.
 //! - Probes are kept away from edges: the exact proxy touches one surface only and no
 //!   sample of another surface is within `edge_clearance_m` of it.
+//! - **Force at edges**: at points where two surfaces meet at a convex edge
+//!   ([`edge_points`]), the HIP pushed 3 mm beyond the edge along the bisector of the two
+//!   normals; the angle between the two renderers' settled forces.
 //! - **Continuity**: the HIP slides 3 mm deep along a surface, and across an edge from one
 //!   surface to the next, at 50 mm/s and 1 kHz; the largest change of force from one tick
 //!   to the next, newtons, for both renderers.
 
 use nalgebra::{Point3, Vector3};
 
+use super::base::BaseAxis;
 use super::exact::{ExactParams, ExactRenderer};
 use super::proxy::{CloudRenderer, ProxyParams};
 use super::renderer::Renderer;
-use crate::arm::ArmModel;
+use crate::arm::{home_configuration, ArmModel, Surface};
 use crate::retrieval::GlobalKdTree;
 use crate::sampling::{gap::SplitMix64, JointLimitCloud};
 use crate::Result;
@@ -90,6 +94,8 @@ pub struct AccuracyReport {
     pub felt_surface_signed_mean_m: f64,
     /// Angle between the rendered force and the true normal, degrees.
     pub force_angle_deg: Stats,
+    /// Angle between the sampled and the exact renderer's forces at convex edges, degrees.
+    pub edge_force_angle_deg: Stats,
     /// Largest tick-to-tick force change sliding along a surface: cloud, exact (N).
     pub slide_jump_n: (f64, f64),
     /// Largest tick-to-tick force change crossing an edge: cloud, exact (N).
@@ -108,8 +114,6 @@ pub fn measure<A: ArmModel + ?Sized>(
     params.friction = 0.0;
     let mut sampled = CloudRenderer::new(arm, cloud, params)?;
     let mut exact = ExactRenderer::new(arm, ExactParams::default());
-    // The renderer has computed the normals already; a copy, since it is used mutably below.
-    let normals = sampled.normals().to_vec();
     let kd = GlobalKdTree::build(cloud);
     let mut rng = SplitMix64::new(options.seed);
     let k = options.stiffness_n_per_m;
@@ -209,36 +213,40 @@ pub fn measure<A: ArmModel + ?Sized>(
         let (a, b) = jumps(&mut sampled, &mut exact, &start, &path, k);
         slide = (slide.0.max(a), slide.1.max(b));
     }
-    // Across an edge: between samples of two surfaces that meet.
+    // Round convex edges, and pushed into them.
     let mut edge = (0.0f64, 0.0f64);
-    let mut crossings = 0;
-    let mut guard = 0;
-    while crossings < options.paths && guard < 100 * options.paths.max(1) && !cloud.is_empty() {
-        guard += 1;
-        let i = (rng.next_u64() % cloud.len() as u64) as usize;
-        let Some(kd) = &kd else { break };
-        let s = cloud.position(i);
-        let other = kd
-            .within(&s, 1.5 * cloud.spacing_m())
-            .into_iter()
-            .find(|&j| cloud.surfaces()[j] != cloud.surfaces()[i]);
-        let Some(j) = other else { continue };
-        // 10 mm either side of the edge, on each surface, pushed 3 mm in.
-        let (ni, nj) = (Vector3::from(normals[i]), Vector3::from(normals[j]));
-        let across = (ni - nj).try_normalize(1e-6);
-        let Some(across) = across else { continue };
-        let a = s - across * 0.010 + ni * 0.003;
-        let b = s + across * 0.010 + nj * 0.003;
-        let start = s - (ni + nj).normalize() * 0.012;
-        if !arm.inverse(&start).is_ok_and(|ik| ik.is_reachable()) {
-            continue;
-        }
-        let path: Vec<Point3<f64>> = (0..=400)
-            .map(|t| a + (b - a) * (t as f64 / 400.0))
-            .collect();
+    let mut edge_angles = Vec::new();
+    let edges = edge_points(
+        arm,
+        cloud,
+        options.paths.div_ceil(4).max(1),
+        0.010,
+        options.seed,
+    );
+    for e in edges.iter().take(options.paths) {
+        let (na, nb) = e.normals_in_robot;
+        let bisector = (na + nb).normalize();
+        let start = e.point_in_robot - bisector * 0.012;
+        let path = e.round_path(0.003, 0.05e-3);
         let (x, y) = jumps(&mut sampled, &mut exact, &start, &path, k);
         edge = (edge.0.max(x), edge.1.max(y));
-        crossings += 1;
+        let hip = e.point_in_robot + bisector * 0.003;
+        let renderers: [&mut dyn Renderer; 2] = [&mut sampled, &mut exact];
+        let forces = renderers.map(|r| {
+            r.reset(&start);
+            let mut contact = r.update(&hip);
+            for _ in 0..300 {
+                contact = r.update(&hip);
+            }
+            contact.proxy_in_robot - hip
+        });
+        if let Some(angle) = forces[0]
+            .try_normalize(1e-9)
+            .zip(forces[1].try_normalize(1e-9))
+            .map(|(a, b)| a.dot(&b).clamp(-1.0, 1.0).acos().to_degrees())
+        {
+            edge_angles.push(angle);
+        }
     }
     Ok(AccuracyReport {
         spacing_m: cloud.spacing_m(),
@@ -249,10 +257,148 @@ pub fn measure<A: ArmModel + ?Sized>(
         },
         felt_surface_m: Stats::of(&mut felt),
         force_angle_deg: Stats::of(&mut angles),
+        edge_force_angle_deg: Stats::of(&mut edge_angles),
         slide_jump_n: slide,
         edge_jump_n: edge,
         discarded,
     })
+}
+
+/// A point where two limit surfaces meet, as the samples show it.
+#[derive(Clone, Debug, PartialEq)]
+pub struct EdgePoint {
+    /// The two surfaces.
+    pub surfaces: (Surface, Surface),
+    /// Midway between a sample of each, within w of the edge, robot frame.
+    pub point_in_robot: Point3<f64>,
+    /// The surfaces' exact outward unit normals at those samples, robot frame.
+    pub normals_in_robot: (Vector3<f64>, Vector3<f64>),
+}
+
+impl EdgePoint {
+    /// The unit tangent of each surface at the edge, pointing from the surface towards
+    /// the edge (for the first: the second's normal, less its part along the first's).
+    pub fn towards_edge(&self) -> (Vector3<f64>, Vector3<f64>) {
+        let (a, b) = self.normals_in_robot;
+        (
+            (b - a * b.dot(&a)).normalize(),
+            (a - b * a.dot(&b)).normalize(),
+        )
+    }
+}
+
+impl EdgePoint {
+    /// A HIP path round the edge `depth_m` beyond the surfaces, `step_m` a tick: 10 mm
+    /// along the first surface towards the edge, round it on an arc of radius `depth_m`,
+    /// 10 mm along the second away from it.
+    pub fn round_path(&self, depth_m: f64, step_m: f64) -> Vec<Point3<f64>> {
+        let (na, nb) = self.normals_in_robot;
+        let (ta, tb) = self.towards_edge();
+        let s = self.point_in_robot;
+        let length = 0.010;
+        let ticks = (length / step_m).ceil() as usize;
+        let angle = na.angle(&nb);
+        let arc = ((angle * depth_m) / step_m).ceil() as usize;
+        let along = |from: Point3<f64>, to: Point3<f64>, k: usize| {
+            from + (to - from) * (k as f64 / ticks as f64)
+        };
+        let first = (0..ticks).map(|k| along(s - ta * length + na * depth_m, s + na * depth_m, k));
+        let round = (0..arc).map(|k| {
+            let t = k as f64 / arc as f64;
+            s + (na * ((1.0 - t) * angle).sin() + nb * (t * angle).sin()) / angle.sin() * depth_m
+        });
+        let second =
+            (0..=ticks).map(|k| along(s + nb * depth_m, s - tb * length + nb * depth_m, k));
+        first.chain(round).chain(second).collect()
+    }
+
+    /// A HIP path 20 mm along the edge, `depth_m` beyond it along the bisector of the
+    /// normals, `step_m` a tick.
+    pub fn along_path(&self, depth_m: f64, step_m: f64) -> Vec<Point3<f64>> {
+        let (na, nb) = self.normals_in_robot;
+        let along = na.cross(&nb).normalize();
+        let from = self.point_in_robot - along * 0.010 + (na + nb).normalize() * depth_m;
+        let ticks = (0.020 / step_m).ceil() as usize;
+        (0..=ticks)
+            .map(|k| from + along * (0.020 * k as f64 / ticks as f64))
+            .collect()
+    }
+}
+
+/// Points of the convex edges of the boundary: pairs of samples of two surfaces within
+/// 1.2 w of each other, whose normals differ by at least 20 degrees, more than
+/// `axis_clearance_m` from the base joint's axis (where every base angle meets), with
+/// free space 12 mm inside and along both surfaces, and where the feasible set is the
+/// intersection of the two sides (just beyond the edge along either surface is outside).
+/// At most `per_pair` per pair of surfaces, from random samples (`seed`).
+pub fn edge_points<A: ArmModel + ?Sized>(
+    arm: &A,
+    cloud: &JointLimitCloud,
+    per_pair: usize,
+    axis_clearance_m: f64,
+    seed: u64,
+) -> Vec<EdgePoint> {
+    let (Some(kd), Some(axis)) = (
+        GlobalKdTree::build(cloud),
+        BaseAxis::of(arm, &home_configuration(arm)),
+    ) else {
+        return Vec::new();
+    };
+    let normal = |i: usize| {
+        let a = cloud.angles()[i];
+        cloud
+            .face(cloud.surfaces()[i])
+            .map_or(Vector3::zeros(), |face| {
+                Vector3::from(super::offset::outward_normal_at(
+                    arm,
+                    face,
+                    &[a[0], a[1], a[2]],
+                ))
+            })
+    };
+    let feasible = |p: Point3<f64>| arm.inverse(&p).is_ok_and(|ik| ik.is_reachable());
+    let mut rng = SplitMix64::new(seed);
+    let mut found: Vec<EdgePoint> = Vec::new();
+    let mut per = [[0usize; Surface::MAX]; Surface::MAX];
+    for _ in 0..cloud.len().min(400_000) {
+        let i = (rng.next_u64() % cloud.len() as u64) as usize;
+        let p = cloud.position(i);
+        let a = cloud.surfaces()[i];
+        let Some(j) = kd
+            .within(&p, 1.2 * cloud.spacing_m())
+            .into_iter()
+            .find(|&j| cloud.surfaces()[j] != a)
+        else {
+            continue;
+        };
+        let b = cloud.surfaces()[j];
+        let (lo, hi) = (a.code().min(b.code()), a.code().max(b.code()));
+        let count = &mut per[usize::from(lo)][usize::from(hi)];
+        let s = nalgebra::center(&p, &cloud.position(j));
+        if *count >= per_pair || axis.distance(&s) < axis_clearance_m {
+            continue;
+        }
+        let (na, nb) = (normal(i), normal(j));
+        if na.norm() < 0.5 || nb.norm() < 0.5 || na.dot(&nb) > 20f64.to_radians().cos() {
+            continue;
+        }
+        let edge = EdgePoint {
+            surfaces: (a, b),
+            point_in_robot: s,
+            normals_in_robot: (na, nb),
+        };
+        let (ta, tb) = edge.towards_edge();
+        let convex =
+            !feasible(s + ta * 0.003 - na * 0.001) && !feasible(s + tb * 0.003 - nb * 0.001);
+        let room = feasible(s - (na + nb).normalize() * 0.012)
+            && feasible(s - ta * 0.012 - na * 0.002)
+            && feasible(s - tb * 0.012 - nb * 0.002);
+        if convex && room {
+            *count += 1;
+            found.push(edge);
+        }
+    }
+    found
 }
 
 /// Largest tick-to-tick force change along `path` for both renderers, after approaching

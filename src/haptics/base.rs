@@ -90,6 +90,12 @@ impl BaseAxis {
         Some(BaseAxis { point, direction })
     }
 
+    /// How far `x` is from the axis, metres.
+    pub(crate) fn distance(&self, x: &Point3<f64>) -> f64 {
+        let w = x - self.point;
+        (w - self.direction * self.direction.dot(&w)).norm()
+    }
+
     /// `x` turned about the axis by `phi` radians (as theta1 + phi would turn it).
     pub(crate) fn turn(&self, x: &Point3<f64>, phi: f64) -> Point3<f64> {
         let k = self.direction;

@@ -71,7 +71,7 @@ const ON_THE_SPOT_M: f64 = 1e-7;
 /// `a.lu().solve(b)` gives, operation for operation (the same numbers: its `y + (-p) x`
 /// updates are these `y - p x`), without the generic decomposition's overhead (it runs
 /// several times a tick).
-fn solve_lu(a: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
+pub(super) fn solve_lu(a: &Matrix3<f64>, b: &Vector3<f64>) -> Option<Vector3<f64>> {
     // Rows of the decomposition: U on and above the diagonal, L's multipliers below it.
     let mut m = [
         [a[(0, 0)], a[(0, 1)], a[(0, 2)]],

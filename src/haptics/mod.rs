@@ -14,6 +14,7 @@ mod device;
 mod exact;
 mod limiter;
 mod offset;
+mod planes;
 mod proxy;
 mod renderer;
 mod thin;

@@ -1,18 +1,22 @@
 //! The sampled renderer: a proxy after Ryden and Chizeck that cannot pass the local
 //! joint-limit cloud.
 //!
-//! The proxy is a sphere of radius r1 whose centre follows the HIP. Each iteration finds
-//! the nearest cloud point (distance d) and the normal n from the points within r3 of the
-//! centre: the average of their surface normals, weighted by (r3 - distance), which the
-//! arm model gives exactly for every sample (Ryden and Chizeck sum the unit vectors from
-//! the points to the proxy instead, having no normals; on a grid whose density varies that
-//! sum leans by up to 15 degrees, so it is the fallback only); then
-//! - d > r2 (free): sweep the sphere towards the HIP, as far as it goes without touching a
-//!   point and at most `max_step_m`;
-//! - r1 <= d <= r2 (contact): along n, lift off towards the HIP or close the remaining
-//!   gap d - r1; along the tangent, step towards the HIP unless it pushes in within the
-//!   friction cone (angle between -u and n below atan(mu));
-//! - d < r1 (penetrating): push out along n to d = r1.
+//! The proxy is a sphere of radius r1 whose centre follows the HIP. Each iteration probes
+//! the points within r3 of the centre and finds, for every surface among them, its
+//! distance D and inward normal: the
+//! weighted mean distance to the tangent planes of the surface's points, each with the
+//! exact normal the arm model gives (a sphere on points sinks between them; the planes do
+//! not), kept within reach of the nearest point's distance. Then
+//! - every D > r2 (free): sweep the sphere towards the HIP, as far as it goes without
+//!   touching a point, no further than the nearest surface and at most `max_step_m`;
+//! - some D <= r2 (contact, or penetrating below r1): the step towards the HIP that keeps
+//!   every surface within one step at D >= r1, all at once (a god-object step): lift off,
+//!   close a gap, push out, slide along a face or an edge, stay in a corner; along what
+//!   the surfaces leave free, it slides unless the HIP pushes within the friction cone.
+//!
+//! Each surface being its own half-space is what keeps the proxy still at an edge: one
+//! blended normal at a time (Ryden and Chizeck sum the unit vectors from the points)
+//! pushes it off one surface onto the other and back on every tick.
 //!
 //! The cloud it runs against is the joint-limit cloud moved out by r1 along the surface
 //! normals ([`offset`](super::offset)), so the resting centre is on the boundary itself.
@@ -40,6 +44,7 @@ use nalgebra::{Point3, Vector3};
 
 use super::base::{base_angle_near, base_range, base_target, wrap, BaseAxis};
 use super::offset::{base_angles, base_limit, offset_positions, outward_normals};
+use super::planes::{nearest_step, HalfSpace, MAX_HALF_SPACES};
 use super::renderer::{Contact, ProxyState, Renderer};
 use super::thin::thin_by_spacing;
 use crate::arm::{
@@ -202,38 +207,76 @@ const SETTLED_M: f64 = 1e-7;
 /// A proxy this close to its radius from the nearest point is resting on it, metres.
 const RESTING_M: f64 = 1e-9;
 
+/// A slipping proxy sticks again once the HIP is within this fraction of the dynamic
+/// friction cone: back towards the normal, not merely on the cone's edge, where the
+/// iterations of one tick leave it just inside or just outside by rounding.
+const STICK_AGAIN: f64 = 0.5;
+
 /// Most gathers in one tick ([`CloudRenderer::visit_bound`]).
 const GATHERS_PER_TICK: usize = 2;
 
 /// Most local points kept at once; more are ignored (counted in `overflows`).
 const BUFFER: usize = 1 << 15;
 
-/// What a probe finds: the nearest distance, the normal and the surfaces in contact.
-type Probe = (f64, Vector3<f64>, SurfaceSet);
+/// What a probe finds round the proxy.
+#[derive(Copy, Clone, Debug)]
+struct Probe {
+    /// The distance to the nearest surface's offset points (at most what the gather
+    /// guarantees), metres.
+    nearest: f64,
+    /// The surfaces within one step: distance and inward unit gradient, nearest first.
+    near: [(f64, Vector3<f64>); MAX_HALF_SPACES],
+    /// How many of `near` there are.
+    count: usize,
+    /// The surfaces in contact (within r2).
+    active: SurfaceSet,
+}
 
-/// Running minima the distance loops keep, so that the compiler vectorises them.
-const LANES: usize = 4;
+impl Probe {
+    /// Keep a surface at `dist` among the [`MAX_HALF_SPACES`] nearest.
+    fn add(&mut self, dist: f64, gradient: Vector3<f64>) {
+        let mut at = self.count.min(MAX_HALF_SPACES);
+        while at > 0 && self.near[at - 1].0 > dist {
+            if at < MAX_HALF_SPACES {
+                self.near[at] = self.near[at - 1];
+            }
+            at -= 1;
+        }
+        if at < MAX_HALF_SPACES {
+            self.near[at] = (dist, gradient);
+            self.count = (self.count + 1).min(MAX_HALF_SPACES);
+        }
+    }
+
+    /// The steps that keep the proxy at least `radius_m` from each surface within reach.
+    fn half_spaces(&self, radius_m: f64) -> [HalfSpace; MAX_HALF_SPACES] {
+        std::array::from_fn(|i| {
+            let (dist, normal) = self.near[i];
+            HalfSpace {
+                normal,
+                offset: if i < self.count {
+                    radius_m - dist
+                } else {
+                    f64::NEG_INFINITY
+                },
+            }
+        })
+    }
+
+    /// The inward normal the HIP at `u` from the proxy is pushed along: against the part
+    /// of `u` the surfaces hold back, or the nearest surface's when they hold none.
+    fn normal_towards(&self, u: &Vector3<f64>, radius_m: f64) -> Vector3<f64> {
+        if self.count == 0 {
+            return Vector3::zeros();
+        }
+        let halves = self.half_spaces(radius_m);
+        let held = nearest_step(u, &halves[..self.count]).step - u;
+        held.try_normalize(1e-12).unwrap_or(self.near[0].1)
+    }
+}
 
 /// Points the sweep handles at a time.
 const BLOCK: usize = 64;
-
-/// `lanes` lowered to the smallest of `values` (NaN-free), lane by lane.
-#[inline]
-fn earliest(lanes: &mut [f64; LANES], values: &[f64]) {
-    let chunks = values.chunks_exact(LANES);
-    for (j, &v) in chunks.remainder().iter().enumerate() {
-        lanes[j] = if v < lanes[j] { v } else { lanes[j] };
-    }
-    for chunk in chunks {
-        for j in 0..LANES {
-            lanes[j] = if chunk[j] < lanes[j] {
-                chunk[j]
-            } else {
-                lanes[j]
-            };
-        }
-    }
-}
 
 /// `step` from `x`, shortened so that it ends within `jump` of `start` (where the tick
 /// began), and whether it had to be.
@@ -328,6 +371,11 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     last_hip: Option<Point3<f64>>,
     /// The most points one gather reads ([`visit_bound`](Self::visit_bound)).
     max_read: Option<usize>,
+    /// How far below the nearest point's distance a surface's plane distance may be:
+    /// how far the sphere of radius r1 sinks where the nearest point is w across and w / 2
+    /// along from below its centre (at a convex edge, whose last row of samples can be w
+    /// short of it), `r1 - sqrt(r1^2 - 5 w^2 / 4)`, metres.
+    sag_m: f64,
 }
 
 impl<'a, A: ArmModel + ?Sized> std::fmt::Debug for CloudRenderer<'a, A> {
@@ -352,6 +400,8 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let base_limits =
             std::array::from_fn(|k| Surface::from_code(k as u8).and_then(|s| base_limit(arm, s)));
         let base_range = base_range(arm);
+        let r1 = params.radius_m;
+        let sag_m = r1 - (r1 * r1 - 1.25 * cloud.spacing_m().powi(2)).max(0.0).sqrt();
         // Gather once per this much proxy motion, with room for the normal's radius.
         let travel_m = params.radius_m;
         let reach = params
@@ -439,6 +489,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             slipping: false,
             last_hip: None,
             max_read,
+            sag_m,
         })
     }
 
@@ -867,13 +918,26 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     }
 
     /// [`probe`](Self::probe), without the last probe to answer from.
+    ///
+    /// Per surface among the points within r3: the distance D from `x` to the surface's
+    /// offset points, and its inward gradient. D is the weighted mean distance from `x`
+    /// to the points' tangent planes (weights `(1 - d^2 / r3^2)^2`, which fade to nothing
+    /// at r3, so that D changes smoothly as points come and go), kept within
+    /// `[d - sag, d]` of the nearest point's distance d: on a face it is the distance to
+    /// the face itself, so the proxy does not sink between samples as a sphere on points
+    /// does; it is never more than the sphere's (the proxy never goes deeper into the
+    /// points than the paper's); and past the end of a surface (a concave edge, where its
+    /// tangent planes reach over free space) it follows the sphere. Where the points'
+    /// normals disagree (a surface folded within r3), it blends to the sphere's distance.
     fn probe_points(&mut self, x: &Point3<f64>) -> Probe {
         let r3 = self.params.normal_radius_m;
-        let contact = self.params.radius_m + self.params.contact_band_m;
+        let r1 = self.params.radius_m;
+        let contact = r1 + self.params.contact_band_m;
+        let reach = r1 + self.params.max_step_m;
         let bound = (self.gather_radius_m - (x - self.gathered_at).norm()).max(0.0);
         let n = self.seen;
         self.count_visits(n);
-        let (r3_sq, contact_sq) = (r3 * r3, contact * contact);
+        let r3_sq = r3 * r3;
         // Squared distances, in one branch-free pass the compiler vectorises.
         let d2 = &mut self.scratch[..n];
         for (((d, a), b), c) in d2
@@ -885,52 +949,82 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             let (dx, dy, dz) = (x.x - a, x.y - b, x.z - c);
             *d = dx * dx + dy * dy + dz * dz;
         }
-        // The nearest; and the points within r3, in order, without a branch per point
-        // (a third or so of them are: the branch would be mispredicted often).
-        let mut lanes = [bound * bound; LANES];
-        earliest(&mut lanes, d2);
-        let nearest_sq = lanes.iter().fold(f64::INFINITY, |m, &l| m.min(l));
+        // The points within r3, in order, without a branch per point (a third or so of
+        // them are: the branch would be mispredicted often).
         let mut within = 0;
         for (k, &dist_sq) in d2.iter().enumerate() {
             self.within[within] = k as u32;
             within += usize::from(dist_sq < r3_sq);
         }
-        let within = &self.within[..within];
-        let mut sum = Vector3::zeros();
-        // The surfaces in contact, as bits by code (without a branch per point either).
-        let mut touching = 0u32;
-        for &k in within {
+        // Per surface: sums of weights, of weighted plane distances and normals; the
+        // nearest point.
+        let mut weight = [0.0; Surface::MAX];
+        let mut plane = [0.0; Surface::MAX];
+        let mut normal = [Vector3::zeros(); Surface::MAX];
+        let mut nearest = [(f64::INFINITY, 0u32); Surface::MAX];
+        for &k in &self.within[..within] {
             let k = k as usize;
+            let c = usize::from(self.local_code[k]) % Surface::MAX;
             let dist_sq = self.scratch[k];
-            // Inward normal: the samples' normals point out of the feasible set.
-            sum -= Vector3::from(self.local_normal[k]) * (r3 - dist_sq.sqrt());
-            touching |= u32::from(dist_sq <= contact_sq) << (self.local_code[k] & 31);
+            let fade = 1.0 - dist_sq / r3_sq;
+            let w = fade * fade;
+            let out = Vector3::from(self.local_normal[k]);
+            let towards = Vector3::new(
+                self.local_x[k] - x.x,
+                self.local_y[k] - x.y,
+                self.local_z[k] - x.z,
+            );
+            weight[c] += w;
+            plane[c] += w * out.dot(&towards);
+            normal[c] += out * w;
+            if dist_sq < nearest[c].0 {
+                nearest[c] = (dist_sq, k as u32);
+            }
         }
-        let active: SurfaceSet = Surface::all()
-            .filter(|s| touching & (1 << s.code()) != 0)
-            .collect();
-        // Where the normals cancel, the sum of the unit vectors from the points.
-        let fallback = || {
-            let mut fallback = Vector3::zeros();
-            for &k in within {
-                let k = k as usize;
-                let dist = self.scratch[k].sqrt();
-                if dist > 1e-12 {
-                    let d = Vector3::new(
-                        x.x - self.local_x[k],
-                        x.y - self.local_y[k],
-                        x.z - self.local_z[k],
-                    );
-                    fallback += d / dist;
+        // With no point within r3, D is at least r3 - sag.
+        let mut found = Probe {
+            nearest: bound.min(r3 - self.sag_m),
+            near: [(f64::INFINITY, Vector3::zeros()); MAX_HALF_SPACES],
+            count: 0,
+            active: SurfaceSet::EMPTY,
+        };
+        for c in 0..Surface::MAX {
+            let (dist_sq, k) = nearest[c];
+            if !dist_sq.is_finite() || weight[c] <= 0.0 {
+                continue;
+            }
+            let k = k as usize;
+            let d = dist_sq.sqrt();
+            let from_point = Vector3::new(
+                x.x - self.local_x[k],
+                x.y - self.local_y[k],
+                x.z - self.local_z[k],
+            );
+            // Inward: away from the point, or failing that against its normal.
+            let sphere = from_point
+                .try_normalize(1e-12)
+                .unwrap_or_else(|| -Vector3::from(self.local_normal[k]));
+            let h = plane[c] / weight[c];
+            let agreement = normal[c].norm() / weight[c];
+            // 0 where the normals within r3 spread by 37 degrees or more, 1 below 18.
+            let trust = ((agreement - 0.8) / 0.15).clamp(0.0, 1.0);
+            let clamped = h.clamp(d - self.sag_m, d);
+            let face = -normal[c] / normal[c].norm().max(1e-300);
+            let dist = trust * clamped + (1.0 - trust) * d;
+            let gradient = (face * trust + sphere * (1.0 - trust))
+                .try_normalize(1e-12)
+                .unwrap_or(sphere);
+            found.nearest = found.nearest.min(dist);
+            if dist <= contact {
+                if let Some(s) = Surface::from_code(c as u8) {
+                    found.active.insert(s);
                 }
             }
-            fallback.try_normalize(1e-12)
-        };
-        let normal = sum
-            .try_normalize(1e-12)
-            .or_else(fallback)
-            .unwrap_or_else(Vector3::zeros);
-        (nearest_sq.sqrt(), normal, active)
+            if dist <= reach {
+                found.add(dist, gradient);
+            }
+        }
+        found
     }
 }
 
@@ -1006,59 +1100,60 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
                 self.gather();
                 self.follow_walls(theta1);
             }
-            let (d, n, _) = self.probe(&x);
+            let probe = self.probe(&x);
             let u = hip - x;
             let dist = u.norm();
             if dist < 1e-12 {
                 break;
             }
             let direction = u / dist;
-            // Free motion: as far along u as the sphere can sweep without touching a point.
-            let free_step = |this: &Self| {
-                let reach = this.sweep(&x, &direction, dist.min(p.max_step_m));
-                direction * reach
-            };
-            let un = u.dot(&n);
-            let step = if d < r1 - RESTING_M {
-                state = ProxyState::Penetrating;
-                if n == Vector3::zeros() {
-                    break;
-                }
-                n * (r1 - d)
-            } else if d > r2 || n == Vector3::zeros() {
+            let step = if probe.nearest > r2 || probe.count == 0 {
+                // Free motion: along u as far as the sphere sweeps without touching a
+                // point, and no further than the nearest surface (D is within one of
+                // the sphere's distance, and changes no faster than x).
                 state = ProxyState::Free;
                 self.slipping = false;
-                free_step(self)
+                let limit = dist.min(p.max_step_m).min(probe.nearest - r1);
+                direction * self.sweep(&x, &direction, limit.max(0.0))
             } else {
-                // In contact: along the normal, lift off towards the HIP or close the gap to
-                // r1; along the tangent, slide towards it unless pushing in within the
-                // friction cone. A slide that ends inside r1 is pushed out next iteration.
-                state = ProxyState::Contact;
-                let along_normal = n * un.clamp(-(d - r1).max(0.0), p.max_step_m);
-                let ut = u - n * un;
-                let len = ut.norm();
-                // Friction: the HIP `depth` beyond the proxy along the normal may be
-                // `mu depth` off to the side before the proxy moves (static mu while it
-                // sticks, dynamic once it slips), and a slipping proxy slides only as far
-                // as keeps it so: no jump to the HIP, no sawtooth.
-                let depth = (-un).max(0.0);
+                // In contact: the step towards the HIP that keeps every surface within
+                // reach at r1 or more ([`nearest_step`]: lifting off, closing a gap,
+                // pushing out, sliding along a face, an edge, or staying in a corner);
+                // then friction holds back the slide.
+                state = if probe.nearest < r1 - RESTING_M {
+                    ProxyState::Penetrating
+                } else {
+                    ProxyState::Contact
+                };
+                let halves = probe.half_spaces(r1);
+                let projection = nearest_step(&u, &halves[..probe.count]);
+                let (fixed, slide) = projection.split(&halves[..probe.count]);
+                let len = slide.norm();
+                // Friction: the HIP `depth` beyond the surfaces may be `mu depth` off to
+                // the side before the proxy moves (static mu while it sticks, dynamic
+                // once it slips), and a slipping proxy slides only as far as keeps it
+                // so: no jump to the HIP, no sawtooth.
+                let depth = (u - projection.step).norm();
+                let pressed = p.friction > 0.0 && depth > 0.0;
                 let mu_d = p.friction * p.dynamic_friction_ratio;
                 let holds = if self.slipping { mu_d } else { p.friction } * depth;
-                if self.slipping && len < mu_d * depth * (1.0 - 1e-9) {
+                if self.slipping && len < STICK_AGAIN * mu_d * depth {
                     self.slipping = false;
                 }
-                let excess = if p.friction > 0.0 && un < 0.0 {
-                    len - holds
-                } else {
-                    len
-                };
+                let excess = if pressed { len - holds } else { len };
                 let slide = if excess <= 0.0 || len < 1e-12 {
                     Vector3::zeros()
                 } else {
-                    self.slipping = p.friction > 0.0 && un < 0.0;
-                    ut * (p.max_step_m.min(excess) / len)
+                    self.slipping = pressed;
+                    slide * (excess / len)
                 };
-                along_normal + slide
+                let step = fixed + slide;
+                let len = step.norm();
+                if len > p.max_step_m {
+                    step * (p.max_step_m / len)
+                } else {
+                    step
+                }
             };
             let swept = state == ProxyState::Free;
             let (step, turned, limited) = self.within_turn(&x, step, theta1, budget, swept);
@@ -1087,16 +1182,23 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
             }
             self.follow_walls(theta1);
         }
-        // Leave no penetration behind.
-        let (mut d, mut n, mut active) = self.probe(&x);
+        // Leave no penetration behind: the shortest step out of every surface.
+        let mut probe = self.probe(&x);
         for _ in 0..2 {
-            if d >= r1 - RESTING_M || n == Vector3::zeros() {
+            if probe.nearest >= r1 - RESTING_M || probe.count == 0 {
                 break;
             }
-            let (step, turned, _) = self.within_turn(&x, n * (r1 - d), theta1, budget, false);
+            let halves = probe.half_spaces(r1);
+            let out = nearest_step(&Vector3::zeros(), &halves[..probe.count]).step;
+            let (step, turned, _) = self.within_turn(&x, out, theta1, budget, false);
             self.take_step(&mut x, &mut theta1, step, turned, (&start, jump), budget);
-            (d, n, active) = self.probe(&x);
+            probe = self.probe(&x);
         }
+        let (d, n, active) = (
+            probe.nearest,
+            probe.normal_towards(&(hip - x), r1),
+            probe.active,
+        );
         self.proxy = x;
         self.theta1 = theta1;
         let state = if d < r1 - RESTING_M {
