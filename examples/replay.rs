@@ -1,22 +1,33 @@
 //! A reference client in Rust: replay a CSV of device positions to `limen serve` at 1 kHz
 //! and record the replies (docs/protocol.md).
 //!
-//! `cargo run --example replay -- 127.0.0.1:7400 hip.csv replies.csv`
-//! Input: CSV `t,x,y,z` (seconds, metres, device frame), header optional.
+//! `cargo run --example replay -- 127.0.0.1:7400 hip.csv replies.csv [KEY_FILE]`
+//! Input: CSV `t,x,y,z` (seconds, metres, device frame), header optional. With a key
+//! file (or LIMEN_KEY set), every datagram is tagged with it and every reply checked.
 
 use std::io::Write;
-use std::net::UdpSocket;
+use std::net::SocketAddr;
 use std::time::{Duration, Instant};
 
-use limen::bridge::protocol::{
-    decode_reply, encode_device_state, DeviceState, FLAG_WATCHDOG, JOINT_SLOTS,
-};
+use limen::bridge::client::DeviceClient;
+use limen::bridge::protocol::{FLAG_WATCHDOG, JOINT_SLOTS};
+use limen::bridge::{Authenticator, Key};
 
 fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().collect();
-    let [_, server, input, output] = args.as_slice() else {
-        return Err("usage: replay SERVER_ADDR INPUT.csv OUTPUT.csv".into());
+    let (server, input, output, key_file) = match args.as_slice() {
+        [_, s, i, o] => (s, i, o, None),
+        [_, s, i, o, k] => (s, i, o, Some(k)),
+        _ => return Err("usage: replay SERVER_ADDR INPUT.csv OUTPUT.csv [KEY_FILE]".into()),
     };
+    let key = match key_file {
+        Some(k) => Some(Key::load(std::path::Path::new(k))?),
+        None => Key::from_env().transpose()?,
+    };
+    let auth = key
+        .as_ref()
+        .map_or_else(Authenticator::none, Authenticator::new);
+    let server: SocketAddr = server.parse()?;
     let positions: Vec<[f64; 4]> = std::fs::read_to_string(input)?
         .lines()
         .filter_map(|l| {
@@ -24,8 +35,11 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
             (v.len() >= 4).then(|| [v[0], v[1], v[2], v[3]])
         })
         .collect();
-    let socket = UdpSocket::bind("0.0.0.0:0")?;
-    socket.set_read_timeout(Some(Duration::from_millis(5)))?;
+    // Ask limen for its session first: every state carries it.
+    let mut client = DeviceClient::connect(server, auth, Duration::from_secs(5))?;
+    client
+        .socket()
+        .set_read_timeout(Some(Duration::from_millis(5)))?;
     let mut out = std::io::BufWriter::new(std::fs::File::create(output)?);
     let q_columns: String = (1..=JOINT_SLOTS).map(|k| format!(",q{k}")).collect();
     writeln!(
@@ -33,27 +47,18 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         "seq,rtt_us,force_x,force_y,force_z,theta1,theta2,theta3,theta4{q_columns},active,state,flags,joint_count"
     )?;
     let start = Instant::now();
-    let mut buf = [0u8; 512];
     let mut lost = 0;
     for (k, p) in positions.iter().enumerate() {
         while start.elapsed() < Duration::from_micros(1000 * k as u64) {
             std::hint::spin_loop();
         }
-        let seq = k as u32;
         let sent = Instant::now();
-        let state = DeviceState {
-            seq,
-            t_us: (p[0] * 1e6) as u64,
-            hip_in_device: [p[1], p[2], p[3]],
-        };
-        socket.send_to(&encode_device_state(&state), server.as_str())?;
+        let seq = client.send([p[1], p[2], p[3]], (p[0] * 1e6) as u64)?;
         let reply = loop {
-            match socket.recv_from(&mut buf) {
-                Ok((n, _)) => match decode_reply(&buf[..n]) {
-                    Ok(r) if r.seq == seq && r.flags & FLAG_WATCHDOG == 0 => break Some(r),
-                    _ => continue,
-                },
-                Err(_) => break None,
+            match client.recv_reply() {
+                Some(r) if r.seq == seq && r.flags & FLAG_WATCHDOG == 0 => break Some(r),
+                Some(_) => continue,
+                None => break None,
             }
         };
         match reply {

@@ -5,7 +5,7 @@
 //! every reply and robot command against the limits.
 
 mod common;
-use common::{start_server, Server};
+use common::{device_state, start_server, Server};
 
 use std::net::{SocketAddr, UdpSocket};
 use std::process::Command;
@@ -22,21 +22,14 @@ fn start(robot: SocketAddr) -> Server {
     start_server(&["--robot-out", &robot.to_string()])
 }
 
-fn state(seq: u32, hip: [f64; 3]) -> [u8; DEVICE_STATE_LEN] {
-    encode_device_state(&DeviceState {
-        seq,
-        t_us: u64::from(seq) * 1000,
-        hip_in_device: hip,
-    })
-}
-
 /// Wait for the reply to `seq` (skipping watchdog replies); `None` on time-out.
 fn reply_to(socket: &UdpSocket, seq: u32) -> Option<Reply> {
     let mut buf = [0u8; 512];
     let deadline = Instant::now() + Duration::from_millis(500);
     while Instant::now() < deadline {
         if let Ok((n, _)) = socket.recv_from(&mut buf) {
-            let r = decode_reply(&buf[..n]).expect("every datagram limen sends decodes");
+            let r = decode_reply(&buf[..n], &limen::bridge::Authenticator::none())
+                .expect("every datagram limen sends decodes");
             check_reply(&r);
             if r.seq == seq && r.flags & FLAG_WATCHDOG == 0 {
                 return Some(r);
@@ -71,10 +64,15 @@ fn check_reply(r: &Reply) {
 
 fn stats(socket: &UdpSocket, server: SocketAddr) -> [u64; STATS_FIELDS] {
     let mut buf = [0u8; 512];
-    socket.send_to(&encode_stats_request(99), server).unwrap();
+    socket
+        .send_to(
+            &encode_stats_request(99, 0, &limen::bridge::Authenticator::none()),
+            server,
+        )
+        .unwrap();
     loop {
         let (n, _) = socket.recv_from(&mut buf).unwrap();
-        if let Ok(f) = decode_stats_reply(&buf[..n]) {
+        if let Ok(f) = decode_stats_reply(&buf[..n], &limen::bridge::Authenticator::none()) {
             return f;
         }
     }
@@ -107,10 +105,10 @@ impl RobotSide {
                 let mut buf = [0u8; 512];
                 while !done.load(std::sync::atomic::Ordering::Relaxed) {
                     if let Ok((n, _)) = robot.recv_from(&mut buf) {
-                        commands
-                            .lock()
-                            .unwrap()
-                            .push(decode_robot_command(&buf[..n]).expect("robot commands decode"));
+                        commands.lock().unwrap().push(
+                            decode_robot_command(&buf[..n], &limen::bridge::Authenticator::none())
+                                .expect("robot commands decode"),
+                        );
                     }
                 }
             })
@@ -133,6 +131,8 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
         collector,
     } = RobotSide::start();
     let mut server = start(robot_addr);
+    let session = server.session;
+    let state = move |seq: u32, hip: [f64; 3]| device_state(seq, hip, session);
     let device = UdpSocket::bind("127.0.0.1:0").unwrap();
     device
         .set_read_timeout(Some(Duration::from_millis(200)))
@@ -160,7 +160,7 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
         assert!(reply_to(&device, seq).is_some(), "no reply to {seq}");
         // Then one bad datagram of a random kind.
         let good = state(seq, hip);
-        let kind = rng.next_u64() % 10;
+        let kind = rng.next_u64() % 11;
         let (bytes, from_intruder, name): (Vec<u8>, bool, &str) = match kind {
             0 => (
                 good[..(rng.next_u64() % 44) as usize].to_vec(),
@@ -203,6 +203,17 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
                 b[5] = 77;
                 (b.to_vec(), false, "drop_bad_kind")
             }
+            9 => (
+                // An earlier session's (or a made-up one's).
+                device_state(
+                    seq.wrapping_add(1),
+                    hip,
+                    session ^ (1 + rng.next_u64() % 1000),
+                )
+                .to_vec(),
+                false,
+                "drop_bad_session",
+            ),
             _ => {
                 // Garbage: random bytes that are not a header, or a header of a kind limen
                 // does not accept from a device.
@@ -220,8 +231,9 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
         bump(name, &mut expect);
     }
     let f = stats(&device, server.addr);
-    // (and the statistics request itself)
-    assert_eq!(field(&f, "packets"), sent + 1, "every datagram was read");
+    // (and the hello that asked for the session, and the statistics request itself)
+    assert_eq!(field(&f, "packets"), sent + 2, "every datagram was read");
+    assert_eq!(field(&f, "hellos"), 1);
     for (name, n) in &expect {
         assert_eq!(field(&f, name), *n, "{name}");
     }
@@ -254,7 +266,7 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
     let silence = Instant::now();
     while silence.elapsed() < Duration::from_millis(300) {
         if let Ok((n, _)) = device.recv_from(&mut buf) {
-            let r = decode_reply(&buf[..n]).unwrap();
+            let r = decode_reply(&buf[..n], &limen::bridge::Authenticator::none()).unwrap();
             check_reply(&r);
             if r.flags & FLAG_WATCHDOG != 0 {
                 faded.push(
@@ -347,7 +359,7 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
     let deadline = Instant::now() + Duration::from_secs(5);
     while Instant::now() < deadline {
         if let Ok((n, _)) = device.recv_from(&mut buf) {
-            let r = decode_reply(&buf[..n]).unwrap();
+            let r = decode_reply(&buf[..n], &limen::bridge::Authenticator::none()).unwrap();
             if r.flags & FLAG_SHUTDOWN != 0 {
                 final_reply = Some(r);
                 break;
@@ -482,6 +494,8 @@ fn a_seven_joint_arm_is_served_whole() {
             "{what}: joint 6 = q2 - q4"
         );
     };
+    let session = server.session;
+    let state = move |seq: u32, hip: [f64; 3]| device_state(seq, hip, session);
     let device = UdpSocket::bind("127.0.0.1:0").unwrap();
     device
         .set_read_timeout(Some(Duration::from_millis(200)))
@@ -502,7 +516,8 @@ fn a_seven_joint_arm_is_served_whole() {
             let Ok((n, _)) = device.recv_from(&mut buf) else {
                 continue;
             };
-            let r = decode_reply(&buf[..n]).expect("replies decode");
+            let r = decode_reply(&buf[..n], &limen::bridge::Authenticator::none())
+                .expect("replies decode");
             assert_eq!(r.joint_count, 7);
             assert!(r.q_rad[7] == 0.0, "the unused slot is zero");
             within(r.joints(), "reply");

@@ -13,12 +13,21 @@ use std::time::{Duration, Instant};
 use limen::bridge::protocol::*;
 use limen::bridge::STATS_NAMES;
 
-fn state(seq: u32, hip: [f64; 3]) -> [u8; DEVICE_STATE_LEN] {
-    encode_device_state(&DeviceState {
-        seq,
-        t_us: u64::from(seq),
-        hip_in_device: hip,
-    })
+/// A state for the limen at `server`, in its session.
+fn state(server: SocketAddr, seq: u32, hip: [f64; 3]) -> [u8; DEVICE_STATE_LEN] {
+    common::device_state(seq, hip, session(server))
+}
+
+/// The session of the limen at `server` (asked once per server).
+fn session(server: SocketAddr) -> u64 {
+    static SESSIONS: std::sync::Mutex<Vec<(SocketAddr, u64)>> = std::sync::Mutex::new(Vec::new());
+    let mut known = SESSIONS.lock().unwrap();
+    if let Some((_, s)) = known.iter().find(|(a, _)| *a == server) {
+        return *s;
+    }
+    let s = common::session_of(server);
+    known.push((server, s));
+    s
 }
 
 /// Every reply that arrives within `wait` (watchdog replies included).
@@ -28,7 +37,7 @@ fn replies(socket: &UdpSocket, wait: Duration) -> Vec<Reply> {
     let deadline = Instant::now() + wait;
     while Instant::now() < deadline {
         if let Ok((n, _)) = socket.recv_from(&mut buf) {
-            if let Ok(r) = decode_reply(&buf[..n]) {
+            if let Ok(r) = decode_reply(&buf[..n], &limen::bridge::Authenticator::none()) {
                 out.push(r);
             }
         }
@@ -38,12 +47,12 @@ fn replies(socket: &UdpSocket, wait: Duration) -> Vec<Reply> {
 
 /// Send `seq` and wait for its reply (up to 2 s, skipping watchdog replies).
 fn exchange(socket: &UdpSocket, server: SocketAddr, seq: u32, hip: [f64; 3]) -> Option<Reply> {
-    socket.send_to(&state(seq, hip), server).unwrap();
+    socket.send_to(&state(server, seq, hip), server).unwrap();
     let mut buf = [0u8; 512];
     let deadline = Instant::now() + Duration::from_secs(2);
     while Instant::now() < deadline {
         if let Ok((n, _)) = socket.recv_from(&mut buf) {
-            if let Ok(r) = decode_reply(&buf[..n]) {
+            if let Ok(r) = decode_reply(&buf[..n], &limen::bridge::Authenticator::none()) {
                 if r.seq == seq && r.flags & FLAG_WATCHDOG == 0 {
                     return Some(r);
                 }
@@ -55,11 +64,16 @@ fn exchange(socket: &UdpSocket, server: SocketAddr, seq: u32, hip: [f64; 3]) -> 
 
 fn stats(socket: &UdpSocket, server: SocketAddr) -> [u64; STATS_FIELDS] {
     let mut buf = [0u8; 512];
-    socket.send_to(&encode_stats_request(7), server).unwrap();
+    socket
+        .send_to(
+            &encode_stats_request(7, 0, &limen::bridge::Authenticator::none()),
+            server,
+        )
+        .unwrap();
     let deadline = Instant::now() + Duration::from_secs(2);
     while Instant::now() < deadline {
         if let Ok((n, _)) = socket.recv_from(&mut buf) {
-            if let Ok(f) = decode_stats_reply(&buf[..n]) {
+            if let Ok(f) = decode_stats_reply(&buf[..n], &limen::bridge::Authenticator::none()) {
                 return f;
             }
         }
@@ -107,7 +121,7 @@ fn a_huge_coordinate_is_refused_and_the_force_stays() {
     let dropped = field(&stats(&socket, server.addr), "drop_non_finite");
     seq += 1;
     socket
-        .send_to(&state(seq, [0.0, 1.7e308, -0.07]), server.addr)
+        .send_to(&state(server.addr, seq, [0.0, 1.7e308, -0.07]), server.addr)
         .unwrap();
     let answered = replies(&socket, Duration::from_millis(5));
     assert!(
@@ -201,7 +215,7 @@ fn a_stalled_server_drains_its_queue_before_the_watchdog_judges() {
     while start.elapsed() < Duration::from_millis(40) {
         seq += 1;
         socket
-            .send_to(&state(seq, [0.0, 0.0, -0.07]), server.addr)
+            .send_to(&state(server.addr, seq, [0.0, 0.0, -0.07]), server.addr)
             .unwrap();
         sent += 1;
         std::thread::sleep(Duration::from_micros(900));
@@ -234,7 +248,7 @@ fn watchdog_replies_repeat_the_last_state_then_stop() {
     let socket = device();
     let mut seq = 1;
     press(&socket, server.addr, &mut seq);
-    let last_t_us = u64::from(seq);
+    let last_t_us = u64::from(seq) * 1000;
     let held = replies(&socket, Duration::from_millis(300));
     let watchdog: Vec<&Reply> = held
         .iter()
@@ -290,21 +304,24 @@ fn counters_count_what_the_protocol_says() {
     // Short and a wrong magic: short.
     send(&socket, b"XXXX");
     // Wrong version and an unknown kind: the version.
-    let mut b = state(seq + 1, [0.0; 3]);
+    let mut b = state(server.addr, seq + 1, [0.0; 3]);
     b[4] = 2;
     b[5] = 9;
     send(&socket, &b);
     // An unknown kind and the wrong length: the kind.
-    let mut b = state(seq + 1, [0.0; 3]).to_vec();
+    let mut b = state(server.addr, seq + 1, [0.0; 3]).to_vec();
     b[5] = 9;
     b.push(0);
     send(&socket, &b);
     // NaN from another sender: non-finite.
-    send(&intruder, &state(seq + 1, [f64::NAN, 0.0, 0.0]));
+    send(
+        &intruder,
+        &state(server.addr, seq + 1, [f64::NAN, 0.0, 0.0]),
+    );
     // NaN with the last seq: non-finite, not duplicate.
-    send(&socket, &state(seq, [0.0, f64::NAN, 0.0]));
+    send(&socket, &state(server.addr, seq, [0.0, f64::NAN, 0.0]));
     // Good from another sender with an old seq: other sender, not out of order.
-    send(&intruder, &state(seq - 5, [0.0; 3]));
+    send(&intruder, &state(server.addr, seq - 5, [0.0; 3]));
     std::thread::sleep(Duration::from_millis(50));
     let after = stats(&socket, server.addr);
     let delta = |name: &str| field(&after, name) - field(&before, name);
@@ -323,7 +340,8 @@ fn counters_count_what_the_protocol_says() {
 }
 
 /// The exit statuses docs/protocol.md gives: 1 for an address that cannot be bound (with
-/// the address on standard error), 2 for a bad option.
+/// the address on standard error), 2 for a bad option, and 2 for an address beyond
+/// loopback without a key.
 #[test]
 fn exit_statuses_are_as_documented() {
     let run = |args: &[&str]| {
@@ -333,8 +351,98 @@ fn exit_statuses_are_as_documented() {
             .output()
             .unwrap()
     };
-    let unbindable = run(&["--bind", "192.0.2.1:7400"]);
+    let unbindable = run(&["--bind", "192.0.2.1:7400", "--insecure-no-key"]);
     assert_eq!(unbindable.status.code(), Some(1));
     assert!(String::from_utf8_lossy(&unbindable.stderr).contains("cannot bind 192.0.2.1:7400"));
     assert_eq!(run(&["--no-such-option"]).status.code(), Some(2));
+    // Another address than loopback, or robot commands sent beyond it, without a key:
+    // refused before anything is bound, saying why and what to do.
+    for args in [
+        &["--bind", "0.0.0.0:0"][..],
+        &["--robot-out", "192.0.2.1:7401"][..],
+    ] {
+        let exposed = run(args);
+        assert_eq!(exposed.status.code(), Some(2), "{args:?}");
+        let why = String::from_utf8_lossy(&exposed.stderr);
+        assert!(
+            why.contains("without a key")
+                && why.contains("limen key new")
+                && why.contains("--insecure-no-key"),
+            "{why}"
+        );
+    }
+}
+
+/// On IPv6 loopback too: the bridge's own clock reaches its socket, so the watchdog trips
+/// when the device falls silent and SIGTERM stops it at once (a clock of the other family
+/// left both waiting for a datagram that never came).
+#[test]
+fn an_ipv6_bridge_keeps_its_watchdog_and_stops_on_sigterm() {
+    use std::io::BufRead;
+    /// Killed when dropped, so that a failing test leaves no server behind.
+    struct Killed(std::process::Child);
+    impl Drop for Killed {
+        fn drop(&mut self) {
+            let _ = self.0.kill();
+            let _ = self.0.wait();
+        }
+    }
+    let mut guard = Killed(
+        Command::new(env!("CARGO_BIN_EXE_limen"))
+            .args(["serve", "--bind", "[::1]:0", "--renderer", "exact"])
+            .env_remove(limen::bridge::KEY_ENV)
+            .stdout(std::process::Stdio::piped())
+            .spawn()
+            .unwrap(),
+    );
+    let child = &mut guard.0;
+    let mut out = std::io::BufReader::new(child.stdout.take().unwrap());
+    let mut line = String::new();
+    out.read_line(&mut line).unwrap();
+    let addr: SocketAddr = line
+        .split("udp://")
+        .nth(1)
+        .and_then(|s| s.split(',').next())
+        .and_then(|s| s.parse().ok())
+        .unwrap_or_else(|| panic!("no address in {line:?}"));
+    let mut client = limen::bridge::client::DeviceClient::connect(
+        addr,
+        limen::bridge::Authenticator::none(),
+        Duration::from_secs(20),
+    )
+    .unwrap();
+    client
+        .socket()
+        .set_read_timeout(Some(Duration::from_millis(500)))
+        .unwrap();
+    let seq = client.send([0.0; 3], 1).unwrap();
+    let answered = std::iter::from_fn(|| client.recv_reply()).any(|r| r.seq == seq);
+    assert!(answered, "no reply over IPv6");
+    // Silence: watchdog replies come (up to 2 s of waiting for the first).
+    let deadline = Instant::now() + Duration::from_secs(2);
+    let mut held = false;
+    while !held && Instant::now() < deadline {
+        held = client
+            .recv_reply()
+            .is_some_and(|r| r.flags & FLAG_WATCHDOG != 0);
+    }
+    assert!(held, "the watchdog never tripped on IPv6");
+    assert!(Command::new("kill")
+        .args(["-TERM", &child.id().to_string()])
+        .status()
+        .unwrap()
+        .success());
+    // Stops within a generous 10 s without another datagram.
+    let deadline = Instant::now() + Duration::from_secs(10);
+    let status = loop {
+        if let Some(status) = child.try_wait().unwrap() {
+            break status;
+        }
+        assert!(
+            Instant::now() < deadline,
+            "SIGTERM did not stop an IPv6 bridge"
+        );
+        std::thread::sleep(Duration::from_millis(20));
+    };
+    assert!(status.success());
 }

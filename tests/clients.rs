@@ -128,20 +128,22 @@ int main(void) {
     memset(&s, 0, sizeof s);
     s.header.magic = LIMEN_MAGIC; s.header.version = LIMEN_VERSION; s.header.kind = LIMEN_DEVICE_STATE;
     s.header.seq = 7; s.t_us = 123456; s.hip[0] = 0.01; s.hip[1] = -0.02; s.hip[2] = 0.03;
+    s.trailer.session = 0x0123456789abcdefull;
     const unsigned char *b = (const unsigned char *)&s;
     for (size_t i = 0; i < sizeof s; i++) printf("%02x", b[i]);
-    printf("\n%zu %zu %zu %zu %zu %zu %zu %zu %zu %zu\n", sizeof(struct limen_reply), offsetof(struct limen_reply, force),
+    printf("\n%zu %zu %zu %zu %zu %zu %zu %zu %zu %zu %zu %zu %zu %zu\n", sizeof(struct limen_reply), offsetof(struct limen_reply, force),
            offsetof(struct limen_reply, active), offsetof(struct limen_reply, force_scale),
-           offsetof(struct limen_reply, joint_count),
+           offsetof(struct limen_reply, joint_count), offsetof(struct limen_reply, trailer),
            offsetof(struct limen_robot_command, qd), offsetof(struct limen_robot_command, flags),
-           offsetof(struct limen_robot_command, joint_count),
-           sizeof(struct limen_robot_command), sizeof(struct limen_stats_reply));
+           offsetof(struct limen_robot_command, joint_count), offsetof(struct limen_robot_command, trailer),
+           sizeof(struct limen_robot_command), sizeof(struct limen_stats_reply),
+           sizeof(struct limen_hello), offsetof(struct limen_hello_reply, command_seq));
     struct limen_robot_command c;
     memset(&c, 0, sizeof c);
     c.header.magic = LIMEN_MAGIC; c.header.version = LIMEN_VERSION; c.header.kind = LIMEN_ROBOT_COMMAND;
     c.header.seq = 9; c.server_time_us = 777;
     for (int k = 0; k < 7; k++) { c.q[k] = 0.5 + k; c.qd[k] = 0.25 * (double)(0 - k); }
-    c.flags = LIMEN_ROBOT_HOLD; c.joint_count = 7;
+    c.flags = LIMEN_ROBOT_HOLD; c.joint_count = 7; c.trailer.session = 42;
     const unsigned char *r = (const unsigned char *)&c;
     for (size_t i = 0; i < sizeof c; i++) printf("%02x", r[i]);
     printf("\n");
@@ -176,30 +178,41 @@ int main(void) {
         encode_device_state, encode_robot_command, DeviceState, RobotCommand, FLAG_HOLD,
     };
     let hex = |bytes: &[u8]| -> String { bytes.iter().map(|b| format!("{b:02x}")).collect() };
-    let state = encode_device_state(&DeviceState {
-        seq: 7,
-        t_us: 123456,
-        hip_in_device: [0.01, -0.02, 0.03],
-    });
+    // Keyless: the tag is zero in both.
+    let none = limen::bridge::Authenticator::none();
+    let state = encode_device_state(
+        &DeviceState {
+            seq: 7,
+            t_us: 123456,
+            hip_in_device: [0.01, -0.02, 0.03],
+            session: 0x0123_4567_89ab_cdef,
+        },
+        &none,
+    );
     assert_eq!(
         lines.next().unwrap(),
         hex(&state),
         "C and Rust encode a device state alike"
     );
     // The offsets docs/protocol.md gives: reply force 28, active 148, force_scale 152,
-    // joint_count 156; robot command qd 84, flags 148, joint_count 149.
+    // joint_count 156, trailer 160; robot command qd 84, flags 148, joint_count 149,
+    // trailer 152; the sizes; the hello reply's command_seq at 24.
     assert_eq!(
         lines.next().unwrap(),
-        "160 28 148 152 156 84 148 149 152 156"
+        "184 28 148 152 156 160 84 148 149 152 176 204 44 24"
     );
-    let command = encode_robot_command(&RobotCommand {
-        seq: 9,
-        server_time_us: 777,
-        q_rad: [0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 0.0],
-        qd_rad_s: [0.0, -0.25, -0.5, -0.75, -1.0, -1.25, -1.5, 0.0],
-        flags: FLAG_HOLD,
-        joint_count: 7,
-    });
+    let command = encode_robot_command(
+        &RobotCommand {
+            seq: 9,
+            server_time_us: 777,
+            q_rad: [0.5, 1.5, 2.5, 3.5, 4.5, 5.5, 6.5, 0.0],
+            qd_rad_s: [0.0, -0.25, -0.5, -0.75, -1.0, -1.25, -1.5, 0.0],
+            flags: FLAG_HOLD,
+            joint_count: 7,
+            session: 42,
+        },
+        &none,
+    );
     assert_eq!(
         lines.next().unwrap(),
         hex(&command),

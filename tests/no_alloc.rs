@@ -144,10 +144,9 @@ fn a_tick_allocates_nothing() {
 /// between two points of a running session (start-up may allocate).
 #[test]
 fn the_bridge_allocates_nothing_per_packet() {
-    use limen::bridge::protocol::{
-        decode_reply, encode_device_state, encode_stats_request, DeviceState,
-    };
-    use limen::bridge::{run, BridgeConfig};
+    use limen::bridge::client::DeviceClient;
+    use limen::bridge::protocol::encode_stats_request;
+    use limen::bridge::{run, Authenticator, BridgeConfig, Key};
     use limen::haptics::{DevicePreset, ExactParams, ExactRenderer, Teleoperator, TickConfig};
     use std::net::UdpSocket;
     use std::sync::atomic::AtomicBool;
@@ -156,6 +155,7 @@ fn the_bridge_allocates_nothing_per_packet() {
 
     static ARM: std::sync::OnceLock<LevelledArm> = std::sync::OnceLock::new();
     let arm = ARM.get_or_init(LevelledArm::youbot);
+    let key = || Key::from_hex(&"3c".repeat(32)).unwrap();
     let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
     let server = socket.local_addr().unwrap();
     let stop = Arc::new(AtomicBool::new(false));
@@ -169,30 +169,36 @@ fn the_bridge_allocates_nothing_per_packet() {
                 TickConfig::for_device(DevicePreset::OMNI),
             )
             .unwrap();
-            let stats = run(&socket, &mut teleop, &BridgeConfig::default(), &stop).unwrap();
+            // With a key: tagging and checking allocate nothing either.
+            let config = BridgeConfig {
+                key: Some(key()),
+                ..BridgeConfig::default()
+            };
+            let stats = run(&socket, &mut teleop, &config, &stop).unwrap();
             MEASURING.with(|m| m.set(false));
             stats
         })
     };
-    let device = UdpSocket::bind("127.0.0.1:0").unwrap();
+    let mut device =
+        DeviceClient::connect(server, Authenticator::new(&key()), Duration::from_secs(10)).unwrap();
     device
+        .socket()
         .set_read_timeout(Some(Duration::from_millis(500)))
         .unwrap();
-    let mut buf = [0u8; 512];
-    let mut exchange = |seq: u32, z: f64| {
-        let s = DeviceState {
-            seq,
-            t_us: u64::from(seq),
-            hip_in_device: [0.01, 0.0, z],
-        };
-        device.send_to(&encode_device_state(&s), server).unwrap();
-        loop {
-            let (n, _) = device.recv_from(&mut buf).unwrap();
-            if decode_reply(&buf[..n]).is_ok_and(|r| r.seq == seq) {
-                break;
+    // A state and its reply; a lost datagram (loopback drops one now and then under load)
+    // is sent again, as the next state.
+    let mut exchange = |_: u32, z: f64| {
+        for _ in 0..20 {
+            let seq = device.send([0.01, 0.0, z], 0).unwrap();
+            while let Some(r) = device.recv_reply() {
+                if r.seq == seq {
+                    return;
+                }
             }
         }
+        panic!("20 states in a row went unanswered");
     };
+    let garbage = UdpSocket::bind("127.0.0.1:0").unwrap();
     for seq in 0..200 {
         exchange(seq, -0.08 * f64::from(seq) / 200.0);
     }
@@ -205,11 +211,12 @@ fn the_bridge_allocates_nothing_per_packet() {
         // In and out of the workspace limit, with garbage and a stats request in between.
         exchange(seq, -0.08 * ((f64::from(seq) * 0.01).sin()).abs());
         if seq % 7 == 0 {
-            device.send_to(b"garbage!", server).unwrap();
+            garbage.send_to(b"garbage!", server).unwrap();
         }
         if seq % 997 == 0 {
-            // The stats reply is skipped by the next exchange's wait for its own reply.
-            device.send_to(&encode_stats_request(seq), server).unwrap();
+            // (The stats reply goes to another socket: nobody reads it.)
+            let ask = encode_stats_request(seq, 0, &Authenticator::new(&key()));
+            garbage.send_to(&ask, server).unwrap();
         }
     }
     let after = ALLOCATIONS.load(Ordering::SeqCst);

@@ -32,18 +32,15 @@ fn serve_once(wrapper: &[&str]) -> (String, String) {
     device
         .set_read_timeout(Some(Duration::from_millis(100)))
         .unwrap();
-    let state = encode_device_state(&DeviceState {
-        seq: 1,
-        t_us: 1,
-        hip_in_device: [0.0; 3],
-    });
+    let state = common::device_state(1, [0.0; 3], server.session);
     let mut buf = [0u8; 512];
     let deadline = Instant::now() + Duration::from_secs(5);
     let mut answered = false;
     while !answered && Instant::now() < deadline {
         device.send_to(&state, server.addr).unwrap();
         if let Ok((n, _)) = device.recv_from(&mut buf) {
-            answered = decode_reply(&buf[..n]).is_ok_and(|r| r.seq == 1);
+            answered = decode_reply(&buf[..n], &limen::bridge::Authenticator::none())
+                .is_ok_and(|r| r.seq == 1);
         }
     }
     assert!(answered, "the bridge did not answer");

@@ -13,6 +13,7 @@ use std::net::{SocketAddr, UdpSocket};
 use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
+use super::key::{random_bytes, Authenticator, Key};
 use super::protocol::*;
 use crate::arm::ArmModel;
 use crate::haptics::{ProxyState, Renderer, Teleoperator, TickOutput};
@@ -30,6 +31,9 @@ pub struct BridgeConfig {
     pub release_after: Duration,
     /// The bridge's own tick (the watchdog's clock). Default 1 ms.
     pub period: Duration,
+    /// The pre-shared key every datagram is tagged with, both ways; none: zero tags,
+    /// unchecked (loopback or an isolated network only).
+    pub key: Option<Key>,
 }
 
 impl Default for BridgeConfig {
@@ -40,6 +44,7 @@ impl Default for BridgeConfig {
             ramp_down: Duration::from_millis(50),
             release_after: Duration::from_secs(1),
             period: Duration::from_millis(1),
+            key: None,
         }
     }
 }
@@ -64,7 +69,24 @@ pub const STATS_NAMES: [&str; STATS_FIELDS] = [
     "latency_median_ns",
     "latency_p99_ns",
     "latency_max_ns",
+    "drop_bad_tag",
+    "drop_bad_session",
+    "hellos",
 ];
+
+/// Counters by name: their places in [`STATS_NAMES`].
+mod counter {
+    pub const PACKETS: usize = 0;
+    pub const ACCEPTED: usize = 1;
+    pub const REPLIES: usize = 2;
+    pub const ROBOT_COMMANDS: usize = 3;
+    pub const OUT_OF_ORDER: usize = 10;
+    pub const DUPLICATE: usize = 11;
+    pub const OTHER_SENDER: usize = 12;
+    pub const LATE_TICKS: usize = 13;
+    pub const WATCHDOG_TRIPS: usize = 14;
+    pub const HELLOS: usize = 20;
+}
 
 const BINS: usize = 20_000; // 1 us bins up to 20 ms, then one overflow bin
 
@@ -171,20 +193,38 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
     let mut command_seq = 0u32;
     let mut buf = [0u8; 2048];
     let micros = |t: Instant| t.duration_since(started).as_micros() as u64;
+    // This run's session: random, so that no datagram of an earlier run is taken.
+    let session = u64::from_le_bytes(random_bytes()?).max(1);
     let wire = Wire {
         socket,
         config,
         joint_count: teleop.arm().command_joints().len(),
+        session,
+        auth: config
+            .key
+            .as_ref()
+            .map_or_else(Authenticator::none, Authenticator::new),
     };
+    // The last accepted device state's seq in this session, whichever sender it came
+    // from: a device attaching later must be ahead of it, so that no state of this
+    // session is taken twice.
+    let mut session_seq: Option<u32> = None;
     // The bridge's own 1 kHz tick: a clock thread sends a one-byte datagram to the socket
     // every period, so the loop blocks on one receive for both (socket time-outs are too
     // coarse on Linux, a few milliseconds).
-    let clock = UdpSocket::bind((std::net::Ipv4Addr::LOCALHOST, 0))?;
-    let clock_addr = clock.local_addr()?;
+    // (Of the socket's own family: an IPv4 clock cannot reach a socket bound to [::1],
+    // and without its ticks neither the watchdog nor a stop would be seen.)
     let mut target = socket.local_addr()?;
+    let loopback: std::net::IpAddr = if target.is_ipv6() {
+        std::net::Ipv6Addr::LOCALHOST.into()
+    } else {
+        std::net::Ipv4Addr::LOCALHOST.into()
+    };
     if target.ip().is_unspecified() {
-        target.set_ip(std::net::Ipv4Addr::LOCALHOST.into());
+        target.set_ip(loopback);
     }
+    let clock = UdpSocket::bind((loopback, 0))?;
+    let clock_addr = clock.local_addr()?;
     socket.set_read_timeout(None)?;
     std::thread::scope(|scope| -> std::io::Result<Stats> {
         scope.spawn(|| {
@@ -223,7 +263,7 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                             device = None;
                         } else if silent > config.watchdog {
                             let since = *watchdog_since.get_or_insert_with(|| {
-                                stats.bump(14);
+                                stats.bump(counter::WATCHDOG_TRIPS);
                                 teleop.hold_forces();
                                 now
                             });
@@ -275,7 +315,7 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                 if judge_pending || now.duration_since(last_clock) > 2 * config.period {
                     // Late (the loop was held up), or queued behind a tick not yet judged:
                     // counted, and skipped rather than replayed in a burst.
-                    stats.bump(13);
+                    stats.bump(counter::LATE_TICKS);
                     if judge_pending {
                         continue;
                     }
@@ -286,9 +326,14 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                 continue;
             }
             let received = Instant::now();
-            stats.bump(0);
+            stats.bump(counter::PACKETS);
             let packet = &buf[..n];
+            // The framing, then the tag: nothing unauthenticated gets further.
             let header = match decode_header(packet) {
+                Ok(_) if !wire.auth.verify(packet) => Err(DecodeError::BadTag),
+                other => other,
+            };
+            let header = match header {
                 Ok(h) => h,
                 Err(e) => {
                     count_drop(&mut stats, e);
@@ -297,16 +342,34 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
             };
             match header.kind {
                 Kind::StatsRequest => {
-                    let _ = socket.send_to(&encode_stats_reply(header.seq, &stats.fields()), from);
+                    let fields = stats.fields();
+                    let reply = encode_stats_reply(header.seq, &fields, session, &wire.auth);
+                    let _ = socket.send_to(&reply, from);
+                    continue;
+                }
+                Kind::Hello => {
+                    stats.bump(counter::HELLOS);
+                    let hello = HelloReply {
+                        seq: header.seq,
+                        nonce: decode_hello(packet, &wire.auth).map_or(0, |h| h.nonce),
+                        session,
+                        device_seq: session_seq,
+                        command_seq,
+                    };
+                    let _ = socket.send_to(&encode_hello_reply(&hello, &wire.auth), from);
+                    continue;
+                }
+                Kind::DeviceState if session_of(packet) != session => {
+                    count_drop(&mut stats, DecodeError::BadSession);
                     continue;
                 }
                 Kind::DeviceState => {}
                 _ => {
-                    stats.bump(8);
+                    count_drop(&mut stats, DecodeError::BadKind);
                     continue;
                 }
             }
-            let state = match decode_device_state(packet) {
+            let state = match decode_device_state(packet, &wire.auth) {
                 // A position that is finite but not once mapped (y = 1e308 times the
                 // scale) is refused like a NaN: it never reaches the tick.
                 Ok(s) if !teleop.accepts(&nalgebra::Point3::from(s.hip_in_device)) => {
@@ -321,21 +384,24 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
             };
             // Wall-clock time since the last accepted state: the force ramps are timed by it.
             let mut elapsed_s = config.period.as_secs_f64();
-            match &mut device {
-                Some(d) if d.addr != from => {
-                    stats.bump(12);
+            if device.as_ref().is_some_and(|d| d.addr != from) {
+                stats.bump(counter::OTHER_SENDER);
+                continue;
+            }
+            if let Some(last) = session_seq {
+                let ahead = state.seq.wrapping_sub(last) as i32;
+                if ahead == 0 {
+                    stats.bump(counter::DUPLICATE);
                     continue;
                 }
+                if ahead < 0 {
+                    stats.bump(counter::OUT_OF_ORDER);
+                    continue;
+                }
+            }
+            session_seq = Some(state.seq);
+            match &mut device {
                 Some(d) => {
-                    let ahead = state.seq.wrapping_sub(d.last_seq) as i32;
-                    if ahead == 0 {
-                        stats.bump(11);
-                        continue;
-                    }
-                    if ahead < 0 {
-                        stats.bump(10);
-                        continue;
-                    }
                     d.last_seq = state.seq;
                     d.last_t_us = state.t_us;
                     elapsed_s = received.duration_since(d.last_valid).as_secs_f64();
@@ -350,7 +416,7 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                     });
                 }
             }
-            stats.bump(1);
+            stats.bump(counter::ACCEPTED);
             if watchdog_since.take().is_some() {
                 // Resuming after the watchdog: ramp in from zero, never a jump.
                 teleop.ramp_in();
@@ -407,9 +473,7 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                 3,
             );
             if let Some(to) = device.as_ref().map(|d| d.addr) {
-                if socket.send_to(&encode_reply(&reply), to).is_ok() {
-                    stats.bump(2);
-                }
+                wire.send_reply(&mut stats, &reply, to);
             }
             // One command a period, on deadlines (a sleep of one period after the work
             // would space them by the period plus the work).
@@ -440,6 +504,8 @@ fn count_drop(stats: &mut Stats, e: DecodeError) {
         DecodeError::BadVersion => 7,
         DecodeError::BadKind => 8,
         DecodeError::NonFinite => 9,
+        DecodeError::BadTag => 18,
+        DecodeError::BadSession => 19,
     });
 }
 
@@ -485,6 +551,7 @@ fn reply_of<A: ArmModel + ?Sized>(
         state,
         flags,
         force_scale: (out.force_scale * force_factor) as f32,
+        session: 0,
     }
 }
 
@@ -494,6 +561,26 @@ struct Wire<'a> {
     socket: &'a UdpSocket,
     config: &'a BridgeConfig,
     joint_count: usize,
+    /// This run's session, and the key's tags.
+    session: u64,
+    auth: Authenticator,
+}
+
+impl Wire<'_> {
+    /// Send `reply` (in this session) to `to`; counted when it went.
+    fn send_reply(&self, stats: &mut Stats, reply: &Reply, to: SocketAddr) {
+        let reply = Reply {
+            session: self.session,
+            ..*reply
+        };
+        if self
+            .socket
+            .send_to(&encode_reply(&reply, &self.auth), to)
+            .is_ok()
+        {
+            stats.bump(counter::REPLIES);
+        }
+    }
 }
 
 /// Send `reply` to the device at `to` (when there is one) and the matching robot command.
@@ -507,9 +594,7 @@ fn answer(
     robot_flags: u8,
 ) {
     if let Some(to) = to {
-        if wire.socket.send_to(&encode_reply(reply), to).is_ok() {
-            stats.bump(2);
-        }
+        wire.send_reply(stats, reply, to);
     }
     *command_seq = command_seq.wrapping_add(1);
     send_robot(
@@ -533,13 +618,14 @@ fn send_robot(wire: &Wire<'_>, stats: &mut Stats, out: &TickOutput, seq: u32, t:
             qd_rad_s,
             flags,
             joint_count,
+            session: wire.session,
         };
         if wire
             .socket
-            .send_to(&encode_robot_command(&c), robot)
+            .send_to(&encode_robot_command(&c, &wire.auth), robot)
             .is_ok()
         {
-            stats.bump(3);
+            stats.bump(counter::ROBOT_COMMANDS);
         }
     }
 }

@@ -80,6 +80,20 @@ enum Command {
     /// Arm files: `limen arm init ROBOT.urdf --tip LINK` writes a starting one.
     #[command(subcommand)]
     Arm(ArmCommand),
+    /// Keys for the bridge: `limen key new FILE` writes a new random one.
+    #[command(subcommand)]
+    Key(KeyCommand),
+}
+
+#[derive(Subcommand, Debug)]
+enum KeyCommand {
+    /// Write a new random pre-shared key (32 bytes as 64 hexadecimal digits) to FILE,
+    /// readable by its owner only (mode 0600); refuses to replace an existing file. Give
+    /// the same file to `limen serve --key-file` and to the device and robot drivers.
+    New {
+        /// Where to write it.
+        file: PathBuf,
+    },
 }
 
 #[derive(Subcommand, Debug)]
@@ -220,6 +234,16 @@ pub fn run(cli: Cli) -> Result<()> {
             Ok(())
         }
         Command::Arm(ArmCommand::Init(args)) => arm_init::run(args),
+        Command::Key(KeyCommand::New { file }) => {
+            limen::bridge::Key::write_new(&file)?;
+            println!(
+                "limen key: wrote a new key to {} (mode 0600); give it to `limen serve --key-file {}` and to the drivers, or set {}=<its contents>",
+                file.display(),
+                file.display(),
+                limen::bridge::KEY_ENV
+            );
+            Ok(())
+        }
     }
 }
 

@@ -9,11 +9,8 @@ use std::time::{Duration, Instant};
 use anyhow::{bail, Context, Result};
 use clap::Args;
 use limen::arm::{LoadedArm, UrdfArm};
-use limen::bridge::protocol::{
-    decode_reply, decode_stats_reply, encode_device_state, encode_stats_request, DeviceState,
-    REPLY_LEN,
-};
-use limen::bridge::{run, BridgeConfig, STATS_NAMES};
+use limen::bridge::client::DeviceClient;
+use limen::bridge::{run, Authenticator, BridgeConfig, Key, KEY_ENV, STATS_NAMES};
 use limen::haptics::{RendererChoice, Teleoperator};
 use limen::sampling::JointLimitCloud;
 
@@ -42,6 +39,15 @@ pub struct ServeArgs {
     /// Print the statistics every this many seconds (0: only at shutdown).
     #[arg(long, default_value_t = 0.0, value_name = "S")]
     stats_every: f64,
+    /// The pre-shared key (`limen key new FILE` makes one; mode 0600): every datagram,
+    /// both ways, is tagged with it and every one received is checked. Without it the
+    /// key comes from the environment variable LIMEN_KEY, if set.
+    #[arg(long, value_name = "FILE")]
+    key_file: Option<std::path::PathBuf>,
+    /// Listen on an address other than loopback without a key: anyone who can reach
+    /// the port could then drive the robot. Only on a network nobody else is on.
+    #[arg(long)]
+    insecure_no_key: bool,
     #[command(flatten)]
     haptic: HapticArgs,
 }
@@ -64,12 +70,38 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
         .renderer
         .build(arm, cloud, &args.haptic.proxy_params())?;
     let mut teleop = Teleoperator::new(arm, renderer, config)?;
+    let key = match (&args.key_file, Key::from_env()) {
+        (Some(file), _) => Some(
+            Key::load(file)
+                .with_context(|| format!("cannot use the key file {}", file.display()))?,
+        ),
+        (None, Some(key)) => Some(key.with_context(|| format!("cannot use {KEY_ENV}"))?),
+        (None, None) => None,
+    };
+    let exposed =
+        !args.bind.ip().is_loopback() || args.robot_out.is_some_and(|a| !a.ip().is_loopback());
+    if key.is_none() && exposed && !args.insecure_no_key {
+        eprintln!(
+            "limen serve: refusing to use {} without a key: anyone who can reach it could take over the device after a second of silence and drive the robot, and robot commands would go out unauthenticated. Make a key with `limen key new FILE` and give --key-file FILE (or set {KEY_ENV}) here and to the drivers; or, on a network nobody else is on, say --insecure-no-key.",
+            if args.bind.ip().is_loopback() {
+                format!("the robot address {}", args.robot_out.map_or(String::new(), |a| a.to_string()))
+            } else {
+                format!("the address {}", args.bind)
+            }
+        );
+        std::process::exit(2);
+    }
+    let auth = key
+        .as_ref()
+        .map_or_else(Authenticator::none, Authenticator::new);
     let socket =
         UdpSocket::bind(args.bind).with_context(|| format!("cannot bind {}", args.bind))?;
     let local = socket.local_addr()?;
+    let keyed = key.is_some();
     let bridge = BridgeConfig {
         robot_out: args.robot_out,
         watchdog: Duration::from_secs_f64(args.watchdog_ms / 1000.0),
+        key,
         ..BridgeConfig::default()
     };
     let stop = Arc::new(AtomicBool::new(false));
@@ -79,8 +111,13 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
             .context("cannot install the Ctrl-C handler")?;
     }
     println!(
-        "limen serve: listening on udp://{local}, robot commands to {}; protocol in docs/protocol.md; Ctrl-C stops",
-        args.robot_out.map_or("nowhere".to_string(), |a| format!("udp://{a}"))
+        "limen serve: listening on udp://{local}, robot commands to {}; protocol in docs/protocol.md; {}; Ctrl-C stops",
+        args.robot_out.map_or("nowhere".to_string(), |a| format!("udp://{a}")),
+        if keyed {
+            "datagrams tagged with the key"
+        } else {
+            "no key (tags unchecked)"
+        }
     );
     println!(
         "joint command: {} slots of {} in replies and robot commands, in this order, driver convention: {}",
@@ -96,11 +133,15 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
     std::io::stdout().flush()?;
     if args.stats_every > 0.0 {
         let (stop, every) = (Arc::clone(&stop), args.stats_every);
+        let mut to = local;
+        if to.ip().is_unspecified() {
+            to.set_ip(std::net::Ipv4Addr::LOCALHOST.into());
+        }
         std::thread::spawn(move || {
-            let probe = UdpSocket::bind("127.0.0.1:0");
+            let probe = DeviceClient::connect(to, auth, Duration::from_secs(2));
             while let (false, Ok(p)) = (stop.load(Ordering::Relaxed), &probe) {
                 std::thread::sleep(Duration::from_secs_f64(every));
-                if let Some(f) = ask_stats(p, local) {
+                if let Some(f) = p.stats() {
                     println!(
                         "stats: {}",
                         STATS_NAMES
@@ -163,27 +204,75 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
     Ok(())
 }
 
-fn ask_stats(
-    socket: &UdpSocket,
-    server: SocketAddr,
-) -> Option<[u64; limen::bridge::protocol::STATS_FIELDS]> {
-    socket
-        .set_read_timeout(Some(Duration::from_millis(200)))
-        .ok()?;
-    socket.send_to(&encode_stats_request(1), server).ok()?;
-    let mut buf = [0u8; 512];
-    let (n, _) = socket.recv_from(&mut buf).ok()?;
-    decode_stats_reply(&buf[..n]).ok()
+/// `limen bench --bridge`: a load test from this process against `limen serve` in another,
+/// without a key and then with one, in one run: what tagging and checking every datagram
+/// costs.
+pub fn run_bridge_bench(seconds: f64) -> Result<()> {
+    let ticks = (seconds * 1000.0).round().max(1.0) as u64;
+    println!("bridge load test: {ticks} device packets at 1 kHz for {seconds} s against limen serve in a separate process (loopback), without a key and then with one");
+    let key = Key::generate()?;
+    let rows = [
+        ("no key", load_test(ticks, None)?),
+        ("key", load_test(ticks, Some(&key))?),
+    ];
+    println!("\nround trip, device packet sent -> reply received (client side), and the server's reply latency:");
+    println!(
+        "{:<8} {:>10} {:>10} {:>10} {:>10} {:>9} {:>6} {:>6} | {:>11} {:>9} {:>9} {:>6}",
+        "",
+        "median us",
+        "p99 us",
+        "p99.9 us",
+        "max us",
+        "replies",
+        "lost",
+        "late",
+        "srv med us",
+        "srv p99",
+        "srv max",
+        "drops"
+    );
+    for (name, r) in &rows {
+        println!(
+            "{:<8} {:>10.1} {:>10.1} {:>10.1} {:>10.1} {:>9} {:>6} {:>6} | {:>11.1} {:>9.1} {:>9.1} {:>6}",
+            name, r.median_us, r.p99_us, r.p999_us, r.max_us, r.replies, r.lost, r.late,
+            r.server_median_us, r.server_p99_us, r.server_max_us, r.drops
+        );
+    }
+    let (plain, keyed) = (&rows[0].1, &rows[1].1);
+    println!(
+        "(late: after the next tick. The key's cost per datagram, in the server's median reply latency: {:+.1} us, one tag checked and two written)",
+        keyed.server_median_us - plain.server_median_us
+    );
+    Ok(())
 }
 
-/// `limen bench --bridge`: a load test from this process against `limen serve` in another.
-pub fn run_bridge_bench(seconds: f64) -> Result<()> {
+/// What one load test measured.
+struct LoadTest {
+    median_us: f64,
+    p99_us: f64,
+    p999_us: f64,
+    max_us: f64,
+    replies: usize,
+    lost: u64,
+    late: u64,
+    server_median_us: f64,
+    server_p99_us: f64,
+    server_max_us: f64,
+    drops: u64,
+}
+
+fn load_test(ticks: u64, key: Option<&Key>) -> Result<LoadTest> {
     let exe = std::env::current_exe()?;
-    let mut server = Command::new(exe)
+    let mut command = Command::new(exe);
+    command
         .args(["serve", "--bind", "127.0.0.1:0", "--renderer", "cloud"])
+        .env_remove(KEY_ENV)
         .stdout(Stdio::piped())
-        .stderr(Stdio::inherit())
-        .spawn()?;
+        .stderr(Stdio::inherit());
+    if let Some(key) = key {
+        command.env(KEY_ENV, key.to_hex());
+    }
+    let mut server = command.spawn()?;
     let mut out = std::io::BufReader::new(server.stdout.take().context("no stdout")?);
     let mut line = String::new();
     use std::io::BufRead;
@@ -194,14 +283,15 @@ pub fn run_bridge_bench(seconds: f64) -> Result<()> {
         .and_then(|s| s.split(',').next())
         .and_then(|s| s.parse().ok())
         .with_context(|| format!("limen serve did not say where it listens: {line}"))?;
-    let socket = UdpSocket::bind("127.0.0.1:0")?;
-    socket.set_read_timeout(Some(Duration::from_millis(20)))?;
-    let ticks = (seconds * 1000.0).round().max(1.0) as u64;
+    let auth = key.map_or_else(Authenticator::none, Authenticator::new);
+    let mut client = DeviceClient::connect(addr, auth, Duration::from_secs(10))
+        .context("limen serve did not answer the hello")?;
+    client
+        .socket()
+        .set_read_timeout(Some(Duration::from_millis(20)))?;
     let mut rtt_us = Vec::with_capacity(ticks as usize);
     let (mut lost, mut late) = (0u64, 0u64);
     let start = Instant::now();
-    let mut buf = [0u8; 512];
-    println!("bridge load test: {ticks} device packets at 1 kHz for {seconds} s against limen serve at {addr} (separate process, loopback)");
     for k in 0..ticks {
         let due = start + Duration::from_micros(1000 * k);
         while Instant::now() < due {
@@ -215,73 +305,58 @@ pub fn run_bridge_bench(seconds: f64) -> Result<()> {
             -0.03 - 0.03 * (0.5 * t).sin(),
         ];
         let sent = Instant::now();
-        socket.send_to(
-            &encode_device_state(&DeviceState {
-                seq: k as u32,
-                t_us: k * 1000,
-                hip_in_device: hip,
-            }),
-            addr,
-        )?;
+        let seq = client.send(hip, k * 1000)?;
         loop {
-            match socket.recv_from(&mut buf) {
-                Ok((n, _)) if n == REPLY_LEN => {
-                    if let Ok(r) = decode_reply(&buf[..n]) {
-                        if r.seq == k as u32
-                            && r.flags & limen::bridge::protocol::FLAG_WATCHDOG == 0
-                        {
-                            let us = sent.elapsed().as_secs_f64() * 1e6;
-                            rtt_us.push(us);
-                            if us > 1000.0 {
-                                late += 1;
-                            }
-                            break;
-                        }
+            match client.recv_reply() {
+                Some(r)
+                    if r.seq == seq && r.flags & limen::bridge::protocol::FLAG_WATCHDOG == 0 =>
+                {
+                    let us = sent.elapsed().as_secs_f64() * 1e6;
+                    rtt_us.push(us);
+                    if us > 1000.0 {
+                        late += 1;
                     }
+                    break;
                 }
-                Ok(_) => {}
-                Err(_) => {
+                Some(_) => {}
+                None => {
                     lost += 1;
                     break;
                 }
             }
         }
     }
-    let stats = ask_stats(&socket, addr);
+    let stats = client.stats();
     let _ = Command::new("kill")
         .args(["-TERM", &server.id().to_string()])
         .status();
     let _ = server.wait();
     rtt_us.sort_by(f64::total_cmp);
     let at = |q: f64| super::haptics::quantile(&rtt_us, q);
-    println!("\nround trip, device packet sent -> reply received (client side):");
-    println!(
-        "  median {:.1} us, p99 {:.1} us, p99.9 {:.1} us, max {:.1} us",
-        at(0.5),
-        at(0.99),
-        at(0.999),
-        rtt_us.last().copied().unwrap_or(0.0)
-    );
-    println!(
-        "  replies {} of {ticks}, lost {lost}, late (after the next tick) {late} = {:.3} %",
-        rtt_us.len(),
-        100.0 * late as f64 / ticks as f64
-    );
-    if let Some(f) = stats {
-        let get = |name: &str| {
+    let get = |name: &str| {
+        stats.map_or(0, |f| {
             STATS_NAMES
                 .iter()
                 .position(|n| *n == name)
                 .map_or(0, |k| f[k])
-        };
-        println!(
-            "server side: reply latency median {:.1} us, p99 {:.1} us, max {:.1} us; late ticks {}; drops {}",
-            get("latency_median_ns") as f64 / 1e3,
-            get("latency_p99_ns") as f64 / 1e3,
-            get("latency_max_ns") as f64 / 1e3,
-            get("late_ticks"),
-            (4..13).map(|k| f[k]).sum::<u64>()
-        );
-    }
-    Ok(())
+        })
+    };
+    let drops = STATS_NAMES
+        .iter()
+        .filter(|n| n.starts_with("drop_"))
+        .map(|n| get(n))
+        .sum();
+    Ok(LoadTest {
+        median_us: at(0.5),
+        p99_us: at(0.99),
+        p999_us: at(0.999),
+        max_us: rtt_us.last().copied().unwrap_or(0.0),
+        replies: rtt_us.len(),
+        lost,
+        late,
+        server_median_us: get("latency_median_ns") as f64 / 1e3,
+        server_p99_us: get("latency_p99_ns") as f64 / 1e3,
+        server_max_us: get("latency_max_ns") as f64 / 1e3,
+        drops,
+    })
 }

@@ -31,6 +31,9 @@ pub struct Server {
     pub out: std::io::BufReader<std::process::ChildStdout>,
     /// Its standard error, when captured.
     pub err: Option<std::process::ChildStderr>,
+    /// Its session (from a hello; 0 when `--key-file` or LIMEN_KEY is among the
+    /// arguments and the test asks itself).
+    pub session: u64,
 }
 
 impl Drop for Server {
@@ -63,6 +66,7 @@ pub fn start_server_under(wrapper: &[&str], extra: &[&str], capture_stderr: bool
     let mut child = command
         .args(["serve", "--bind", "127.0.0.1:0", "--renderer", "exact"])
         .args(extra)
+        .env_remove(limen::bridge::KEY_ENV)
         .stdout(std::process::Stdio::piped())
         .stderr(if capture_stderr {
             std::process::Stdio::piped()
@@ -81,10 +85,50 @@ pub fn start_server_under(wrapper: &[&str], extra: &[&str], capture_stderr: bool
         .and_then(|s| s.split(',').next())
         .and_then(|s| s.trim().parse().ok())
         .unwrap_or_else(|| panic!("limen serve printed no address: {line:?}"));
+    let session = if extra.contains(&"--key-file") {
+        0
+    } else {
+        session_of(addr)
+    };
     Server {
         child,
         addr,
         out,
         err,
+        session,
     }
+}
+
+/// The session of the keyless limen at `addr`, from a hello (waits up to 20 s for it to
+/// start answering).
+#[allow(dead_code)]
+pub fn session_of(addr: std::net::SocketAddr) -> u64 {
+    let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
+    limen::bridge::client::hello(
+        &socket,
+        addr,
+        &limen::bridge::Authenticator::none(),
+        std::time::Duration::from_secs(20),
+    )
+    .expect("limen serve answers a hello")
+    .session
+}
+
+/// A keyless device state in `session`.
+#[allow(dead_code)]
+pub fn device_state(
+    seq: u32,
+    hip: [f64; 3],
+    session: u64,
+) -> [u8; limen::bridge::protocol::DEVICE_STATE_LEN] {
+    use limen::bridge::protocol::{encode_device_state, DeviceState};
+    encode_device_state(
+        &DeviceState {
+            seq,
+            t_us: u64::from(seq) * 1000,
+            hip_in_device: hip,
+            session,
+        },
+        &limen::bridge::Authenticator::none(),
+    )
 }
