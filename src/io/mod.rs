@@ -79,10 +79,16 @@ pub fn write_cloud(path: &Path, cloud: &JointLimitCloud, encoding: Encoding) -> 
 pub fn read_samples(path: &Path) -> Result<Vec<Sample>> {
     let format = CloudFormat::from_path(path)?;
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
+    parse_samples(&bytes, format, path)
+}
+
+/// [`read_samples`] on a file's bytes already in memory, in `format`; `path` names it in
+/// errors. Any bytes give the samples or an error that names the problem; never a panic.
+pub fn parse_samples(bytes: &[u8], format: CloudFormat, path: &Path) -> Result<Vec<Sample>> {
     match format {
-        CloudFormat::Ply => ply::read(&bytes),
-        CloudFormat::Pcd => pcd::read(&bytes),
-        CloudFormat::Csv => csv::read(&bytes),
+        CloudFormat::Ply => ply::read(bytes),
+        CloudFormat::Pcd => pcd::read(bytes),
+        CloudFormat::Csv => csv::read(bytes),
     }
     .map_err(|problem| Error::format(path, problem))
 }

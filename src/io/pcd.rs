@@ -104,6 +104,19 @@ pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
     if counts.iter().any(|&c| c != 1) {
         return Err("PCD fields with COUNT other than 1 are not supported".into());
     }
+    // Every field's type and size before any arithmetic on the sizes: a SIZE of 2^64 - 1
+    // once overflowed their sum and sliced out of range.
+    for (k, (t, &size)) in types.iter().zip(&sizes).enumerate() {
+        if !matches!(
+            (t.as_str(), size),
+            ("F", 4) | ("F", 8) | ("U", 1) | ("U", 2) | ("U", 4) | ("I", 1) | ("I", 2) | ("I", 4)
+        ) {
+            return Err(format!(
+                "PCD field `{}` has TYPE {t} and SIZE {size}, which is not supported: use F 4 or 8, U or I 1, 2 or 4",
+                fields[k]
+            ));
+        }
+    }
     let count = points.ok_or("PCD header has no POINTS")?;
     let columns = Columns::find(&fields)?;
     let body = &bytes[line_end + 1..];
@@ -112,7 +125,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
     match data.as_deref() {
         Some("binary") => {
             let stride: usize = sizes.iter().sum();
-            if body.len() < stride.saturating_mul(count) {
+            if stride.checked_mul(count).is_none_or(|n| body.len() < n) {
                 return Err(format!(
                     "truncated: {count} points of {stride} bytes expected"
                 ));
