@@ -8,7 +8,7 @@ A reference client for driver authors, standard library only (docs/protocol.md).
 
 Input: CSV with columns t,x,y,z (seconds, metres, device frame: x right, y up, z towards
 the operator); a header row is optional. Output: one row per sent state with the round
-trip time and every field of the reply (empty fields when no reply came within 5 ms): the
+trip time and every field of the reply (empty fields when no reply came within --timeout-ms): the
 joint command q1..q8, of which the first joint_count are the arm's joints in chain order.
 """
 import argparse
@@ -120,6 +120,8 @@ def main():
     ap.add_argument("--output", required=True, help="CSV of the replies")
     ap.add_argument("--rate", type=float, default=1000.0, help="packets per second")
     ap.add_argument("--key-file", help="the pre-shared key (default: LIMEN_KEY, else none)")
+    ap.add_argument("--timeout-ms", type=float, default=5.0,
+                    help="how long to wait for each reply before counting it lost (default 5)")
     args = ap.parse_args()
     host, port = args.server.rsplit(":", 1)
     server = (host, int(port))
@@ -128,7 +130,7 @@ def main():
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.settimeout(0.05)
     session, first = hello(sock, server, key)
-    sock.settimeout(0.005)
+    sock.settimeout(args.timeout_ms / 1000.0)
     period = 1.0 / args.rate
     start = time.perf_counter()
     out = []

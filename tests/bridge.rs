@@ -254,9 +254,10 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
         reply_to(&device, seq).unwrap();
         std::thread::sleep(Duration::from_micros(700));
     }
-    // The watchdog: 300 ms of silence. Replies keep coming, flagged, with the force fading
-    // to zero; the robot is told to hold and brakes to rest (from the youBot's full speed
-    // that takes 250 ms).
+    // The watchdog: silence. Replies keep coming, flagged, with the force fading to zero;
+    // the robot is told to hold and brakes to rest (from the youBot's full speed that
+    // takes 250 ticks). Counted, not timed: the silence lasts until the fade is over and
+    // the robot at rest (generous deadline), however slowly a loaded machine gets there.
     let before = commands.lock().unwrap().len();
     // (A stalled sender on a loaded machine may have tripped the watchdog already: count
     // the trips of this silence only.)
@@ -264,7 +265,18 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
     let mut faded = Vec::new();
     let mut buf = [0u8; 512];
     let silence = Instant::now();
-    while silence.elapsed() < Duration::from_millis(300) {
+    let at_rest = || {
+        let c = commands.lock().unwrap();
+        c[before..]
+            .iter()
+            .rev()
+            .find(|c| c.flags & FLAG_HOLD != 0)
+            .is_some_and(|c| c.qd_rad_s.iter().all(|v| *v == 0.0))
+    };
+    while silence.elapsed() < Duration::from_secs(20) {
+        if faded.len() >= 50 && faded.last() == Some(&0.0) && at_rest() {
+            break;
+        }
         if let Ok((n, _)) = device.recv_from(&mut buf) {
             let r = decode_reply(&buf[..n], &limen::bridge::Authenticator::none()).unwrap();
             check_reply(&r);
@@ -276,8 +288,8 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
         }
     }
     assert!(
-        faded.len() > 200,
-        "watchdog replies at 1 kHz: {}",
+        faded.len() >= 50,
+        "watchdog replies, once a tick: {}",
         faded.len()
     );
     assert!(

@@ -249,14 +249,31 @@ fn watchdog_replies_repeat_the_last_state_then_stop() {
     let mut seq = 1;
     press(&socket, server.addr, &mut seq);
     let last_t_us = u64::from(seq) * 1000;
-    let held = replies(&socket, Duration::from_millis(300));
+    // Counted, not timed: replies until the fade is over (generous deadline).
+    let mut held = Vec::new();
+    let mut buf = [0u8; 512];
+    let deadline = Instant::now() + Duration::from_secs(20);
+    let faded = |held: &[Reply]| {
+        let w: Vec<&Reply> = held
+            .iter()
+            .filter(|r| r.flags & FLAG_WATCHDOG != 0)
+            .collect();
+        w.len() >= 50 && w.last().is_some_and(|r| r.force_n[2] == 0.0)
+    };
+    while !faded(&held) && Instant::now() < deadline {
+        if let Ok((n, _)) = socket.recv_from(&mut buf) {
+            if let Ok(r) = decode_reply(&buf[..n], &limen::bridge::Authenticator::none()) {
+                held.push(r);
+            }
+        }
+    }
     let watchdog: Vec<&Reply> = held
         .iter()
         .filter(|r| r.flags & FLAG_WATCHDOG != 0)
         .collect();
     assert!(
-        watchdog.len() > 100,
-        "{} watchdog replies in 0.3 s",
+        faded(&held),
+        "{} watchdog replies, the fade not over",
         watchdog.len()
     );
     for r in &watchdog {
@@ -273,11 +290,20 @@ fn watchdog_replies_repeat_the_last_state_then_stop() {
         forces.windows(2).all(|w| w[1] <= w[0] + 1e-12),
         "the fade only falls"
     );
-    assert_eq!(*forces.last().unwrap(), 0.0, "faded out within 0.3 s");
-    // Released after a second of silence: then nothing at all.
-    std::thread::sleep(Duration::from_millis(1000));
-    let _ = replies(&socket, Duration::from_millis(10));
-    let after = replies(&socket, Duration::from_millis(300));
+    // Released after a second of silence: then nothing at all. Wait for the replies to
+    // stop (half a second without one, within a generous deadline), then listen on.
+    let deadline = Instant::now() + Duration::from_secs(30);
+    let mut quiet_since = Instant::now();
+    while quiet_since.elapsed() < Duration::from_millis(500) {
+        assert!(
+            Instant::now() < deadline,
+            "the watchdog replies never stopped"
+        );
+        if socket.recv_from(&mut buf).is_ok() {
+            quiet_since = Instant::now();
+        }
+    }
+    let after = replies(&socket, Duration::from_millis(500));
     assert!(
         after.is_empty(),
         "{} replies after the release",

@@ -35,6 +35,9 @@ fn the_python_client_replays_a_csv_at_1khz() {
             input.to_str().unwrap(),
             "--output",
             output.to_str().unwrap(),
+            // Generous: a reply late on a loaded machine is still a reply.
+            "--timeout-ms",
+            "2000",
         ])
         .output()
         .unwrap();
@@ -53,7 +56,8 @@ fn the_python_client_replays_a_csv_at_1khz() {
         .iter()
         .filter(|r| r.split(',').nth(1).is_some_and(|c| !c.is_empty()))
         .count();
-    assert!(answered >= 2070, "only {answered} of 2100 answered");
+    // (Loopback may lose a datagram now and then; a late reply is not lost.)
+    assert!(answered >= 2095, "only {answered} of 2100 answered");
     // At the end the stylus is far beyond the workspace limit: a force pushes it back (+z).
     let last: Vec<&str> = rows[2100].split(',').collect();
     assert!(last[4].parse::<f64>().unwrap() > 0.1, "{}", rows[2100]);

@@ -1,8 +1,7 @@
 //! The files open in a third-party reader: Open3D (Debian's python3-open3d, which
 //! `.ci/run` installs) reads our PLY and PCD, binary and ASCII, with the same points.
 //!
-//! Where Open3D is not installed the test says so and checks nothing, except under CI
-//! (`CI` set), where a missing reader is a failure.
+//! Where Open3D is not installed the test fails and says how to install it.
 
 use std::process::Command;
 
@@ -21,14 +20,12 @@ fn open3d_available() -> bool {
 
 #[test]
 fn open3d_reads_our_ply_and_pcd() {
-    if !open3d_available() {
-        assert!(
-            std::env::var_os("CI").is_none(),
-            "CI must have python3-open3d (see .ci/run)"
-        );
-        eprintln!("open3d_reads_our_ply_and_pcd: python3-open3d not installed, nothing checked");
-        return;
-    }
+    // A missing reader fails the test: passing without checking anything would say
+    // nothing about the files.
+    assert!(
+        open3d_available(),
+        "Open3D is not installed for {PYTHON}: run .ci/run (it installs it) or `apt-get install python3-open3d`"
+    );
     let cloud = sample_boundary(&LevelledArm::youbot(), 0.02).unwrap();
     let dir = std::env::temp_dir().join(format!("limen-interop-{}", std::process::id()));
     std::fs::create_dir_all(&dir).unwrap();
