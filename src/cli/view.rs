@@ -1,9 +1,10 @@
 //! `limen view`: a local web server with a live 3D view of a running session.
 //!
 //! A simulation thread runs the scripted sessions closed loop at real time and publishes
-//! the latest state; the page (web/, three.js from npm) loads the whole cloud once
-//! (`/cloud.bin`), then follows a server-sent-events stream (`/events`) at screen rate.
-//! Only `std`: a thread per connection, HTTP/1.1 GET only, bound to 127.0.0.1 by default.
+//! the latest state; the page (web/, with three.js vendored in web/vendor; all embedded
+//! in the binary at build time) loads the whole cloud once (`/cloud.bin`), then follows a
+//! server-sent-events stream (`/events`) at screen rate. Only `std`: a thread per
+//! connection, HTTP/1.1 GET only, bound to 127.0.0.1 by default.
 
 use std::io::{BufRead, BufReader, Write};
 use std::net::{SocketAddr, TcpListener, TcpStream};
@@ -34,7 +35,8 @@ pub struct ViewArgs {
     /// Cloud spacing w: metres or with a unit.
     #[arg(long, value_parser = super::parse_length, default_value = "2mm", value_name = "W")]
     spacing: f64,
-    /// Folder with the page (`index.html`, `main.js` and `node_modules` after `npm ci`).
+    /// Serve the page from this folder instead of the copy built into limen (for working
+    /// on it: the repository's `web/`).
     #[arg(long, value_name = "DIR")]
     web: Option<PathBuf>,
     /// Stop after this many seconds (default: run until interrupted).
@@ -45,35 +47,44 @@ pub struct ViewArgs {
     arm: Option<PathBuf>,
 }
 
-/// What the page needs once: the cloud as binary, and its description.
+/// What the page needs once: the cloud as binary, and its description; where the page's
+/// files come from (none: the copy built into limen).
 struct Static {
     cloud_bin: Vec<u8>,
     meta_json: String,
-    web: PathBuf,
+    web: Option<PathBuf>,
 }
+
+/// The page's files, embedded at build time: (path, bytes).
+const PAGE: [(&str, &[u8]); 5] = [
+    ("index.html", include_bytes!("../../web/index.html")),
+    ("main.js", include_bytes!("../../web/main.js")),
+    (
+        "vendor/three/three.module.js",
+        include_bytes!("../../web/vendor/three/three.module.js"),
+    ),
+    (
+        "vendor/three/three.core.js",
+        include_bytes!("../../web/vendor/three/three.core.js"),
+    ),
+    (
+        "vendor/three/addons/controls/OrbitControls.js",
+        include_bytes!("../../web/vendor/three/addons/controls/OrbitControls.js"),
+    ),
+];
 
 pub fn run_view(args: ViewArgs) -> Result<()> {
     let loaded: &'static LoadedArm = Box::leak(Box::new(load_arm(args.arm.as_ref())?));
     let arm: &'static UrdfArm = &loaded.arm;
-    let web = args
-        .web
-        .clone()
-        .unwrap_or_else(|| Path::new(env!("CARGO_MANIFEST_DIR")).join("web"));
-    if !web.join("index.html").is_file() {
-        bail!(
-            "{}: no index.html; pass --web DIR (the repository's web/ folder)",
-            web.display()
-        );
+    if let Some(web) = &args.web {
+        if !web.join("index.html").is_file() {
+            bail!(
+                "{}: no index.html; pass the repository's web/ folder, or leave --web out for the page built into limen",
+                web.display()
+            );
+        }
     }
-    if !web
-        .join("node_modules/three/build/three.module.js")
-        .is_file()
-    {
-        eprintln!(
-            "warning: {} has no node_modules/three: run `npm ci` in it, or the page cannot load three.js",
-            web.display()
-        );
-    }
+    let web = args.web.clone();
     let cloud: &'static JointLimitCloud = Box::leak(Box::new(sample_boundary(arm, args.spacing)?));
     let statics = Arc::new(Static {
         cloud_bin: cloud_bin(cloud),
@@ -337,9 +348,16 @@ fn serve(
             if rel.components().any(|c| !matches!(c, Component::Normal(_))) {
                 return respond(&mut stream, "400 Bad Request", "text/plain", b"bad path\n");
             }
-            match std::fs::read(statics.web.join(rel)) {
-                Ok(body) => respond(&mut stream, "200 OK", content_type(rel), &body),
-                Err(_) => respond(&mut stream, "404 Not Found", "text/plain", b"not found\n"),
+            let body = match &statics.web {
+                Some(web) => std::fs::read(web.join(rel)).ok(),
+                None => PAGE
+                    .iter()
+                    .find(|(name, _)| Path::new(name) == rel)
+                    .map(|(_, bytes)| bytes.to_vec()),
+            };
+            match body {
+                Some(body) => respond(&mut stream, "200 OK", content_type(rel), &body),
+                None => respond(&mut stream, "404 Not Found", "text/plain", b"not found\n"),
             }
         }
     }

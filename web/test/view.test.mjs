@@ -5,6 +5,8 @@ import { test } from "node:test";
 import assert from "node:assert/strict";
 import { spawn } from "node:child_process";
 import { join } from "node:path";
+import { chmodSync, copyFileSync, mkdtempSync } from "node:fs";
+import { tmpdir } from "node:os";
 import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
 
@@ -12,8 +14,23 @@ const root = fileURLToPath(new URL("../..", import.meta.url));
 const bin = process.env.LIMEN_BIN ?? join(root, "target", "debug", "limen");
 const browserPath = process.env.CHROMIUM ?? "/usr/bin/chromium";
 
-function startServer(extra = []) {
-  const server = spawn(bin, ["view", "--port", "0", "--seconds", "300", "--web", join(root, "web"), ...extra], {
+/// `limen view` with `extra` arguments. `installed`: the binary copied out of the
+/// checkout and run from an empty folder, the page and three.js it serves being the
+/// copies built into it; otherwise the checkout's web/ (--web).
+function startServer(extra = [], { installed = false } = {}) {
+  let exe = bin;
+  let cwd = root;
+  let args = ["view", "--port", "0", "--seconds", "300", ...extra];
+  if (installed) {
+    cwd = mkdtempSync(join(tmpdir(), "limen-installed-"));
+    exe = join(cwd, "limen");
+    copyFileSync(bin, exe);
+    chmodSync(exe, 0o755);
+  } else {
+    args.push("--web", join(root, "web"));
+  }
+  const server = spawn(exe, args, {
+    cwd,
     stdio: ["ignore", "pipe", "inherit"],
   });
   const url = new Promise((resolve, reject) => {
@@ -49,7 +66,7 @@ function launch() {
 }
 
 test("the live view loads the cloud, follows the stream and shows the force", { timeout: 300000 }, async () => {
-  const { server, url } = startServer();
+  const { server, url } = startServer([], { installed: true });
   let browser;
   try {
     const address = await url;
