@@ -146,7 +146,7 @@ fn a_tick_allocates_nothing() {
 fn the_bridge_allocates_nothing_per_packet() {
     use limen::bridge::client::DeviceClient;
     use limen::bridge::protocol::encode_stats_request;
-    use limen::bridge::{run, Authenticator, BridgeConfig, Key};
+    use limen::bridge::{run_monitored, Authenticator, BridgeConfig, Key, Monitor};
     use limen::haptics::{DevicePreset, ExactParams, ExactRenderer, Teleoperator, TickConfig};
     use std::net::UdpSocket;
     use std::sync::atomic::AtomicBool;
@@ -156,6 +156,22 @@ fn the_bridge_allocates_nothing_per_packet() {
     static ARM: std::sync::OnceLock<LevelledArm> = std::sync::OnceLock::new();
     let arm = ARM.get_or_init(LevelledArm::youbot);
     let key = || Key::from_hex(&"3c".repeat(32)).unwrap();
+    static MONITOR: std::sync::OnceLock<Monitor> = std::sync::OnceLock::new();
+    let monitor = MONITOR.get_or_init(Monitor::new);
+    let reading = Arc::new(AtomicBool::new(true));
+    let reader = {
+        let reading = Arc::clone(&reading);
+        std::thread::spawn(move || {
+            let mut seen = 0u64;
+            while reading.load(Ordering::Relaxed) {
+                if let Some((count, _)) = monitor.latest() {
+                    seen = seen.max(count);
+                }
+                std::thread::yield_now();
+            }
+            seen
+        })
+    };
     let socket = UdpSocket::bind("127.0.0.1:0").unwrap();
     let server = socket.local_addr().unwrap();
     let stop = Arc::new(AtomicBool::new(false));
@@ -174,7 +190,8 @@ fn the_bridge_allocates_nothing_per_packet() {
                 key: Some(key()),
                 ..BridgeConfig::default()
             };
-            let stats = run(&socket, &mut teleop, &config, &stop).unwrap();
+            // And with the live view's monitor read from another thread all along.
+            let stats = run_monitored(&socket, &mut teleop, &config, &stop, Some(monitor)).unwrap();
             MEASURING.with(|m| m.set(false));
             stats
         })
@@ -228,6 +245,8 @@ fn the_bridge_allocates_nothing_per_packet() {
         "the real-time loop allocated {} times in 5000 packets",
         after - before
     );
+    reading.store(false, Ordering::Relaxed);
+    assert!(reader.join().unwrap() >= 5000, "the monitor saw the ticks");
     assert!(stats.get("accepted") >= 5200);
     assert!(stats.get("drop_short") > 500);
 }

@@ -102,6 +102,8 @@ function applyFrame(f) {
   state.frames++;
   state.tick = f.tick;
   state.force = f.force_n;
+  state.session = f.session;
+  state.hip = f.hip;
   document.getElementById("tick").textContent = f.tick;
   document.getElementById("session").textContent = f.session;
   document.getElementById("state").textContent = f.state;

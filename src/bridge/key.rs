@@ -95,14 +95,20 @@ impl Key {
         })
     }
 
-    /// The key in the environment variable [`KEY_ENV`], if it is set.
+    /// The key in the environment variable [`KEY_ENV`], if it is set and not empty.
     pub fn from_env() -> Option<Result<Key>> {
-        std::env::var(KEY_ENV).ok().map(|v| {
-            Key::from_hex(&v).map_err(|e| Error::InvalidParameter {
-                name: KEY_ENV,
-                problem: e.to_string(),
+        std::env::var(KEY_ENV)
+            .ok()
+            .filter(|v| !v.trim().is_empty())
+            .map(|v| {
+                Key::from_hex(&v).map_err(|e| match e {
+                    Error::InvalidParameter { problem, .. } => Error::InvalidParameter {
+                        name: KEY_ENV,
+                        problem,
+                    },
+                    other => other,
+                })
             })
-        })
     }
 
     /// Write a new random key to `path`, readable by its owner only; refuses to replace

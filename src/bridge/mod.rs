@@ -6,9 +6,11 @@
 
 pub mod client;
 mod key;
+mod monitor;
 pub mod protocol;
 mod server;
 
 pub use key::{random_bytes, Authenticator, Key, KEY_ENV, KEY_LEN, TAG_LEN};
+pub use monitor::Monitor;
 pub use protocol::JOINT_SLOTS;
-pub use server::{run, BridgeConfig, Stats, STATS_NAMES};
+pub use server::{run, run_monitored, BridgeConfig, Stats, STATS_NAMES};

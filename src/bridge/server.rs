@@ -14,6 +14,7 @@ use std::sync::atomic::{AtomicBool, Ordering};
 use std::time::{Duration, Instant};
 
 use super::key::{random_bytes, Authenticator, Key};
+use super::monitor::Monitor;
 use super::protocol::*;
 use crate::arm::ArmModel;
 use crate::haptics::{ProxyState, Renderer, Teleoperator, TickOutput};
@@ -185,6 +186,25 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
     config: &BridgeConfig,
     stop: &AtomicBool,
 ) -> std::io::Result<Stats> {
+    run_monitored(socket, teleop, config, stop, None)
+}
+
+/// [`run`], leaving every tick (each accepted state's, and each hold's) in `monitor` for
+/// another thread to read; the loop never waits for that reader.
+pub fn run_monitored<A: ArmModel + ?Sized, R: Renderer>(
+    socket: &UdpSocket,
+    teleop: &mut Teleoperator<'_, A, R>,
+    config: &BridgeConfig,
+    stop: &AtomicBool,
+    monitor: Option<&Monitor>,
+) -> std::io::Result<Stats> {
+    let mut ticks = 0u64;
+    let mut show = |out: &TickOutput| {
+        ticks += 1;
+        if let Some(m) = monitor {
+            m.publish(ticks, out);
+        }
+    };
     let started = Instant::now();
     let mut stats = Stats::default();
     let mut device: Option<Device> = None;
@@ -274,6 +294,7 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
                             let mut held = teleop.hold();
                             held.force_in_device_n = out.force_in_device_n;
                             held.force_scale = out.force_scale;
+                            show(&held);
                             let reply = reply_of(
                                 teleop.arm(),
                                 &held,
@@ -426,6 +447,7 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
             let elapsed_s = elapsed_s.min(config.watchdog.as_secs_f64());
             let [x, y, z] = state.hip_in_device;
             let out = teleop.tick_after(&nalgebra::Point3::new(x, y, z), elapsed_s);
+            show(&out);
             let flags = if out.force_scale < 1.0 {
                 FLAG_RAMPING
             } else {

@@ -10,7 +10,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use limen::arm::{LoadedArm, UrdfArm};
 use limen::bridge::client::DeviceClient;
-use limen::bridge::{run, Authenticator, BridgeConfig, Key, KEY_ENV, STATS_NAMES};
+use limen::bridge::{run_monitored, Authenticator, BridgeConfig, Key, KEY_ENV, STATS_NAMES};
 use limen::haptics::{RendererChoice, Teleoperator};
 use limen::sampling::JointLimitCloud;
 
@@ -44,6 +44,11 @@ pub struct ServeArgs {
     /// key comes from the environment variable LIMEN_KEY, if set.
     #[arg(long, value_name = "FILE")]
     key_file: Option<std::path::PathBuf>,
+    /// Also serve the live view of this session (the page of `limen view`: the cloud, the
+    /// arm at the command, the stylus, the proxy, the force, the active limits) on
+    /// 127.0.0.1:PORT, from the bridge's own ticks; 0 picks a free port (printed).
+    #[arg(long, value_name = "PORT")]
+    view: Option<u16>,
     /// Listen on an address other than loopback without a key: anyone who can reach
     /// the port could then drive the robot. Only on a network nobody else is on.
     #[arg(long)]
@@ -69,6 +74,7 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
     let renderer = args
         .renderer
         .build(arm, cloud, &args.haptic.proxy_params())?;
+    let tick_config = config.clone();
     let mut teleop = Teleoperator::new(arm, renderer, config)?;
     let key = match (&args.key_file, Key::from_env()) {
         (Some(file), _) => Some(
@@ -155,6 +161,20 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
             }
         });
     }
+    // The live view reads the bridge's ticks from the monitor; the bridge never waits for it.
+    let monitor: &'static limen::bridge::Monitor = Box::leak(Box::default());
+    let view = match args.view {
+        Some(port) => Some(start_view(
+            arm,
+            cloud,
+            &args.haptic,
+            tick_config,
+            port,
+            monitor,
+            Arc::clone(&stop),
+        )?),
+        None => None,
+    };
     // The real-time path on a thread of its own.
     let mut setup = if args.realtime {
         super::realtime::prepare_process(&socket)
@@ -174,7 +194,7 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
                     super::realtime::Setup::default()
                 };
                 let _ = ready.send(setup);
-                run(&socket, &mut teleop, &bridge, &stop)
+                run_monitored(&socket, &mut teleop, &bridge, &stop, Some(monitor))
             })?
     };
     if args.realtime {
@@ -194,6 +214,10 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
         }
         std::io::stdout().flush()?;
     }
+    if let Some(addr) = view {
+        println!("view: open http://{addr}/ in a browser");
+        std::io::stdout().flush()?;
+    }
     let stats = rt
         .join()
         .map_err(|_| anyhow::anyhow!("the real-time thread panicked"))??;
@@ -202,6 +226,63 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
         stats.report()
     );
     Ok(())
+}
+
+/// Serve the live view of the bridge's session on 127.0.0.1:`port`: the renderer's cloud
+/// (or, for the exact renderer, one sampled for the view), and a thread that turns the
+/// monitor's latest tick into the page's frame about 60 times a second until `stop`.
+#[cfg(feature = "figures")]
+fn start_view(
+    arm: &'static UrdfArm,
+    cloud: Option<&'static JointLimitCloud>,
+    haptic: &HapticArgs,
+    config: limen::haptics::TickConfig,
+    port: u16,
+    monitor: &'static limen::bridge::Monitor,
+    stop: Arc<AtomicBool>,
+) -> Result<SocketAddr> {
+    let cloud: &'static JointLimitCloud = match cloud {
+        Some(c) => c,
+        None => Box::leak(Box::new(limen::sampling::sample_boundary(
+            arm,
+            haptic.spacing,
+        )?)),
+    };
+    let served = super::view::serve_page(arm, cloud, "127.0.0.1", port, None, None)?;
+    let retrieval = limen::retrieval::LocalRetrieval::new(arm, cloud, 0.02)?;
+    let frame = Arc::clone(&served.frame);
+    std::thread::Builder::new()
+        .name("view-frames".into())
+        .spawn(move || {
+            let mut shown = 0;
+            while !stop.load(Ordering::Relaxed) {
+                if let Some((count, out)) = monitor.latest().filter(|(c, _)| *c != shown) {
+                    let json = super::view::frame_json(
+                        arm, cloud, &retrieval, &config, &out, "bridge", count,
+                    );
+                    if let Ok(mut f) = frame.lock() {
+                        *f = json;
+                    }
+                    shown = count;
+                }
+                std::thread::sleep(Duration::from_millis(16));
+            }
+        })?;
+    Ok(served.addr)
+}
+
+/// Without the `figures` feature there is no page to serve.
+#[cfg(not(feature = "figures"))]
+fn start_view(
+    _: &'static UrdfArm,
+    _: Option<&'static JointLimitCloud>,
+    _: &HapticArgs,
+    _: limen::haptics::TickConfig,
+    _: u16,
+    _: &'static limen::bridge::Monitor,
+    _: Arc<AtomicBool>,
+) -> Result<SocketAddr> {
+    bail!("--view needs limen built with the `figures` feature (on by default)")
 }
 
 /// `limen bench --bridge`: a load test from this process against `limen serve` in another,

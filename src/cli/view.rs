@@ -86,38 +86,83 @@ pub fn run_view(args: ViewArgs) -> Result<()> {
     }
     let web = args.web.clone();
     let cloud: &'static JointLimitCloud = Box::leak(Box::new(sample_boundary(arm, args.spacing)?));
+    let deadline = args
+        .seconds
+        .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+    let served = serve_page(arm, cloud, &args.bind, args.port, web, deadline)?;
+    {
+        let frame = Arc::clone(&served.frame);
+        std::thread::Builder::new()
+            .name("simulation".into())
+            .spawn(move || simulate(arm, cloud, &frame))?;
+    }
+    println!(
+        "limen view: open http://{}/ in a browser ({} points, w = {} mm)",
+        served.addr,
+        cloud.len(),
+        cloud.spacing_m() * 1e3
+    );
+    std::io::stdout().flush()?;
+    loop {
+        if deadline.is_some_and(|d| Instant::now() >= d) {
+            return Ok(());
+        }
+        std::thread::sleep(Duration::from_millis(50));
+    }
+}
+
+/// A page being served: where, and the slot of the latest frame its stream sends.
+pub(super) struct Served {
+    /// The address it listens on.
+    pub addr: SocketAddr,
+    /// The latest frame, as [`frame_json`] makes it.
+    pub frame: Arc<Mutex<String>>,
+}
+
+/// Serve the live view of `cloud` on `bind:port` (until `deadline`, or for good) from a
+/// thread of its own: the page (built in, or from `web`), the cloud and the stream of
+/// whatever is put in the returned frame slot.
+pub(super) fn serve_page(
+    arm: &UrdfArm,
+    cloud: &JointLimitCloud,
+    bind: &str,
+    port: u16,
+    web: Option<PathBuf>,
+    deadline: Option<Instant>,
+) -> Result<Served> {
     let statics = Arc::new(Static {
         cloud_bin: cloud_bin(cloud),
         meta_json: meta_json(arm, cloud),
         web,
     });
     let frame = Arc::new(Mutex::new(String::from(NO_FRAME)));
-    let listener = TcpListener::bind((args.bind.as_str(), args.port))
-        .with_context(|| format!("cannot listen on {}:{}", args.bind, args.port))?;
+    let listener = TcpListener::bind((bind, port))
+        .with_context(|| format!("cannot listen on {bind}:{port}"))?;
     let addr: SocketAddr = listener.local_addr()?;
+    listener.set_nonblocking(true)?;
     {
         let frame = Arc::clone(&frame);
         std::thread::Builder::new()
-            .name("simulation".into())
-            .spawn(move || simulate(arm, cloud, &frame))?;
+            .name("view".into())
+            .spawn(move || accept(&listener, &statics, &frame, deadline))?;
     }
-    println!(
-        "limen view: open http://{addr}/ in a browser ({} points, w = {} mm)",
-        cloud.len(),
-        cloud.spacing_m() * 1e3
-    );
-    std::io::stdout().flush()?;
-    let deadline = args
-        .seconds
-        .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
-    listener.set_nonblocking(true)?;
+    Ok(Served { addr, frame })
+}
+
+/// Take connections until `deadline`, a thread each.
+fn accept(
+    listener: &TcpListener,
+    statics: &Arc<Static>,
+    frame: &Arc<Mutex<String>>,
+    deadline: Option<Instant>,
+) {
     loop {
         if deadline.is_some_and(|d| Instant::now() >= d) {
-            return Ok(());
+            return;
         }
         match listener.accept() {
             Ok((stream, _)) => {
-                let (statics, frame) = (Arc::clone(&statics), Arc::clone(&frame));
+                let (statics, frame) = (Arc::clone(statics), Arc::clone(frame));
                 let _ = std::thread::Builder::new()
                     .name("http".into())
                     .spawn(move || {
@@ -127,7 +172,7 @@ pub fn run_view(args: ViewArgs) -> Result<()> {
             Err(e) if e.kind() == std::io::ErrorKind::WouldBlock => {
                 std::thread::sleep(Duration::from_millis(10))
             }
-            Err(e) => return Err(e.into()),
+            Err(_) => return,
         }
     }
 }
@@ -241,7 +286,9 @@ fn v3(p: &[f64; 3]) -> String {
     format!("[{:.5},{:.5},{:.5}]", p[0], p[1], p[2])
 }
 
-fn frame_json(
+/// One frame of the stream: the tick's HIP, proxy, force, joints, active limits, the arm's
+/// joint origins and the local cloud, as JSON.
+pub(super) fn frame_json(
     arm: &UrdfArm,
     cloud: &JointLimitCloud,
     retrieval: &LocalRetrieval<'_, UrdfArm>,
