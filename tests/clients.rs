@@ -65,6 +65,73 @@ fn the_python_client_replays_a_csv_at_1khz() {
     std::fs::remove_dir_all(&dir).unwrap();
 }
 
+/// The Python client with a key: its tags (the standard library's `hmac`) are limen's, and
+/// it takes limen's; a keyed server refuses the same client without the key.
+#[test]
+fn the_python_client_talks_to_a_keyed_server() {
+    let dir = scratch("python-key");
+    let key = dir.join("limen.key");
+    let made = Command::new(env!("CARGO_BIN_EXE_limen"))
+        .args(["key", "new", key.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
+    let server = start_server(&["--key-file", key.to_str().unwrap()]);
+    let addr = server.addr.to_string();
+    let input = dir.join("hip.csv");
+    let csv: String = (0..400)
+        .map(|k| format!("{},0,0,-0.01\n", k as f64 * 1e-3))
+        .collect();
+    std::fs::write(&input, csv).unwrap();
+    let script = concat!(env!("CARGO_MANIFEST_DIR"), "/clients/replay.py");
+    let run = |with_key: bool, output: &std::path::Path| {
+        let mut c = Command::new("python3");
+        c.args([
+            script,
+            "--server",
+            &addr,
+            "--input",
+            input.to_str().unwrap(),
+        ])
+        .args(["--output", output.to_str().unwrap(), "--timeout-ms", "2000"])
+        .env_remove("LIMEN_KEY");
+        if with_key {
+            c.args(["--key-file", key.to_str().unwrap()]);
+        }
+        c.output().unwrap()
+    };
+    let output = dir.join("replies.csv");
+    let keyed = run(true, &output);
+    assert!(
+        keyed.status.success(),
+        "{}",
+        String::from_utf8_lossy(&keyed.stderr)
+    );
+    let text = std::fs::read_to_string(&output).unwrap();
+    let answered = text
+        .lines()
+        .skip(1)
+        .filter(|r| r.split(',').nth(1).is_some_and(|c| !c.is_empty()))
+        .count();
+    assert!(
+        answered >= 395,
+        "only {answered} of 400 answered with the key"
+    );
+    // Without the key the hello is never answered: the client says so and fails.
+    let plain = run(false, &dir.join("plain.csv"));
+    assert!(!plain.status.success());
+    assert!(
+        String::from_utf8_lossy(&plain.stderr).contains("no hello reply"),
+        "{}",
+        String::from_utf8_lossy(&plain.stderr)
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
 #[test]
 fn the_rust_example_replays_a_csv_too() {
     // `cargo test` builds the examples beside the test binaries.
