@@ -9,7 +9,7 @@
 //! takes over the device after the operator's silence.
 
 mod common;
-use common::{scratch, start_server, Server};
+use common::{new_key_file, scratch, start_server, Server};
 
 use std::net::{SocketAddr, UdpSocket};
 use std::time::{Duration, Instant};
@@ -68,22 +68,7 @@ fn key() -> Key {
 
 fn key_path() -> std::path::PathBuf {
     static DIR: std::sync::OnceLock<std::path::PathBuf> = std::sync::OnceLock::new();
-    DIR.get_or_init(|| {
-        let dir = scratch("auth");
-        let path = dir.join("limen.key");
-        // Made as a user would: `limen key new`.
-        let made = std::process::Command::new(env!("CARGO_BIN_EXE_limen"))
-            .args(["key", "new", path.to_str().unwrap()])
-            .output()
-            .unwrap();
-        assert!(
-            made.status.success(),
-            "{}",
-            String::from_utf8_lossy(&made.stderr)
-        );
-        path
-    })
-    .clone()
+    DIR.get_or_init(|| new_key_file(&scratch("auth"))).clone()
 }
 
 #[test]

@@ -70,16 +70,7 @@ fn the_python_client_replays_a_csv_at_1khz() {
 #[test]
 fn the_python_client_talks_to_a_keyed_server() {
     let dir = scratch("python-key");
-    let key = dir.join("limen.key");
-    let made = Command::new(env!("CARGO_BIN_EXE_limen"))
-        .args(["key", "new", key.to_str().unwrap()])
-        .output()
-        .unwrap();
-    assert!(
-        made.status.success(),
-        "{}",
-        String::from_utf8_lossy(&made.stderr)
-    );
+    let key = common::new_key_file(&dir);
     let server = start_server(&["--key-file", key.to_str().unwrap()]);
     let addr = server.addr.to_string();
     let input = dir.join("hip.csv");

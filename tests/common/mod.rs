@@ -99,6 +99,22 @@ pub fn start_server_under(wrapper: &[&str], extra: &[&str], capture_stderr: bool
     }
 }
 
+/// A new key file in `dir`, made as a user would: `limen key new`.
+#[allow(dead_code)]
+pub fn new_key_file(dir: &std::path::Path) -> PathBuf {
+    let path = dir.join("limen.key");
+    let made = std::process::Command::new(env!("CARGO_BIN_EXE_limen"))
+        .args(["key", "new", path.to_str().unwrap()])
+        .output()
+        .unwrap();
+    assert!(
+        made.status.success(),
+        "{}",
+        String::from_utf8_lossy(&made.stderr)
+    );
+    path
+}
+
 /// The session of the keyless limen at `addr`, from a hello (waits up to 20 s for it to
 /// start answering).
 #[allow(dead_code)]
