@@ -158,6 +158,12 @@ proptest! {
         check_refusal(parse_samples(&bytes, *format, Path::new("mutated")))?;
     }
 
+    /// Arbitrary text as an arm file (with the youBot's URDF behind it).
+    #[test]
+    fn arbitrary_text_never_panics_the_arm_file_reader(text in "[ -~\n]{0,400}") {
+        check_refusal(LoadedArm::from_str_with_urdf(&text, "fuzz.toml", limen::arm::YOUBOT_URDF))?;
+    }
+
     /// URDFs with a number replaced (limits, origins, axes), cut short, or a byte flipped:
     /// the chain reads or is refused.
     #[test]

@@ -130,6 +130,15 @@ impl LoadedArm {
         .expect("the built-in youBot arm file is valid")
     }
 
+    /// An arm file's text, with the text of the URDF it names given here (whatever its
+    /// `urdf` field says); `source` names the file in errors. Any text gives the arm or an
+    /// error that names the problem.
+    pub fn from_str_with_urdf(text: &str, source: &str, urdf: &str) -> Result<LoadedArm> {
+        load_str(text, source, &|name| {
+            Ok((name.to_string(), urdf.to_string()))
+        })
+    }
+
     /// Load an arm file and the URDF it names (relative to the file).
     pub fn from_file(path: &Path) -> Result<LoadedArm> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
