@@ -372,7 +372,8 @@ pub fn run_monitored<A: ArmModel + ?Sized, R: Renderer>(
                     stats.bump(counter::HELLOS);
                     let hello = HelloReply {
                         seq: header.seq,
-                        nonce: decode_hello(packet, &wire.auth).map_or(0, |h| h.nonce),
+                        // (The tag was checked above: not again.)
+                        nonce: decode_hello(packet, &Authenticator::none()).map_or(0, |h| h.nonce),
                         session,
                         device_seq: session_seq,
                         command_seq,
