@@ -225,6 +225,9 @@ pub fn run_monitored<A: ArmModel + ?Sized, R: Renderer>(
             .as_ref()
             .map_or_else(Authenticator::none, Authenticator::new),
     };
+    // What the decoders are given once a datagram's tag has been checked, with its
+    // framing: the check is not made twice.
+    let checked = Authenticator::none();
     // The last accepted device state's seq in this session, whichever sender it came
     // from: a device attaching later must be ahead of it, so that no state of this
     // session is taken twice.
@@ -372,8 +375,7 @@ pub fn run_monitored<A: ArmModel + ?Sized, R: Renderer>(
                     stats.bump(counter::HELLOS);
                     let hello = HelloReply {
                         seq: header.seq,
-                        // (The tag was checked above: not again.)
-                        nonce: decode_hello(packet, &Authenticator::none()).map_or(0, |h| h.nonce),
+                        nonce: decode_hello(packet, &checked).map_or(0, |h| h.nonce),
                         session,
                         device_seq: session_seq,
                         command_seq,
@@ -391,7 +393,7 @@ pub fn run_monitored<A: ArmModel + ?Sized, R: Renderer>(
                     continue;
                 }
             }
-            let state = match decode_device_state(packet, &wire.auth) {
+            let state = match decode_device_state(packet, &checked) {
                 // A position that is finite but not once mapped (y = 1e308 times the
                 // scale) is refused like a NaN: it never reaches the tick.
                 Ok(s) if !teleop.accepts(&nalgebra::Point3::from(s.hip_in_device)) => {
