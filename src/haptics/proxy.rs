@@ -85,9 +85,11 @@ pub struct ProxyParams {
     /// cannot fall through a gap, r >= s / sqrt 2) and large enough that the centre sags
     /// little between points.
     pub radius_m: f64,
-    /// r2 - r1: how far from the points the proxy still counts as in contact. Default 0.25 r1.
+    /// r2 - r1: how far beyond r1 a surface's distance D may be with the proxy still in
+    /// contact with it. Default 0.25 r1.
     pub contact_band_m: f64,
-    /// r3: points within this distance of the centre shape the normal. Default 1.5 r1.
+    /// r3: the points within this distance of the centre shape each surface's distance D
+    /// and normal. Default 1.5 r1.
     pub normal_radius_m: f64,
     /// Static friction coefficient mu_s: a proxy at rest on a limit sticks while the HIP
     /// pushes within atan(mu_s) of the normal. Default 0.1; 0 turns friction off.
