@@ -84,7 +84,7 @@ pub fn run_view(args: ViewArgs) -> Result<()> {
             );
         }
     }
-    let web = args.web.clone();
+    let web = args.web;
     let cloud: &'static JointLimitCloud = Box::leak(Box::new(sample_boundary(arm, args.spacing)?));
     let deadline = args
         .seconds
@@ -103,12 +103,10 @@ pub fn run_view(args: ViewArgs) -> Result<()> {
         cloud.spacing_m() * 1e3
     );
     std::io::stdout().flush()?;
-    loop {
-        if deadline.is_some_and(|d| Instant::now() >= d) {
-            return Ok(());
-        }
-        std::thread::sleep(Duration::from_millis(50));
-    }
+    served
+        .accepting
+        .join()
+        .map_err(|_| anyhow::anyhow!("the view's server thread panicked"))
 }
 
 /// A page being served: where, and the slot of the latest frame its stream sends.
@@ -117,6 +115,8 @@ pub(super) struct Served {
     pub addr: SocketAddr,
     /// The latest frame, as [`frame_json`] makes it.
     pub frame: Arc<Mutex<String>>,
+    /// The thread taking connections; it ends at the deadline.
+    pub accepting: std::thread::JoinHandle<()>,
 }
 
 /// Serve the live view of `cloud` on `bind:port` (until `deadline`, or for good) from a
@@ -140,13 +140,17 @@ pub(super) fn serve_page(
         .with_context(|| format!("cannot listen on {bind}:{port}"))?;
     let addr: SocketAddr = listener.local_addr()?;
     listener.set_nonblocking(true)?;
-    {
+    let accepting = {
         let frame = Arc::clone(&frame);
         std::thread::Builder::new()
             .name("view".into())
-            .spawn(move || accept(&listener, &statics, &frame, deadline))?;
-    }
-    Ok(Served { addr, frame })
+            .spawn(move || accept(&listener, &statics, &frame, deadline))?
+    };
+    Ok(Served {
+        addr,
+        frame,
+        accepting,
+    })
 }
 
 /// Take connections until `deadline`, a thread each.
