@@ -25,7 +25,7 @@ fn session(server: SocketAddr) -> u64 {
     if let Some((_, s)) = known.iter().find(|(a, _)| *a == server) {
         return *s;
     }
-    let s = common::session_of(server);
+    let s = common::ask_session(server);
     known.push((server, s));
     s
 }

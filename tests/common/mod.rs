@@ -88,7 +88,7 @@ pub fn start_server_under(wrapper: &[&str], extra: &[&str], capture_stderr: bool
     let session = if extra.contains(&"--key-file") {
         0
     } else {
-        session_of(addr)
+        ask_session(addr)
     };
     Server {
         child,
@@ -118,7 +118,7 @@ pub fn new_key_file(dir: &std::path::Path) -> PathBuf {
 /// The session of the keyless limen at `addr`, from a hello (waits up to 20 s for it to
 /// start answering).
 #[allow(dead_code)]
-pub fn session_of(addr: std::net::SocketAddr) -> u64 {
+pub fn ask_session(addr: std::net::SocketAddr) -> u64 {
     let socket = std::net::UdpSocket::bind("127.0.0.1:0").unwrap();
     limen::bridge::client::hello(
         &socket,
