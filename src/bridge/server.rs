@@ -237,16 +237,9 @@ pub fn run_monitored<A: ArmModel + ?Sized, R: Renderer>(
     // coarse on Linux, a few milliseconds).
     // (Of the socket's own family: an IPv4 clock cannot reach a socket bound to [::1],
     // and without its ticks neither the watchdog nor a stop would be seen.)
-    let mut target = socket.local_addr()?;
-    let loopback: std::net::IpAddr = if target.is_ipv6() {
-        std::net::Ipv6Addr::LOCALHOST.into()
-    } else {
-        std::net::Ipv4Addr::LOCALHOST.into()
-    };
-    if target.ip().is_unspecified() {
-        target.set_ip(loopback);
-    }
-    let clock = UdpSocket::bind((loopback, 0))?;
+    let bound = socket.local_addr()?;
+    let target = super::client::reachable(bound);
+    let clock = UdpSocket::bind((super::client::loopback_of(&bound), 0))?;
     let clock_addr = clock.local_addr()?;
     socket.set_read_timeout(None)?;
     std::thread::scope(|scope| -> std::io::Result<Stats> {

@@ -139,10 +139,7 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
     std::io::stdout().flush()?;
     if args.stats_every > 0.0 {
         let (stop, every) = (Arc::clone(&stop), args.stats_every);
-        let mut to = local;
-        if to.ip().is_unspecified() {
-            to.set_ip(std::net::Ipv4Addr::LOCALHOST.into());
-        }
+        let to = limen::bridge::client::reachable(local);
         std::thread::spawn(move || {
             let probe = DeviceClient::connect(to, auth, Duration::from_secs(2));
             while let (false, Ok(p)) = (stop.load(Ordering::Relaxed), &probe) {
