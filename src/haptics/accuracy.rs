@@ -194,14 +194,7 @@ pub fn measure<A: ArmModel + ?Sized>(
         felt.push(e.abs());
         signed.push(e);
         let force = contact.proxy_in_robot - hip;
-        angles.push(
-            force
-                .normalize()
-                .dot(&inward)
-                .clamp(-1.0, 1.0)
-                .acos()
-                .to_degrees(),
-        );
+        angles.push(angle_deg(&force, &inward).unwrap_or(f64::NAN));
     }
     // Sliding along a surface: 3 mm deep, 20 mm along a tangent, 50 mm/s.
     let mut slide = (0.0f64, 0.0f64);
@@ -216,13 +209,10 @@ pub fn measure<A: ArmModel + ?Sized>(
     // Round convex edges, and pushed into them.
     let mut edge = (0.0f64, 0.0f64);
     let mut edge_angles = Vec::new();
-    let edges = edge_points(
-        arm,
-        cloud,
-        options.paths.div_ceil(4).max(1),
-        0.010,
-        options.seed,
-    );
+    let per_pair = options.paths.div_ceil(4).max(1);
+    let edges = kd.as_ref().map_or_else(Vec::new, |kd| {
+        edges_found_with(arm, cloud, kd, per_pair, 0.010, options.seed)
+    });
     for e in edges.iter().take(options.paths) {
         let (na, nb) = e.normals_in_robot;
         let bisector = (na + nb).normalize();
@@ -240,11 +230,7 @@ pub fn measure<A: ArmModel + ?Sized>(
             }
             contact.proxy_in_robot - hip
         });
-        if let Some(angle) = forces[0]
-            .try_normalize(1e-9)
-            .zip(forces[1].try_normalize(1e-9))
-            .map(|(a, b)| a.dot(&b).clamp(-1.0, 1.0).acos().to_degrees())
-        {
+        if let Some(angle) = angle_deg(&forces[0], &forces[1]) {
             edge_angles.push(angle);
         }
     }
@@ -338,10 +324,21 @@ pub fn edge_points<A: ArmModel + ?Sized>(
     axis_clearance_m: f64,
     seed: u64,
 ) -> Vec<EdgePoint> {
-    let (Some(kd), Some(axis)) = (
-        GlobalKdTree::build(cloud),
-        BaseAxis::of(arm, &home_configuration(arm)),
-    ) else {
+    GlobalKdTree::build(cloud).map_or_else(Vec::new, |kd| {
+        edges_found_with(arm, cloud, &kd, per_pair, axis_clearance_m, seed)
+    })
+}
+
+/// [`edge_points`] with the cloud's kd-tree already built.
+fn edges_found_with<A: ArmModel + ?Sized>(
+    arm: &A,
+    cloud: &JointLimitCloud,
+    kd: &GlobalKdTree,
+    per_pair: usize,
+    axis_clearance_m: f64,
+    seed: u64,
+) -> Vec<EdgePoint> {
+    let Some(axis) = BaseAxis::of(arm, &home_configuration(arm)) else {
         return Vec::new();
     };
     let normal = |i: usize| {
@@ -399,6 +396,12 @@ pub fn edge_points<A: ArmModel + ?Sized>(
         }
     }
     found
+}
+
+/// The angle between `a` and `b`, degrees; None if either is zero.
+fn angle_deg(a: &Vector3<f64>, b: &Vector3<f64>) -> Option<f64> {
+    let (a, b) = (a.try_normalize(1e-12)?, b.try_normalize(1e-12)?);
+    Some(a.dot(&b).clamp(-1.0, 1.0).acos().to_degrees())
 }
 
 /// Largest tick-to-tick force change along `path` for both renderers, after approaching
