@@ -195,26 +195,6 @@ pub struct RobotReceiver {
 }
 
 impl RobotReceiver {
-    /// Where a process on this machine reaches a socket bound to `bound`: the address itself,
-    /// or for an unspecified one (0.0.0.0, [::]) the loopback address of its family (an IPv4
-    /// sender cannot reach a socket bound to [::1], nor the other way round).
-    pub fn reachable(bound: SocketAddr) -> SocketAddr {
-        let mut to = bound;
-        if to.ip().is_unspecified() {
-            to.set_ip(loopback_of(&bound));
-        }
-        to
-    }
-
-    /// The loopback address of `addr`'s family.
-    pub fn loopback_of(addr: &SocketAddr) -> std::net::IpAddr {
-        if addr.is_ipv6() {
-            std::net::Ipv6Addr::LOCALHOST.into()
-        } else {
-            std::net::Ipv4Addr::LOCALHOST.into()
-        }
-    }
-
     /// Ask the limen at `server` for its session from `socket` (the one limen sends robot
     /// commands to), within `timeout`.
     pub fn connect(
