@@ -140,6 +140,47 @@ fn a_tick_allocates_nothing() {
     assert!(contact > 100, "the path never touched a limit: {contact}");
 }
 
+/// The whole-arm tick (the joint-space proxy on a 7-joint Panda and a 6-joint UR5)
+/// allocates nothing: free motion, a push far beyond the reach, bad input, holds.
+#[test]
+fn a_whole_arm_tick_allocates_nothing() {
+    use limen::arm::ArmFile;
+    use limen::haptics::{
+        DeviceMapping, DevicePreset, JointSpaceParams, TickConfig, WholeArmTeleoperator,
+    };
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("arms");
+    for file in ["panda-7dof.toml", "ur5-6dof.toml"] {
+        let ArmFile::Whole(w) = ArmFile::from_file(&dir.join(file)).unwrap() else {
+            panic!("{file} positions with all joints")
+        };
+        let mut config = TickConfig::for_device(DevicePreset::OMNI);
+        config.mapping = DeviceMapping::from_defaults(&w.device).unwrap();
+        let mut t = WholeArmTeleoperator::new(&w.arm, JointSpaceParams::default(), config).unwrap();
+        let mut path: Vec<nalgebra::Point3<f64>> = (0..2000)
+            .map(|k| nalgebra::Point3::new(0.0, 0.0, -0.15 * k as f64 / 2000.0))
+            .collect();
+        path.push(nalgebra::Point3::new(f64::NAN, 0.0, 0.0));
+        path.push(nalgebra::Point3::new(1.7e308, 0.0, 0.0));
+        t.tick(&path[0]);
+        MEASURING.with(|m| m.set(true));
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let mut contact = 0;
+        for (k, p) in path.iter().enumerate() {
+            contact += usize::from(t.tick(p).state != limen::haptics::ProxyState::Free);
+            if k % 500 == 499 {
+                t.hold();
+            }
+        }
+        let after = ALLOCATIONS.load(Ordering::SeqCst);
+        MEASURING.with(|m| m.set(false));
+        assert_eq!(after - before, 0, "{file}: {} allocations", after - before);
+        assert!(
+            contact > 100,
+            "{file}: the path never reached a limit: {contact}"
+        );
+    }
+}
+
 /// The bridge's real-time loop allocates nothing per packet: measured on its own thread
 /// between two points of a running session (start-up may allocate).
 #[test]

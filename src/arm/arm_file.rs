@@ -13,6 +13,7 @@ use serde::Deserialize;
 use super::chain::Chain;
 use super::surface::Side;
 use super::urdf_arm::{ArmSpec, Branch, Coupling, JointSettings, PaperJoint, UrdfArm};
+use super::whole_arm::{Orientation, WholeArm, WholeSpec};
 use crate::{Error, Result};
 
 /// The built-in youBot: its arm file and URDF, embedded so that no file is needed.
@@ -41,6 +42,37 @@ struct FileArm {
     #[serde(default)]
     device: Option<FileDevice>,
 }
+
+/// An arm file with `positioning = "all"`: every moving joint positions the point.
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileWholeArm {
+    name: String,
+    urdf: String,
+    root: String,
+    tip: String,
+    #[serde(default)]
+    point_m: Option<[f64; 3]>,
+    positioning: String,
+    #[serde(default)]
+    home_deg: Option<Vec<f64>>,
+    orientation: FileOrientation,
+    #[serde(default)]
+    joints: BTreeMap<String, FileJoint>,
+    #[serde(default)]
+    device: Option<FileDevice>,
+}
+
+#[derive(Deserialize)]
+#[serde(deny_unknown_fields)]
+struct FileOrientation {
+    mode: String,
+    #[serde(default)]
+    tolerance_deg: Option<f64>,
+}
+
+/// The default tolerance of a held orientation, degrees.
+pub const DEFAULT_ORIENTATION_TOLERANCE_DEG: f64 = 1.0;
 
 #[derive(Deserialize)]
 #[serde(deny_unknown_fields)]
@@ -139,11 +171,47 @@ impl LoadedArm {
         })
     }
 
-    /// Load an arm file and the URDF it names (relative to the file).
+    /// Load an arm file and the URDF it names (relative to the file). An arm file that
+    /// positions with all joints is an error here: [`ArmFile::from_file`] reads both kinds.
     pub fn from_file(path: &Path) -> Result<LoadedArm> {
+        match ArmFile::from_file(path)? {
+            ArmFile::Positioned(loaded) => Ok(loaded),
+            ArmFile::Whole(_) => Err(Error::format(
+                path,
+                "field `positioning` is \"all\": this command takes an arm positioned by three joints (docs/ARMS.md); `limen demo` and `limen bench --arm` take this one",
+            )),
+        }
+    }
+}
+
+/// An arm file that positions with all joints, loaded.
+#[derive(Debug)]
+pub struct LoadedWholeArm {
+    /// The arm.
+    pub arm: WholeArm,
+    /// Its default device mapping.
+    pub device: DeviceDefaults,
+    /// The arm file.
+    pub path: Option<PathBuf>,
+}
+
+/// Either kind of arm file: three positioning joints (the sampled boundary, both
+/// renderers), or all of them (the joint-space proxy).
+#[derive(Debug)]
+#[allow(clippy::large_enum_variant)] // one per run
+pub enum ArmFile {
+    /// `positioning = [three joints]`.
+    Positioned(LoadedArm),
+    /// `positioning = "all"`.
+    Whole(LoadedWholeArm),
+}
+
+impl ArmFile {
+    /// Load an arm file of either kind and the URDF it names (relative to the file).
+    pub fn from_file(path: &Path) -> Result<ArmFile> {
         let text = std::fs::read_to_string(path).map_err(|e| Error::io(path, e))?;
         let dir = path.parent().unwrap_or(Path::new(".")).to_path_buf();
-        let mut loaded = load_str(&text, &path.display().to_string(), &|urdf| {
+        let mut loaded = load_any(&text, &|urdf| {
             let p = dir.join(urdf);
             let text = std::fs::read_to_string(&p).map_err(|e| {
                 Error::format(
@@ -165,9 +233,95 @@ impl LoadedArm {
             }
             other => other,
         })?;
-        loaded.path = Some(path.to_path_buf());
+        match &mut loaded {
+            ArmFile::Positioned(a) => a.path = Some(path.to_path_buf()),
+            ArmFile::Whole(a) => a.path = Some(path.to_path_buf()),
+        }
         Ok(loaded)
     }
+
+    /// An arm file's text of either kind, with the text of the URDF it names given here.
+    pub fn from_str_with_urdf(text: &str, urdf: &str) -> Result<ArmFile> {
+        load_any(text, &|name| Ok((name.to_string(), urdf.to_string())))
+    }
+}
+
+/// A TOML error as the arm file's error, with where it is.
+fn toml_error(text: &str, e: toml::de::Error) -> Error {
+    let field = e
+        .span()
+        .map(|s| super::config::describe_span(text, s))
+        .unwrap_or_else(|| "(file)".to_string());
+    Error::arm(field, e.message().to_string())
+}
+
+/// Parse an arm file of either kind: `positioning` a string makes it a whole arm.
+fn load_any(text: &str, read_urdf: &dyn Fn(&str) -> Result<(String, String)>) -> Result<ArmFile> {
+    let table: toml::Table = toml::from_str(text).map_err(|e| toml_error(text, e))?;
+    if !matches!(table.get("positioning"), Some(toml::Value::String(_))) {
+        return load_str(text, "", read_urdf).map(ArmFile::Positioned);
+    }
+    let file: FileWholeArm = toml::from_str(text).map_err(|e| toml_error(text, e))?;
+    if file.positioning != "all" {
+        return Err(Error::arm(
+            "positioning",
+            format!(
+                "is \"{}\"; write three joint names, or \"all\" for every moving joint",
+                file.positioning
+            ),
+        ));
+    }
+    let (urdf_name, urdf_text) = read_urdf(&file.urdf)?;
+    let chain = Chain::from_urdf_str(&urdf_text, &urdf_name, &file.root, &file.tip)?;
+    let orientation = match file.orientation.mode.as_str() {
+        "held" => Orientation::Held {
+            tolerance_rad: finite(
+                "orientation.tolerance_deg".into(),
+                file.orientation
+                    .tolerance_deg
+                    .unwrap_or(DEFAULT_ORIENTATION_TOLERANCE_DEG),
+            )?
+            .to_radians(),
+        },
+        "free" if file.orientation.tolerance_deg.is_none() => Orientation::Free,
+        "free" => {
+            return Err(Error::arm(
+                "orientation.tolerance_deg",
+                "is for mode = \"held\"; remove it",
+            ))
+        }
+        other => {
+            return Err(Error::arm(
+                "orientation.mode",
+                format!(
+                "is `{other}`; write \"held\" (the tool keeps its orientation at home) or \"free\""
+            ),
+            ))
+        }
+    };
+    let home_rad = match &file.home_deg {
+        Some(values) => Some(
+            values
+                .iter()
+                .map(|v| finite("home_deg".into(), *v).map(f64::to_radians))
+                .collect::<Result<Vec<_>>>()?,
+        ),
+        None => None,
+    };
+    let point = file.point_m.unwrap_or([0.0; 3]);
+    let spec = WholeSpec {
+        name: file.name.clone(),
+        urdf_source: urdf_name,
+        point_in_tip_m: Point3::new(point[0], point[1], point[2]),
+        joints: joint_settings(&file.joints)?,
+        home_rad,
+        orientation,
+    };
+    Ok(ArmFile::Whole(LoadedWholeArm {
+        arm: WholeArm::new(chain, &spec)?,
+        device: device_defaults(file.device.as_ref())?,
+        path: None,
+    }))
 }
 
 /// Parse an arm file's text; `read_urdf` turns its `urdf` value into (a name for it, the
@@ -177,58 +331,12 @@ fn load_str(
     source: &str,
     read_urdf: &dyn Fn(&str) -> Result<(String, String)>,
 ) -> Result<LoadedArm> {
-    let file: FileArm = toml::from_str(text).map_err(|e| {
-        let field = e
-            .span()
-            .map(|s| super::config::describe_span(text, s))
-            .unwrap_or_else(|| "(file)".to_string());
-        Error::arm(field, e.message().to_string())
-    })?;
+    let file: FileArm = toml::from_str(text).map_err(|e| toml_error(text, e))?;
     let _ = source;
     let (urdf_name, urdf_text) = read_urdf(&file.urdf)?;
     let chain = Chain::from_urdf_str(&urdf_text, &urdf_name, &file.root, &file.tip)?;
     let deg = f64::to_radians;
-    let finite = |field: String, v: f64| -> Result<f64> {
-        if v.is_finite() {
-            Ok(v)
-        } else {
-            Err(Error::arm(
-                field,
-                format!("must be a finite number, got {v}"),
-            ))
-        }
-    };
-    let mut joints = Vec::new();
-    for (name, j) in &file.joints {
-        let f = |key: &str| format!("joints.{name}.{key}");
-        let opt = |key: &str, v: Option<f64>| -> Result<Option<f64>> {
-            v.map(|v| finite(f(key), v).map(deg)).transpose()
-        };
-        let paper = match &j.paper {
-            Some(p) => {
-                if p.sign != 1.0 && p.sign != -1.0 {
-                    return Err(Error::arm(f("paper.sign"), "must be 1 or -1"));
-                }
-                Some(PaperJoint {
-                    label: p.label.clone(),
-                    sign: p.sign,
-                    zero_rad: deg(finite(f("paper.zero_deg"), p.zero_deg)?),
-                })
-            }
-            None => None,
-        };
-        joints.push(JointSettings {
-            joint: name.clone(),
-            min_rad: opt("min_deg", j.min_deg)?,
-            max_rad: opt("max_deg", j.max_deg)?,
-            hold_rad: opt("hold_deg", j.hold_deg)?,
-            max_velocity_rad_s: opt("max_velocity_deg_s", j.max_velocity_deg_s)?,
-            max_acceleration_rad_s2: opt("max_acceleration_deg_s2", j.max_acceleration_deg_s2)?,
-            driver_sign: j.driver_sign.unwrap_or(1.0),
-            driver_offset_rad: opt("driver_offset_deg", j.driver_offset_deg)?.unwrap_or(0.0),
-            paper,
-        });
-    }
+    let joints = joint_settings(&file.joints)?;
     let couplings = file
         .couplings
         .iter()
@@ -267,7 +375,66 @@ fn load_str(
         home_rad: file.home_deg.map(|h| h.map(deg)),
     };
     let arm = UrdfArm::new(chain, &spec)?;
-    let device = match &file.device {
+    let device = device_defaults(file.device.as_ref())?;
+    Ok(LoadedArm {
+        arm,
+        device,
+        path: None,
+    })
+}
+
+/// A number of the file: finite, else an error naming `field`.
+fn finite(field: String, v: f64) -> Result<f64> {
+    if v.is_finite() {
+        Ok(v)
+    } else {
+        Err(Error::arm(
+            field,
+            format!("must be a finite number, got {v}"),
+        ))
+    }
+}
+
+/// The `[joints.NAME]` tables, in radians.
+fn joint_settings(joints: &BTreeMap<String, FileJoint>) -> Result<Vec<JointSettings>> {
+    let deg = f64::to_radians;
+    let mut out = Vec::new();
+    for (name, j) in joints {
+        let f = |key: &str| format!("joints.{name}.{key}");
+        let opt = |key: &str, v: Option<f64>| -> Result<Option<f64>> {
+            v.map(|v| finite(f(key), v).map(deg)).transpose()
+        };
+        let paper = match &j.paper {
+            Some(p) => {
+                if p.sign != 1.0 && p.sign != -1.0 {
+                    return Err(Error::arm(f("paper.sign"), "must be 1 or -1"));
+                }
+                Some(PaperJoint {
+                    label: p.label.clone(),
+                    sign: p.sign,
+                    zero_rad: deg(finite(f("paper.zero_deg"), p.zero_deg)?),
+                })
+            }
+            None => None,
+        };
+        out.push(JointSettings {
+            joint: name.clone(),
+            min_rad: opt("min_deg", j.min_deg)?,
+            max_rad: opt("max_deg", j.max_deg)?,
+            hold_rad: opt("hold_deg", j.hold_deg)?,
+            max_velocity_rad_s: opt("max_velocity_deg_s", j.max_velocity_deg_s)?,
+            max_acceleration_rad_s2: opt("max_acceleration_deg_s2", j.max_acceleration_deg_s2)?,
+            driver_sign: j.driver_sign.unwrap_or(1.0),
+            driver_offset_rad: opt("driver_offset_deg", j.driver_offset_deg)?.unwrap_or(0.0),
+            paper,
+        });
+    }
+    Ok(out)
+}
+
+/// The `[device]` table, checked (the youBot's mapping without one).
+fn device_defaults(device: Option<&FileDevice>) -> Result<DeviceDefaults> {
+    Ok(match device {
         Some(d) => {
             if !(d.scale.is_finite() && d.scale > 0.0) {
                 return Err(Error::arm("device.scale", "must be a positive number"));
@@ -291,10 +458,5 @@ fn load_str(
             }
         }
         None => DeviceDefaults::YOUBOT,
-    };
-    Ok(LoadedArm {
-        arm,
-        device,
-        path: None,
     })
 }

@@ -283,6 +283,25 @@ impl Chain {
         t
     }
 
+    /// The origin of every link frame at `q` (the root's first) and `point_in_tip` last,
+    /// root frame, metres.
+    pub fn link_points(&self, q: &[f64], point_in_tip: &Point3<f64>) -> Vec<Point3<f64>> {
+        let mut t = Isometry3::identity();
+        let mut out = vec![Point3::origin()];
+        let mut values = q.iter();
+        for j in &self.joints {
+            let value = if j.moves() {
+                values.next().copied().unwrap_or(0.0)
+            } else {
+                0.0
+            };
+            t *= j.transform(value);
+            out.push(t * Point3::origin());
+        }
+        out.push(t * point_in_tip);
+        out
+    }
+
     /// The point `point_in_tip` (tip link frame, metres) in the root frame at `q`.
     pub fn point_in_root(&self, q: &[f64], point_in_tip: &Point3<f64>) -> Point3<f64> {
         self.tip_in_root(q) * point_in_tip

@@ -14,9 +14,13 @@ mod model;
 mod projection;
 mod surface;
 mod urdf_arm;
+mod whole_arm;
 mod yaw_pitch;
 
-pub use arm_file::{DeviceDefaults, LoadedArm, YOUBOT_ARM_FILE, YOUBOT_URDF};
+pub use arm_file::{
+    ArmFile, DeviceDefaults, LoadedArm, LoadedWholeArm, DEFAULT_ORIENTATION_TOLERANCE_DEG,
+    YOUBOT_ARM_FILE, YOUBOT_URDF,
+};
 pub use chain::{Chain, ChainJoint, JointMotion};
 pub use joints::{deg, Actuated, DriverAngles, Interval, JointAngles, JointBox};
 pub use levelled::{
@@ -33,4 +37,5 @@ pub use urdf_arm::{
     column_word, ArmSpec, Branch, Coupling, JointSettings, PaperJoint, UrdfArm, AXIS_TOLERANCE_RAD,
     MAX_CHAIN_JOINTS, MAX_LIMITED_JOINTS,
 };
+pub use whole_arm::{ChainConfiguration, Orientation, WholeArm, WholeJoint, WholeSpec};
 pub use yaw_pitch::{PlanarSolution, YawPitchPitch};

@@ -17,7 +17,7 @@
 
 use nalgebra::{Matrix3, Point3, Vector3};
 
-use super::chain::{Chain, JointMotion};
+use super::chain::{Chain, ChainJoint, JointMotion};
 use super::joints::{Actuated, Interval, JointBox};
 use super::limit::{Limit, Violations};
 use super::model::{Affine, ArmModel, IkSolution, JointColumn, RateLimit};
@@ -36,6 +36,112 @@ pub const EXACT_M: f64 = 1e-9;
 
 /// Most moving joints on a chain (a 7-joint arm and a spare).
 pub const MAX_CHAIN_JOINTS: usize = 8;
+
+/// A moving joint's range: the URDF's `<limit>`, narrowed by the arm file's `min_deg` and
+/// `max_deg` (widening is an error); `None` for a joint without limits.
+pub(crate) fn joint_range(
+    joint: &ChainJoint,
+    name: &str,
+    s: Option<&JointSettings>,
+) -> Result<Option<(f64, f64)>> {
+    let (lo, hi) = match joint.motion {
+        JointMotion::Revolute {
+            lower_rad,
+            upper_rad,
+        } => (lower_rad, upper_rad),
+        _ => (f64::NEG_INFINITY, f64::INFINITY),
+    };
+    let lo2 = s.and_then(|s| s.min_rad).unwrap_or(lo);
+    let hi2 = s.and_then(|s| s.max_rad).unwrap_or(hi);
+    for (key, v, urdf) in [("min_deg", lo2, lo), ("max_deg", hi2, hi)] {
+        if v.is_nan() {
+            return Err(Error::arm(
+                format!("joints.{name}.{key}"),
+                "must be a number",
+            ));
+        }
+        let wider = if key == "min_deg" {
+            v < urdf - 1e-9
+        } else {
+            v > urdf + 1e-9
+        };
+        if wider {
+            return Err(Error::arm(
+                format!("joints.{name}.{key}"),
+                format!(
+                    "{} degrees is outside the URDF's limit of {} degrees; the arm file may only narrow a range",
+                    v.to_degrees(),
+                    urdf.to_degrees()
+                ),
+            ));
+        }
+    }
+    if lo2 >= hi2 {
+        return Err(Error::arm(
+            format!("joints.{name}.max_deg"),
+            format!(
+                "the range is empty ({} >= {} degrees)",
+                lo2.to_degrees(),
+                hi2.to_degrees()
+            ),
+        ));
+    }
+    Ok((lo2.is_finite() || hi2.is_finite()).then_some((lo2, hi2)))
+}
+
+/// A moving joint's velocity and acceleration limits: the arm file's, else the URDF's
+/// `<limit velocity>` (90 degrees per second without one) and 4 x the velocity.
+pub(crate) fn joint_rate(
+    joint: &ChainJoint,
+    name: &str,
+    s: Option<&JointSettings>,
+) -> Result<RateLimit> {
+    let v = s
+        .and_then(|s| s.max_velocity_rad_s)
+        .or(joint.max_velocity_rad_s)
+        .unwrap_or(std::f64::consts::FRAC_PI_2);
+    let a = s.and_then(|s| s.max_acceleration_rad_s2).unwrap_or(4.0 * v);
+    for (key, value) in [("max_velocity_deg_s", v), ("max_acceleration_deg_s2", a)] {
+        if !(value.is_finite() && value > 0.0) {
+            return Err(Error::arm(
+                format!("joints.{name}.{key}"),
+                "must be a positive number of degrees per second (squared)",
+            ));
+        }
+    }
+    Ok(RateLimit {
+        max_velocity_rad_s: v,
+        max_acceleration_rad_s2: a,
+    })
+}
+
+/// A held joint's value: finite and within the URDF's limits.
+pub(crate) fn check_hold(joint: &ChainJoint, name: &str, hold: f64) -> Result<()> {
+    if !hold.is_finite() {
+        return Err(Error::arm(
+            format!("joints.{name}.hold_deg"),
+            "must be finite",
+        ));
+    }
+    if let JointMotion::Revolute {
+        lower_rad,
+        upper_rad,
+    } = joint.motion
+    {
+        if !(lower_rad..=upper_rad).contains(&hold) {
+            return Err(Error::arm(
+                format!("joints.{name}.hold_deg"),
+                format!(
+                    "{} degrees is outside the URDF's limits ({} to {} degrees)",
+                    hold.to_degrees(),
+                    lower_rad.to_degrees(),
+                    upper_rad.to_degrees()
+                ),
+            ));
+        }
+    }
+    Ok(())
+}
 
 /// Most limited joints (three positioning, the rest coupled): the width of
 /// [`JointAngles`](super::JointAngles).
@@ -354,80 +460,12 @@ impl UrdfArm {
                     format!("`{name}` neither positions the point nor is coupled: say where it is held (hold_deg = ...)"),
                 )
             })?;
-            if !hold.is_finite() {
-                return Err(Error::arm(
-                    format!("joints.{name}.hold_deg"),
-                    "must be finite",
-                ));
-            }
-            if let JointMotion::Revolute {
-                lower_rad,
-                upper_rad,
-            } = chain.joints[moving[m]].motion
-            {
-                if !(lower_rad..=upper_rad).contains(&hold) {
-                    return Err(Error::arm(
-                        format!("joints.{name}.hold_deg"),
-                        format!(
-                            "{} degrees is outside the URDF's limits ({} to {} degrees)",
-                            hold.to_degrees(),
-                            lower_rad.to_degrees(),
-                            upper_rad.to_degrees()
-                        ),
-                    ));
-                }
-            }
+            check_hold(&chain.joints[moving[m]], name, hold)?;
             affines[m].offset_rad = hold;
         }
         // Ranges: the URDF's, narrowed by the arm file.
-        let range_of = |m: usize| -> Result<Option<(f64, f64)>> {
-            let joint = &chain.joints[moving[m]];
-            let name = &moving_names[m];
-            let s = settings(m);
-            let (lo, hi) = match joint.motion {
-                JointMotion::Revolute {
-                    lower_rad,
-                    upper_rad,
-                } => (lower_rad, upper_rad),
-                _ => (f64::NEG_INFINITY, f64::INFINITY),
-            };
-            let lo2 = s.and_then(|s| s.min_rad).unwrap_or(lo);
-            let hi2 = s.and_then(|s| s.max_rad).unwrap_or(hi);
-            for (key, v, urdf) in [("min_deg", lo2, lo), ("max_deg", hi2, hi)] {
-                if v.is_nan() {
-                    return Err(Error::arm(
-                        format!("joints.{name}.{key}"),
-                        "must be a number",
-                    ));
-                }
-                let wider = if key == "min_deg" {
-                    v < urdf - 1e-9
-                } else {
-                    v > urdf + 1e-9
-                };
-                if wider {
-                    return Err(Error::arm(
-                        format!("joints.{name}.{key}"),
-                        format!(
-                            "{} degrees is outside the URDF's limit of {} degrees; the arm file may only narrow a range",
-                            v.to_degrees(),
-                            urdf.to_degrees()
-                        ),
-                    ));
-                }
-            }
-            if lo2 >= hi2 {
-                return Err(Error::arm(
-                    format!("joints.{name}.max_deg"),
-                    format!(
-                        "the range is empty ({} >= {} degrees)",
-                        lo2.to_degrees(),
-                        hi2.to_degrees()
-                    ),
-                ));
-            }
-            Ok((lo2.is_finite() || hi2.is_finite()).then_some((lo2, hi2)))
-        };
+        let range_of =
+            |m: usize| joint_range(&chain.joints[moving[m]], &moving_names[m], settings(m));
         let limited: Vec<usize> = positioning
             .iter()
             .copied()
@@ -491,27 +529,7 @@ impl UrdfArm {
         }
         let rates = limited
             .iter()
-            .map(|&m| {
-                let s = settings(m);
-                let name = &moving_names[m];
-                let v = s
-                    .and_then(|s| s.max_velocity_rad_s)
-                    .or(chain.joints[moving[m]].max_velocity_rad_s)
-                    .unwrap_or(std::f64::consts::FRAC_PI_2);
-                let a = s.and_then(|s| s.max_acceleration_rad_s2).unwrap_or(4.0 * v);
-                for (key, value) in [("max_velocity_deg_s", v), ("max_acceleration_deg_s2", a)] {
-                    if !(value.is_finite() && value > 0.0) {
-                        return Err(Error::arm(
-                            format!("joints.{name}.{key}"),
-                            "must be a positive number of degrees per second (squared)",
-                        ));
-                    }
-                }
-                Ok(RateLimit {
-                    max_velocity_rad_s: v,
-                    max_acceleration_rad_s2: a,
-                })
-            })
+            .map(|&m| joint_rate(&chain.joints[moving[m]], &moving_names[m], settings(m)))
             .collect::<Result<Vec<_>>>()?;
         let point = spec.point_in_tip_m;
         if !(point.x.is_finite() && point.y.is_finite() && point.z.is_finite()) {
@@ -691,21 +709,8 @@ impl UrdfArm {
     /// frame (for drawing the arm).
     pub fn link_points(&self, q: &Actuated) -> Vec<Point3<f64>> {
         let values = self.chain_configuration(q);
-        let mut t = nalgebra::Isometry3::identity();
-        let mut out = vec![Point3::origin()];
-        let mut k = 0;
-        for j in &self.chain.joints {
-            let v = if j.moves() {
-                k += 1;
-                values[k - 1]
-            } else {
-                0.0
-            };
-            t *= j.transform(v);
-            out.push(t * Point3::origin());
-        }
-        out.push(t * self.point);
-        out
+        self.chain
+            .link_points(&values[..self.moving.len()], &self.point)
     }
 
     fn chain_point(&self, q: &Actuated) -> Point3<f64> {

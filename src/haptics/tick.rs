@@ -20,6 +20,7 @@
 use nalgebra::{Point3, Vector3};
 
 use super::device::{DeviceMapping, DevicePreset};
+use super::gate::ForceGate;
 use super::limiter::{CommandLimiter, CommandStep};
 use super::renderer::{Contact, ProxyState, Renderer};
 use crate::arm::{
@@ -64,6 +65,18 @@ impl TickConfig {
             settle_ticks: 3,
             ramp_s: 0.25,
         }
+    }
+
+    /// Whether a stylus position is usable: finite, and finite once mapped into the robot
+    /// frame (a coordinate of 1e308 is finite, and infinite after the mapping's scale).
+    pub fn accepts(&self, hip_in_device: &Point3<f64>) -> bool {
+        hip_in_device.coords.iter().all(|c| c.is_finite())
+            && self
+                .mapping
+                .robot_from_device(hip_in_device)
+                .coords
+                .iter()
+                .all(|c| c.is_finite())
     }
 
     /// Check the numbers against the device.
@@ -167,9 +180,7 @@ pub struct Teleoperator<'a, A: ArmModel + ?Sized, R: Renderer> {
     renderer: R,
     config: TickConfig,
     tick: u64,
-    quiet_ticks: u32,
-    gate_open: bool,
-    ramp: f64,
+    gate: ForceGate,
     last_hip_in_device: Option<Point3<f64>>,
     limiter: CommandLimiter,
     started: bool,
@@ -197,9 +208,7 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
             renderer,
             config,
             tick: 0,
-            quiet_ticks: 0,
-            gate_open: false,
-            ramp: 0.0,
+            gate: ForceGate::default(),
             last_hip_in_device: None,
             limiter,
             started: false,
@@ -230,31 +239,20 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
     /// Close the force gate: forces ramp in again once they have settled (after a fault
     /// or a pause).
     pub fn hold_forces(&mut self) {
-        self.gate_open = false;
-        self.ramp = 0.0;
-        self.quiet_ticks = 0;
+        self.gate.hold();
     }
 
     /// Open the force gate with the ramp at zero: forces ramp in from nothing over
     /// `ramp_s`, whatever they are (used when a device resumes after a fault, while the
     /// operator may still be pushing into a limit).
     pub fn ramp_in(&mut self) {
-        self.gate_open = true;
-        self.ramp = 0.0;
-        self.quiet_ticks = 0;
+        self.gate.ramp_in();
     }
 
     /// Whether a stylus position is usable: finite, and finite once mapped into the robot
     /// frame (a coordinate of 1e308 is finite, and infinite after the mapping's scale).
     pub fn accepts(&self, hip_in_device: &Point3<f64>) -> bool {
-        hip_in_device.coords.iter().all(|c| c.is_finite())
-            && self
-                .config
-                .mapping
-                .robot_from_device(hip_in_device)
-                .coords
-                .iter()
-                .all(|c| c.is_finite())
+        self.config.accepts(hip_in_device)
     }
 
     /// One servo tick for a stylus position (device frame, metres), one period after the
@@ -274,11 +272,7 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
         let tick = self.tick;
         self.tick += 1;
         if !self.accepts(hip_in_device) {
-            if self.gate_open {
-                self.ramp_in();
-            } else {
-                self.hold_forces();
-            }
+            self.gate.refuse();
             return self.held(tick, hip_in_device);
         }
         let hip_in_robot = self.config.mapping.robot_from_device(hip_in_device);
@@ -311,40 +305,7 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
         } else {
             -velocity * self.config.damping_n_s_per_m
         };
-        let mut force = spring + damping;
-        if !force.iter().all(|f| f.is_finite()) {
-            force = Vector3::zeros();
-        }
-        let magnitude = force.norm();
-        let max = self.config.device.max_force_n;
-        if magnitude > max {
-            force *= max / magnitude;
-        }
-        // Start-up gate and ramp.
-        if !self.gate_open {
-            if force.norm() < self.config.settle_force_n {
-                self.quiet_ticks += 1;
-            } else {
-                self.quiet_ticks = 0;
-            }
-            if self.quiet_ticks >= self.config.settle_ticks {
-                self.gate_open = true;
-            }
-        } else if self.ramp < 1.0 {
-            let elapsed_s = if elapsed_s.is_finite() && elapsed_s > 0.0 {
-                elapsed_s
-            } else {
-                0.0
-            };
-            let rate = if self.config.ramp_s > 0.0 {
-                elapsed_s / self.config.ramp_s
-            } else {
-                1.0
-            };
-            self.ramp = (self.ramp + rate).min(1.0);
-        }
-        let scale = if self.gate_open { self.ramp } else { 0.0 };
-        let force = force * scale;
+        let (force, scale) = self.gate.shape(spring + damping, elapsed_s, &self.config);
 
         let normal_in_device = m.device_direction(&contact.normal_in_robot);
         let penetration_m = if contact.state == ProxyState::Free {

@@ -1,0 +1,205 @@
+//! The teleoperation tick for an arm positioned by all of its joints: the stylus mapped
+//! into the robot frame, the [`JointSpaceProxy`] moved toward it, the spring from the
+//! stylus to the proxy's point as the force (with the same damping, clamp, start-up gate
+//! and ramp as the three-joint [`Teleoperator`](super::Teleoperator)), and the proxy's
+//! configuration as the joint command.
+//!
+//! Guarantees, whatever the input: every joint of the command within its range and its
+//! velocity limit, held joints where the arm file holds them, the tool's orientation within
+//! its tolerance when held; the force finite and no larger than the device's maximum; no
+//! allocation.
+
+use nalgebra::{Point3, Vector3};
+
+use super::gate::ForceGate;
+use super::joint_space::{JointLimitSet, JointSpaceParams, JointSpaceProxy};
+use super::renderer::ProxyState;
+use super::tick::TickConfig;
+use crate::arm::{ChainConfiguration, WholeArm, MAX_CHAIN_JOINTS};
+use crate::{Error, Result};
+
+/// Everything one whole-arm tick produced.
+#[derive(Copy, Clone, Debug, PartialEq)]
+pub struct WholeTickOutput {
+    /// Tick number since start.
+    pub tick: u64,
+    /// Whether the input was usable (finite); when not, the command holds and the force
+    /// is zero.
+    pub input_valid: bool,
+    /// The HIP as received, device frame, metres.
+    pub hip_in_device: Point3<f64>,
+    /// The HIP in the robot frame, metres.
+    pub hip_in_robot: Point3<f64>,
+    /// The proxy's point, robot frame, metres.
+    pub proxy_in_robot: Point3<f64>,
+    /// The force to apply, device frame, newtons.
+    pub force_in_device_n: Vector3<f64>,
+    /// 0 (off) to 1 (full): the start-up gate and ramp.
+    pub force_scale: f64,
+    /// The joint command: every moving joint in chain order
+    /// ([`WholeArm::joints`]), URDF values, radians; entries past the arm's joints are 0.
+    pub command_rad: ChainConfiguration,
+    /// The same in the robot controller's convention (`driver_sign`, `driver_offset_deg`).
+    pub command_driver_rad: ChainConfiguration,
+    /// The command's velocity over the tick, radians per second.
+    pub command_velocity_rad_s: ChainConfiguration,
+    /// Joints at an end of their range.
+    pub active: JointLimitSet,
+    /// Whether the tool's orientation is at the edge of its tolerance.
+    pub orientation_limited: bool,
+    /// Angle between the tool's orientation and the held one, radians.
+    pub orientation_error_rad: f64,
+    /// `free` while the proxy reaches the stylus, else `contact`.
+    pub state: ProxyState,
+    /// How far the stylus is from the proxy, device frame, metres (0 when free).
+    pub penetration_m: f64,
+}
+
+/// The whole-arm teleoperation loop's state.
+#[derive(Debug)]
+pub struct WholeArmTeleoperator<'a> {
+    proxy: JointSpaceProxy<'a>,
+    config: TickConfig,
+    tick: u64,
+    gate: ForceGate,
+    last_hip_in_device: Option<Point3<f64>>,
+}
+
+impl<'a> WholeArmTeleoperator<'a> {
+    /// A teleoperator for `arm`, the robot at rest at home, after checking `config` and
+    /// `params` (their periods must agree).
+    pub fn new(
+        arm: &'a WholeArm,
+        params: JointSpaceParams,
+        config: TickConfig,
+    ) -> Result<WholeArmTeleoperator<'a>> {
+        config.validate()?;
+        if (params.period_s - config.period_s).abs() > 1e-12 {
+            return Err(Error::InvalidParameter {
+                name: "period_s",
+                problem: format!(
+                    "the proxy's period ({} s) and the tick's ({} s) must be the same",
+                    params.period_s, config.period_s
+                ),
+            });
+        }
+        Ok(WholeArmTeleoperator {
+            proxy: JointSpaceProxy::new(arm, params)?,
+            config,
+            tick: 0,
+            gate: ForceGate::default(),
+            last_hip_in_device: None,
+        })
+    }
+
+    /// The robot is at rest at `q` (moved into the limits): the proxy and the command
+    /// continue from there.
+    pub fn place_robot(&mut self, q: &ChainConfiguration) {
+        self.proxy.place(q);
+    }
+
+    /// The configuration.
+    pub fn config(&self) -> &TickConfig {
+        &self.config
+    }
+
+    /// The proxy.
+    pub fn proxy(&self) -> &JointSpaceProxy<'a> {
+        &self.proxy
+    }
+
+    /// The arm.
+    pub fn arm(&self) -> &'a WholeArm {
+        self.proxy.arm()
+    }
+
+    /// One servo tick for a stylus position (device frame, metres), one period after the
+    /// last.
+    pub fn tick(&mut self, hip_in_device: &Point3<f64>) -> WholeTickOutput {
+        self.tick_after(hip_in_device, self.config.period_s)
+    }
+
+    /// One servo tick, `elapsed_s` of wall-clock time after the last (the ramps advance by
+    /// it). An unusable position ([`TickConfig::accepts`]) gives a held tick with zero
+    /// force, and the force ramps in again once positions are usable.
+    pub fn tick_after(&mut self, hip_in_device: &Point3<f64>, elapsed_s: f64) -> WholeTickOutput {
+        let tick = self.tick;
+        self.tick += 1;
+        if !self.config.accepts(hip_in_device) {
+            self.gate.refuse();
+            return self.held(tick, hip_in_device);
+        }
+        let m = &self.config.mapping;
+        let hip_in_robot = m.robot_from_device(hip_in_device);
+        let contact = self.proxy.update(&hip_in_robot);
+        let proxy_in_device = m.device_from_robot(&contact.proxy_in_robot);
+        let spring = (proxy_in_device - hip_in_device) * self.config.stiffness_n_per_m;
+        let velocity = match self.last_hip_in_device {
+            Some(last) => (hip_in_device - last) / self.config.period_s,
+            None => Vector3::zeros(),
+        };
+        self.last_hip_in_device = Some(*hip_in_device);
+        let damping = if contact.state == ProxyState::Free {
+            Vector3::zeros()
+        } else {
+            -velocity * self.config.damping_n_s_per_m
+        };
+        let (force, scale) = self.gate.shape(spring + damping, elapsed_s, &self.config);
+        let penetration_m = if contact.state == ProxyState::Free {
+            0.0
+        } else {
+            (proxy_in_device - hip_in_device).norm()
+        };
+        WholeTickOutput {
+            tick,
+            input_valid: true,
+            hip_in_device: *hip_in_device,
+            hip_in_robot,
+            proxy_in_robot: contact.proxy_in_robot,
+            force_in_device_n: force,
+            force_scale: scale,
+            command_rad: contact.q_rad,
+            command_driver_rad: self.arm().driver_values(&contact.q_rad),
+            command_velocity_rad_s: contact.velocity_rad_s,
+            active: contact.active,
+            orientation_limited: contact.orientation_limited,
+            orientation_error_rad: contact.orientation_error_rad,
+            state: contact.state,
+            penetration_m,
+        }
+    }
+
+    /// A tick without usable input (the watchdog, a shutdown): no force, the command
+    /// holds where it is.
+    pub fn hold(&mut self) -> WholeTickOutput {
+        let tick = self.tick;
+        self.tick += 1;
+        self.gate.hold();
+        let hip = self.last_hip_in_device.unwrap_or_else(Point3::origin);
+        self.held(tick, &hip)
+    }
+
+    fn held(&mut self, tick: u64, hip_in_device: &Point3<f64>) -> WholeTickOutput {
+        let q = *self.proxy.configuration();
+        self.proxy.place(&q);
+        let at = self.arm().point_in_root(&q);
+        let rest = self.proxy.contact(&at);
+        WholeTickOutput {
+            tick,
+            input_valid: false,
+            hip_in_device: *hip_in_device,
+            hip_in_robot: at,
+            proxy_in_robot: at,
+            force_in_device_n: Vector3::zeros(),
+            force_scale: 0.0,
+            command_rad: q,
+            command_driver_rad: self.arm().driver_values(&q),
+            command_velocity_rad_s: [0.0; MAX_CHAIN_JOINTS],
+            active: rest.active,
+            orientation_limited: rest.orientation_limited,
+            orientation_error_rad: rest.orientation_error_rad,
+            state: ProxyState::Free,
+            penetration_m: 0.0,
+        }
+    }
+}

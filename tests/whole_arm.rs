@@ -1,0 +1,400 @@
+//! Arms positioned by all of their joints (`arms/panda-7dof.toml`, `arms/ur5-6dof.toml`):
+//! the kinematics against the `k` crate and finite differences, the joint-space proxy's
+//! transparency against `k`'s own inverse kinematics, and its invariants under any input.
+
+mod common;
+
+use std::path::Path;
+use std::sync::OnceLock;
+
+use common::oracle::k_pose;
+use limen::arm::{ArmFile, ChainConfiguration, Orientation, WholeArm, MAX_CHAIN_JOINTS};
+use limen::haptics::{
+    DeviceMapping, DevicePreset, JointSpaceParams, JointSpaceProxy, ProxyState, TickConfig,
+    WholeArmTeleoperator,
+};
+use nalgebra::{Isometry3, Point3, Vector3};
+use proptest::prelude::*;
+
+const FILES: [&str; 2] = ["panda-7dof.toml", "ur5-6dof.toml"];
+
+fn arms_dir() -> std::path::PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("arms")
+}
+
+struct Loaded {
+    file: &'static str,
+    arm: WholeArm,
+    mapping: DeviceMapping,
+}
+
+fn arms() -> &'static [Loaded] {
+    static ARMS: OnceLock<Vec<Loaded>> = OnceLock::new();
+    ARMS.get_or_init(|| {
+        FILES
+            .iter()
+            .map(
+                |file| match ArmFile::from_file(&arms_dir().join(file)).unwrap() {
+                    ArmFile::Whole(w) => Loaded {
+                        file,
+                        mapping: DeviceMapping::from_defaults(&w.device).unwrap(),
+                        arm: w.arm,
+                    },
+                    ArmFile::Positioned(_) => panic!("{file} positions with all joints"),
+                },
+            )
+            .collect()
+    })
+}
+
+/// The file as plain TOML: the URDF, the root and tip links, the commanded point.
+fn oracle_of(file: &str) -> (urdf_rs::Robot, k::Chain<f64>, String, String, Point3<f64>) {
+    let text = std::fs::read_to_string(arms_dir().join(file)).unwrap();
+    let v: toml::Value = toml::from_str(&text).unwrap();
+    let s = |k: &str| v[k].as_str().unwrap().to_string();
+    let urdf = arms_dir().join(s("urdf"));
+    let point = v.get("point_m").map_or([0.0; 3], |p| {
+        let a = p.as_array().unwrap();
+        [0, 1, 2].map(|i| a[i].as_float().unwrap())
+    });
+    (
+        urdf_rs::read_file(&urdf).unwrap(),
+        k::Chain::<f64>::from_urdf_file(&urdf).unwrap(),
+        s("root"),
+        s("tip"),
+        Point3::from(point),
+    )
+}
+
+/// A configuration within the limits, from `u` in [0, 1]^n.
+fn within(arm: &WholeArm, u: &[f64]) -> ChainConfiguration {
+    let mut q = *arm.home();
+    for (k, j) in arm.joints().iter().enumerate() {
+        if !j.held {
+            let (lo, hi) = (j.lower_rad.max(-4.0), j.upper_rad.min(4.0));
+            q[k] = lo + u[k % u.len()] * (hi - lo);
+        }
+    }
+    q
+}
+
+#[test]
+fn tool_pose_matches_k_on_every_whole_arm() {
+    for a in arms() {
+        let (robot, k_chain, root, tip, point) = oracle_of(a.file);
+        let mut worst: (f64, f64) = (0.0, 0.0);
+        for s in 0..200 {
+            let u: Vec<f64> = (0..MAX_CHAIN_JOINTS)
+                .map(|k| ((s * 7 + k * 13) % 31) as f64 / 30.0)
+                .collect();
+            let q = within(&a.arm, &u);
+            let named: Vec<(&str, f64)> = a
+                .arm
+                .joints()
+                .iter()
+                .zip(q)
+                .map(|(j, v)| (j.name.as_str(), v))
+                .collect();
+            let tip_in_root = k_pose(&k_chain, &robot, &named, &root, &tip);
+            let ours = a.arm.tool_in_root(&q);
+            worst.0 = worst
+                .0
+                .max(((tip_in_root * point) - Point3::from(ours.translation.vector)).norm());
+            worst.1 = worst.1.max(tip_in_root.rotation.angle_to(&ours.rotation));
+        }
+        assert!(worst.0 < 1e-9 && worst.1 < 1e-9, "{}: {worst:?}", a.file);
+    }
+}
+
+#[test]
+fn jacobian_matches_finite_differences() {
+    for a in arms() {
+        for s in 0..50 {
+            let u: Vec<f64> = (0..MAX_CHAIN_JOINTS)
+                .map(|k| ((s * 11 + k * 5) % 17) as f64 / 16.0)
+                .collect();
+            let q = within(&a.arm, &u);
+            let mut jacobian = [[0.0; 6]; MAX_CHAIN_JOINTS];
+            let pose = a.arm.jacobian(&q, &mut jacobian);
+            assert!(
+                (pose.translation.vector - a.arm.tool_in_root(&q).translation.vector).norm()
+                    < 1e-12
+            );
+            let h = 1e-6;
+            for k in 0..a.arm.dof() {
+                let (mut up, mut down) = (q, q);
+                up[k] += h;
+                down[k] -= h;
+                let (pu, pd): (Isometry3<f64>, Isometry3<f64>) =
+                    (a.arm.tool_in_root(&up), a.arm.tool_in_root(&down));
+                let v = (pu.translation.vector - pd.translation.vector) / (2.0 * h);
+                let w = (pu.rotation * pd.rotation.inverse()).scaled_axis() / (2.0 * h);
+                let c = jacobian[k];
+                let dv = (v - Vector3::new(c[0], c[1], c[2])).norm();
+                let dw = (w - Vector3::new(c[3], c[4], c[5])).norm();
+                assert!(dv < 1e-6 && dw < 1e-6, "{} joint {k}: {dv} {dw}", a.file);
+            }
+        }
+    }
+}
+
+/// `k`'s own inverse kinematics for the tool at `target` with the held orientation,
+/// from `start`: the configuration, if it converges within the limits.
+fn k_reaches(
+    k_chain: &k::Chain<f64>,
+    arm: &WholeArm,
+    start: &ChainConfiguration,
+    target: &Isometry3<f64>,
+) -> Option<ChainConfiguration> {
+    use k::InverseKinematicsSolver;
+    let names: Vec<&str> = arm.joints().iter().map(|j| j.name.as_str()).collect();
+    let tip = arm.chain().tip_link.clone();
+    let end = k_chain
+        .iter()
+        .find(|n| n.link().as_ref().is_some_and(|l| l.name == tip))
+        .or_else(|| {
+            // The tip may be behind fixed joints: the last node of the serial chain.
+            k_chain
+                .iter()
+                .find(|n| n.joint().name == names[names.len() - 1])
+        })?;
+    let serial = k::SerialChain::from_end(end);
+    let mut positions = vec![0.0; serial.dof()];
+    for (p, (j, v)) in positions.iter_mut().zip(arm.joints().iter().zip(start)) {
+        let _ = j;
+        *p = *v;
+    }
+    serial.set_joint_positions_clamped(&positions);
+    let solver = k::JacobianIkSolver::new(1e-7, 1e-6, 0.5, 200);
+    let v = target.translation.vector;
+    let r = target.rotation.quaternion().coords;
+    let goal = k::Isometry3::from_parts(
+        k::Translation3::new(v[0], v[1], v[2]),
+        k::UnitQuaternion::from_quaternion(k::nalgebra::Quaternion::new(r[3], r[0], r[1], r[2])),
+    );
+    solver.solve(&serial, &goal).ok()?;
+    let mut q = [0.0; MAX_CHAIN_JOINTS];
+    for (k, v) in serial.joint_positions().iter().enumerate() {
+        q[k] = *v;
+    }
+    arm.within_limits(&q).then_some(q)
+}
+
+/// Where a configuration within the limits reaches the stylus, the operator feels nothing:
+/// along paths that `k`'s inverse kinematics reaches with the held orientation, the proxy
+/// stays within 0.1 mm of the stylus and the force below 0.02 N.
+#[test]
+fn transparent_where_the_arm_can_follow() {
+    for a in arms() {
+        let (_, k_chain, ..) = oracle_of(a.file);
+        let mut config = TickConfig::for_device(DevicePreset::OMNI);
+        config.mapping = a.mapping.clone();
+        let mut t =
+            WholeArmTeleoperator::new(&a.arm, JointSpaceParams::default(), config.clone()).unwrap();
+        let home_tool = a.arm.tool_in_root(a.arm.home());
+        let centre = Point3::from(home_tool.translation.vector);
+        let (mut worst_gap, mut worst_force, mut checked) = (0.0f64, 0.0f64, 0);
+        let mut last_k = *a.arm.home();
+        // Circles of 10 cm at 0.1 m/s, tilted, round the home point.
+        let ticks = 8000;
+        for i in 0..ticks {
+            let s = i as f64 * 0.001;
+            let w = 1.0;
+            let target = centre
+                + Vector3::new(
+                    0.1 * (w * s).sin(),
+                    0.1 * (1.0 - (w * s).cos()),
+                    0.04 * (0.5 * s).sin(),
+                );
+            let hip_in_device = config.mapping.device_from_robot(&target);
+            let out = t.tick(&hip_in_device);
+            if i % 200 == 0 {
+                let goal = Isometry3::from_parts(target.coords.into(), home_tool.rotation);
+                let Some(q) = k_reaches(&k_chain, &a.arm, &last_k, &goal) else {
+                    panic!(
+                        "{}: k does not reach {target} (the test path must be reachable)",
+                        a.file
+                    )
+                };
+                last_k = q;
+                // After the start (the proxy walks from home to the stylus, and the gate
+                // opens), the proxy is on the stylus.
+                if i >= 1000 {
+                    worst_gap = worst_gap.max((out.proxy_in_robot - target).norm());
+                    worst_force = worst_force.max(out.force_in_device_n.norm());
+                    assert_eq!(out.state, ProxyState::Free, "{} tick {i}", a.file);
+                    checked += 1;
+                }
+            }
+        }
+        assert!(checked >= 30);
+        assert!(
+            worst_gap < 1e-4,
+            "{}: proxy {worst_gap} m from a reachable stylus",
+            a.file
+        );
+        assert!(
+            worst_force < 0.02,
+            "{}: {worst_force} N where the arm can follow",
+            a.file
+        );
+    }
+}
+
+/// Pushing beyond the reach (outward, 10 cm past it) the proxy stops on the boundary and
+/// holds: the force points back, and the proxy's point does not creep while the push lasts;
+/// pulled back, it follows the stylus again.
+#[test]
+fn the_reach_is_a_solid_wall() {
+    for a in arms() {
+        let mut p = JointSpaceProxy::new(&a.arm, JointSpaceParams::default()).unwrap();
+        let start = a.arm.point_in_root(a.arm.home());
+        let out = Vector3::new(start.x, start.y, 0.0).normalize();
+        let mut hip = start;
+        let mut c = p.update(&hip);
+        // Out at 0.1 m/s until the proxy is 10 cm behind.
+        let mut guard = 0;
+        while (hip - c.proxy_in_robot).norm() < 0.1 {
+            hip += out * 1e-4;
+            c = p.update(&hip);
+            guard += 1;
+            assert!(guard < 30_000, "{}: never reached the boundary", a.file);
+        }
+        let wall = c.proxy_in_robot;
+        for _ in 0..2000 {
+            c = p.update(&hip);
+        }
+        let creep = (c.proxy_in_robot - wall).norm();
+        assert!(creep < 1e-4, "{}: the wall gave {creep} m in 2 s", a.file);
+        assert_eq!(c.state, ProxyState::Contact);
+        assert!((c.proxy_in_robot - hip).dot(&out) < -0.08);
+        // Back inside: the proxy follows again.
+        let back = wall - out * 0.05;
+        for i in 0..3000 {
+            let h = wall + (back - wall) * (f64::from(i) / 1000.0).min(1.0);
+            c = p.update(&h);
+        }
+        assert!(
+            (c.proxy_in_robot - back).norm() < 1e-4,
+            "{}: {}",
+            a.file,
+            (c.proxy_in_robot - back).norm()
+        );
+    }
+}
+
+/// A joint limit is felt: with the Panda's elbow (joint 4) kept bent beyond -100 degrees,
+/// the distance from shoulder to wrist has a largest value, and pushing outward stops
+/// with joint 4 at its limit, named as the active limit; every other joint stays within
+/// its range. (Joint 1 narrowed alone is no limit: the redundant arm turns joints 3, 5
+/// and 7 instead, as the centring asks.)
+#[test]
+fn a_joint_limit_is_felt_and_named() {
+    let text = std::fs::read_to_string(arms_dir().join("panda-7dof.toml"))
+        .unwrap()
+        .replace(
+            "[orientation]",
+            "[joints.panda_joint4]\nmax_deg = -100.0\n\n[orientation]",
+        );
+    let urdf = std::fs::read_to_string(arms_dir().join("urdf/panda.urdf")).unwrap();
+    let ArmFile::Whole(w) = ArmFile::from_str_with_urdf(&text, &urdf).unwrap() else {
+        panic!()
+    };
+    let arm = w.arm;
+    let mut p = JointSpaceProxy::new(&arm, JointSpaceParams::default()).unwrap();
+    let start = arm.point_in_root(arm.home());
+    let mut c = p.update(&start);
+    for i in 0..6000 {
+        let hip = start + Vector3::new(f64::from(i) * 1e-4, 0.0, 0.0);
+        c = p.update(&hip);
+    }
+    let names = c.active.names(&arm);
+    assert_eq!(names, "panda_joint4:max");
+    assert!((c.q_rad[3] - (-100f64).to_radians()).abs() < 1e-9);
+    assert_eq!(c.state, ProxyState::Contact);
+    assert!(arm.within_limits(&c.q_rad));
+}
+
+fn any_hip() -> impl Strategy<Value = [f64; 3]> {
+    let coordinate = prop_oneof![
+        8 => -0.3f64..0.3,
+        1 => -10.0f64..10.0,
+        1 => Just(f64::NAN),
+        1 => Just(1.7e308),
+        1 => Just(f64::NEG_INFINITY),
+    ];
+    [coordinate.clone(), coordinate.clone(), coordinate]
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig::with_cases(48))]
+
+    /// Whatever the stylus does: every joint within its range and velocity limit, the
+    /// tool's orientation within its tolerance, the force finite and within the device's
+    /// maximum.
+    #[test]
+    fn every_tick_keeps_the_invariants(
+        which in 0usize..2,
+        path in proptest::collection::vec(any_hip(), 1..60),
+        repeat in 1usize..40,
+    ) {
+        let a = &arms()[which];
+        let mut config = TickConfig::for_device(DevicePreset::OMNI);
+        config.mapping = a.mapping.clone();
+        let mut t = WholeArmTeleoperator::new(&a.arm, JointSpaceParams::default(), config.clone()).unwrap();
+        let tolerance = match a.arm.orientation() {
+            Orientation::Held { tolerance_rad } => tolerance_rad,
+            Orientation::Free => f64::INFINITY,
+        };
+        let mut last = *a.arm.home();
+        for hip in &path {
+            for _ in 0..repeat {
+                let out = t.tick(&Point3::from(*hip));
+                prop_assert!(a.arm.within_limits(&out.command_rad));
+                for (k, j) in a.arm.joints().iter().enumerate() {
+                    let v = (out.command_rad[k] - last[k]).abs() / config.period_s;
+                    prop_assert!(v <= j.rate.max_velocity_rad_s * (1.0 + 1e-9), "{} at {v} rad/s", j.name);
+                }
+                last = out.command_rad;
+                prop_assert!(out.orientation_error_rad <= tolerance + 1e-9);
+                prop_assert!(out.force_in_device_n.iter().all(|f| f.is_finite()));
+                prop_assert!(out.force_in_device_n.norm() <= config.device.max_force_n + 1e-9);
+            }
+        }
+    }
+}
+
+#[test]
+fn bad_whole_arm_files_are_refused_with_the_field() {
+    let urdf = std::fs::read_to_string(arms_dir().join("urdf/panda.urdf")).unwrap();
+    let good = std::fs::read_to_string(arms_dir().join("panda-7dof.toml")).unwrap();
+    for (change, expect) in [
+        (
+            ("positioning = \"all\"", "positioning = \"most\""),
+            "positioning",
+        ),
+        (("mode = \"held\"", "mode = \"fixed\""), "orientation.mode"),
+        (
+            ("tolerance_deg = 1.0", "tolerance_deg = 0.0"),
+            "orientation.tolerance_deg",
+        ),
+        (("45.0]  #", "45.0, 0.0]  #"), "home_deg"),
+        (("-135.0", "-190.0"), "home_deg"),
+        (
+            ("tolerance_deg = 1.0", "tolerance_deg = 1.0\nspeed = 2"),
+            "speed",
+        ),
+    ] {
+        let text = good.replace(change.0, change.1);
+        assert_ne!(text, good, "{change:?} changed nothing");
+        let err = ArmFile::from_str_with_urdf(&text, &urdf)
+            .unwrap_err()
+            .to_string();
+        assert!(err.contains(expect), "{change:?}: {err}");
+    }
+    // The three-joint loader says what to use instead.
+    let err = limen::arm::LoadedArm::from_file(&arms_dir().join("panda-7dof.toml"))
+        .unwrap_err()
+        .to_string();
+    assert!(err.contains("all"), "{err}");
+}
