@@ -435,3 +435,138 @@ fn bench_prints_every_renderer_side_by_side() {
     }
     assert!(out.contains("p99.9 us"));
 }
+
+/// `limen demo --arm arms/panda-7dof.toml --compare arms/panda.toml`: the joint-space
+/// proxy's sessions, one tick log per session with every joint named by its URDF name,
+/// every command within the limits (checked here against the URDF's ranges, read from
+/// the logs), and the reach table against the three-joint arm file.
+#[test]
+fn demo_of_an_arm_positioned_by_all_joints() {
+    let dir = scratch("demo-whole");
+    let root = env!("CARGO_MANIFEST_DIR");
+    let run = limen(
+        &[
+            "demo",
+            "--arm",
+            &format!("{root}/arms/panda-7dof.toml"),
+            "--compare",
+            &format!("{root}/arms/panda.toml"),
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        "",
+    );
+    let out = text(&run.stdout);
+    assert!(run.status.success(), "{out}\n{}", text(&run.stderr));
+    assert!(
+        out.contains("reach +x") && out.contains("panda_joint4:min"),
+        "{out}"
+    );
+    assert!(
+        out.contains("three joints") && out.contains("gained"),
+        "{out}"
+    );
+    // The reach behind the base (-x): the three-joint arm file's elbow stops it, all
+    // joints do not.
+    let gained: f64 = out
+        .lines()
+        .find(|l| l.starts_with("-x "))
+        .and_then(|l| l.split_whitespace().last())
+        .and_then(|v| v.parse().ok())
+        .unwrap_or_else(|| panic!("no -x row: {out}"));
+    assert!(gained > 100.0, "{out}");
+    // The URDF's ranges, read here.
+    let urdf = urdf_rs::read_file(format!("{root}/arms/urdf/panda.urdf")).unwrap();
+    let range = |name: &str| {
+        let j = urdf.joints.iter().find(|j| j.name == name).unwrap();
+        (j.limit.lower, j.limit.upper)
+    };
+    let log = std::fs::read_to_string(dir.join("ticks-panda-7dof-reach-plus-x.csv")).unwrap();
+    let mut lines = log.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    let joints: Vec<(usize, (f64, f64))> = (1..=7)
+        .map(|k| {
+            let name = format!("panda_joint{k}");
+            let at = header
+                .iter()
+                .position(|c| *c == format!("q_{name}"))
+                .unwrap_or_else(|| panic!("no q_{name} in {header:?}"));
+            (at, range(&name))
+        })
+        .collect();
+    let (mut rows, mut contact) = (0, 0);
+    let state = header.iter().position(|c| *c == "state").unwrap();
+    for line in lines {
+        let cells: Vec<&str> = line.split(',').collect();
+        for (at, (lo, hi)) in &joints {
+            let q: f64 = cells[*at].parse().unwrap();
+            assert!(q >= lo - 1e-9 && q <= hi + 1e-9, "{line}");
+        }
+        contact += usize::from(cells[state] == "contact");
+        rows += 1;
+    }
+    assert!(
+        rows > 5000 && contact > 1000,
+        "{rows} rows, {contact} in contact"
+    );
+}
+
+/// `limen bench --arm` on a whole arm: the tick's median, p99.9 and worst, with the
+/// baseline in the same run.
+#[test]
+fn bench_of_an_arm_positioned_by_all_joints() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let run = limen(
+        &[
+            "bench",
+            "--arm",
+            &format!("{root}/arms/ur5-6dof.toml"),
+            "--ticks",
+            "2000",
+        ],
+        "",
+    );
+    let out = text(&run.stdout);
+    assert!(run.status.success(), "{out}\n{}", text(&run.stderr));
+    assert!(out.contains("6 joints"), "{out}");
+    for row in [
+        "baseline: pose and Jacobian once",
+        "tick: joint-space proxy",
+    ] {
+        let cells: Vec<f64> = out
+            .lines()
+            .find(|l| l.starts_with(row))
+            .unwrap_or_else(|| panic!("no {row}: {out}"))[row.len()..]
+            .split_whitespace()
+            .map(|v| v.parse().unwrap())
+            .collect();
+        assert_eq!(cells.len(), 6, "{out}");
+        assert!(
+            cells[0] > 0.0 && cells[0] <= cells[2] && cells[2] <= cells[3],
+            "{out}"
+        );
+    }
+}
+
+/// A three-joint command given a whole-arm file says what takes it, and `--compare`
+/// without one is refused.
+#[test]
+fn whole_arm_files_are_refused_where_they_do_not_fit() {
+    let root = env!("CARGO_MANIFEST_DIR");
+    let run = limen(
+        &["info", "--arm", &format!("{root}/arms/panda-7dof.toml")],
+        "",
+    );
+    let err = text(&run.stderr);
+    assert!(!run.status.success());
+    assert!(
+        err.contains("positioning") && err.contains("limen demo"),
+        "{err}"
+    );
+    let run = limen(
+        &["demo", "--compare", &format!("{root}/arms/panda.toml")],
+        "",
+    );
+    assert!(!run.status.success());
+    assert!(text(&run.stderr).contains("--compare"));
+}

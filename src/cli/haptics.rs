@@ -113,11 +113,23 @@ pub struct DemoArgs {
     /// Folder for the cloud and the tick logs (created if missing).
     #[arg(long, short, default_value = "limen-demo", value_name = "DIR")]
     out: PathBuf,
+    /// With an arm file that positions with all joints: a three-joint arm file of the same
+    /// arm, to report how much farther the point goes before a limit is felt.
+    #[arg(long, value_name = "ARM_FILE")]
+    compare: Option<PathBuf>,
     #[command(flatten)]
     haptic: HapticArgs,
 }
 
 pub fn run_demo(args: DemoArgs) -> Result<()> {
+    if let Some(whole) = super::whole::whole_arm_file(args.haptic.arm.as_ref())? {
+        return super::whole::run_demo(&whole, &args.haptic, &args.out, args.compare.as_ref());
+    }
+    if args.compare.is_some() {
+        bail!(
+            "--compare is for an arm file that positions with all joints (positioning = \"all\")"
+        );
+    }
     let loaded = load_arm(args.haptic.arm.as_ref())?;
     let arm = &loaded.arm;
     let config = args.haptic.config(&loaded)?;
@@ -343,6 +355,9 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
     }
     if !args.arms.is_empty() {
         return bench_arms(&args);
+    }
+    if let Some(whole) = super::whole::whole_arm_file(args.haptic.arm.as_ref())? {
+        return super::whole::run_bench(&whole, &args.haptic, args.ticks);
     }
     let loaded = load_arm(args.haptic.arm.as_ref())?;
     let arm = &loaded.arm;

@@ -13,6 +13,7 @@ mod serve;
 mod table;
 #[cfg(feature = "figures")]
 mod view;
+mod whole;
 
 use std::path::PathBuf;
 

@@ -54,8 +54,13 @@ pub struct HapticArgs {
 impl HapticArgs {
     /// The tick's configuration, with `loaded`'s device mapping.
     pub fn config(&self, loaded: &LoadedArm) -> Result<TickConfig> {
+        self.config_for(&loaded.device)
+    }
+
+    /// The tick's configuration, with an arm file's device mapping.
+    pub fn config_for(&self, device: &limen::arm::DeviceDefaults) -> Result<TickConfig> {
         let mut c = TickConfig::for_device(self.device.clone());
-        c.mapping = DeviceMapping::from_defaults(&loaded.device)?;
+        c.mapping = DeviceMapping::from_defaults(device)?;
         if let Some(k) = self.stiffness {
             c.stiffness_n_per_m = k;
         }

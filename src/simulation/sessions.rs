@@ -46,24 +46,30 @@ impl Script {
 
     /// The target at time `t` (robot frame) and the phase name.
     pub fn target_at(&self, t: f64) -> (Point3<f64>, &'static str) {
-        let mut from = self.start_in_robot;
-        let mut t0 = 0.0;
-        for p in &self.phases {
-            if t <= t0 + p.duration_s {
-                let s = if p.duration_s > 0.0 {
-                    (t - t0) / p.duration_s
-                } else {
-                    1.0
-                };
-                // Smooth start and stop (minimum jerk profile).
-                let s = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
-                return (from + (p.to_in_robot - from) * s, p.name);
-            }
-            from = p.to_in_robot;
-            t0 += p.duration_s;
-        }
-        (from, self.phases.last().map_or("end", |p| p.name))
+        phase_target(&self.start_in_robot, &self.phases, t)
     }
+}
+
+/// The target at time `t` of `phases` from `start` (robot frame), and the phase's name:
+/// each phase moves it to its end on a minimum-jerk profile.
+pub fn phase_target(start: &Point3<f64>, phases: &[Phase], t: f64) -> (Point3<f64>, &'static str) {
+    let mut from = *start;
+    let mut t0 = 0.0;
+    for p in phases {
+        if t <= t0 + p.duration_s {
+            let s = if p.duration_s > 0.0 {
+                (t - t0) / p.duration_s
+            } else {
+                1.0
+            };
+            // Smooth start and stop (minimum jerk profile).
+            let s = s * s * s * (10.0 - 15.0 * s + 6.0 * s * s);
+            return (from + (p.to_in_robot - from) * s, p.name);
+        }
+        from = p.to_in_robot;
+        t0 += p.duration_s;
+    }
+    (from, phases.last().map_or("end", |p| p.name))
 }
 
 /// One script per reachable surface of `cloud`: a contact point well inside the surface,

@@ -1,0 +1,302 @@
+//! `limen demo` and `limen bench` for an arm file that positions with all joints
+//! (`positioning = "all"`): the joint-space proxy's sessions, the reach gained over a
+//! three-joint arm file, and the tick's latency.
+
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+use anyhow::{bail, Context, Result};
+use limen::arm::{home_configuration, ArmFile, ArmModel, LoadedArm, LoadedWholeArm, WholeArm};
+use limen::haptics::{
+    ExactParams, ExactRenderer, JointSpaceParams, JointSpaceProxy, Renderer, TickConfig,
+    WholeArmTeleoperator,
+};
+use limen::io::write_atomically;
+use limen::simulation::{
+    orientation_word, reach_along, run_whole, whole_scripts, write_whole_ticks_csv,
+};
+use nalgebra::{Point3, Vector3};
+
+use super::haptics::{quantile, HapticArgs};
+
+/// The arm file at `path`, when it positions with all joints.
+pub fn whole_arm_file(path: Option<&PathBuf>) -> Result<Option<LoadedWholeArm>> {
+    let Some(path) = path else {
+        return Ok(None);
+    };
+    match ArmFile::from_file(path)
+        .with_context(|| format!("cannot load the arm file {}", path.display()))?
+    {
+        ArmFile::Whole(w) => Ok(Some(w)),
+        ArmFile::Positioned(_) => Ok(None),
+    }
+}
+
+/// A file name for a session: `reach +x` -> `reach-plus-x`, `elbow_joint:max` ->
+/// `elbow_joint-max`.
+fn slug(name: &str) -> String {
+    name.replace(" +", "-plus-")
+        .replace(" -", "-minus-")
+        .replace([' ', ':'], "-")
+}
+
+/// The six directions the reach is measured along.
+const DIRECTIONS: [(&str, [f64; 3]); 6] = [
+    ("+x", [1.0, 0.0, 0.0]),
+    ("-x", [-1.0, 0.0, 0.0]),
+    ("+y", [0.0, 1.0, 0.0]),
+    ("-y", [0.0, -1.0, 0.0]),
+    ("+z", [0.0, 0.0, 1.0]),
+    ("-z", [0.0, 0.0, -1.0]),
+];
+
+/// `limen demo --arm WHOLE.toml [--compare THREE.toml]`.
+pub fn run_demo(
+    loaded: &LoadedWholeArm,
+    haptic: &HapticArgs,
+    out: &Path,
+    compare: Option<&PathBuf>,
+) -> Result<()> {
+    let arm = &loaded.arm;
+    let config = haptic.config_for(&loaded.device)?;
+    let params = JointSpaceParams {
+        period_s: config.period_s,
+        ..JointSpaceParams::default()
+    };
+    std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
+    println!(
+        "limen demo: feel the limits of the {}, positioned by all {} of its joints (tool orientation {}).",
+        arm.name(),
+        arm.joints().iter().filter(|j| !j.held).count(),
+        orientation_word(arm)
+    );
+    println!(
+        "  the proxy is a configuration of every joint: each tick, {} damped least-squares steps toward the stylus,",
+        params.iterations
+    );
+    println!("  every joint within its range and velocity limit; the spring to the stylus is the force ({}, {} N/m)", config.device.name, config.stiffness_n_per_m);
+    println!("A simulated hand drives the tool 0.8 m along each axis (the reach) and toward each joint's limit, at 0.1 m/s.\n");
+    let stem = loaded
+        .path
+        .as_ref()
+        .and_then(|p| p.file_stem())
+        .map_or("arm".to_string(), |s| s.to_string_lossy().into_owned());
+    let sessions = whole_scripts(arm);
+    let width = sessions
+        .iter()
+        .map(|s| s.name.len())
+        .max()
+        .unwrap_or(8)
+        .max(8);
+    println!(
+        "{:<width$} {:>7} {:>9} {:>8} {:>9} {:>10} {:>7}  active limits",
+        "session", "ticks", "contact", "peak N", "reach mm", "orient deg", "limits"
+    );
+    let mut inside = true;
+    #[cfg(feature = "figures")]
+    let mut plots = 0;
+    for script in &sessions {
+        let mut teleop = WholeArmTeleoperator::new(arm, params.clone(), config.clone())?;
+        let (log, s) = run_whole(&mut teleop, script);
+        println!(
+            "{:<width$} {:>7} {:>8.0}% {:>8.2} {:>9.1} {:>10.3} {:>7}  {}",
+            s.name,
+            s.ticks,
+            100.0 * s.contact_ticks as f64 / s.ticks.max(1) as f64,
+            s.peak_force_n,
+            s.reach_m * 1e3,
+            s.worst_orientation_rad.to_degrees(),
+            if s.within_limits { "yes" } else { "NO" },
+            if s.active.is_empty() {
+                "-".to_string()
+            } else {
+                s.active.join(", ")
+            }
+        );
+        inside &= s.within_limits;
+        let name = format!("{stem}-{}", slug(&s.name));
+        let path = out.join(format!("ticks-{name}.csv"));
+        write_atomically(&path, |w| {
+            write_whole_ticks_csv(w, arm, &log, config.period_s)
+        })?;
+        #[cfg(feature = "figures")]
+        {
+            plots += whole_figures(arm, &log, out, &name, config.period_s)?;
+        }
+    }
+    println!("contact: the share of ticks the proxy was held back; reach: how far the proxy went along the push;\norient: the tool's largest angle from its held orientation; limits: every command within every joint's range and velocity limit");
+    reach_table(arm, &config, compare)?;
+    #[cfg(feature = "figures")]
+    println!(
+        "\nwrote {} session plots to {}",
+        plots,
+        out.join("plots").display()
+    );
+    println!("wrote {} tick logs to {}", sessions.len(), out.display());
+    if !inside {
+        bail!("a joint command left the limits");
+    }
+    Ok(())
+}
+
+/// How far the point goes from home before a limit is felt, per direction, and against
+/// the three-joint arm file `compare` (its exact renderer, from its own home).
+fn reach_table(arm: &WholeArm, config: &TickConfig, compare: Option<&PathBuf>) -> Result<()> {
+    let three = match compare {
+        Some(path) => Some(
+            LoadedArm::from_file(path)
+                .with_context(|| format!("cannot load the arm file {}", path.display()))?,
+        ),
+        None => None,
+    };
+    println!(
+        "\nreach before a limit is felt, from home, the stylus moving at 0.05 m/s (mm){}",
+        three
+            .as_ref()
+            .map_or(String::new(), |t| format!(", against {}", t.arm.name()))
+    );
+    println!(
+        "{:<10} {:>12} {:>14} {:>10}",
+        "direction", "all joints", "three joints", "gained"
+    );
+    let params = JointSpaceParams {
+        period_s: config.period_s,
+        ..JointSpaceParams::default()
+    };
+    let start = arm.point_in_root(arm.home());
+    for (name, d) in DIRECTIONS {
+        let d = Vector3::from(d);
+        let mut proxy = JointSpaceProxy::new(arm, params.clone())?;
+        let whole = reach_along(&start, &d, 1.5, |h| proxy.update(h).proxy_in_robot);
+        let cells = match &three {
+            Some(t) => {
+                let home = t.arm.forward(&home_configuration(&t.arm));
+                let mut exact = ExactRenderer::new(&t.arm, ExactParams::default());
+                exact.reset(&home);
+                let r = reach_along(&home, &d, 1.5, |h: &Point3<f64>| {
+                    exact.update(h).proxy_in_robot
+                });
+                format!("{:>14.1} {:>+10.1}", r * 1e3, (whole - r) * 1e3)
+            }
+            None => format!("{:>14} {:>10}", "-", "-"),
+        };
+        println!("{:<10} {:>12.1} {cells}", name, whole * 1e3);
+    }
+    Ok(())
+}
+
+/// Force and path plots of one session, into `out/plots`; the number of files.
+#[cfg(feature = "figures")]
+fn whole_figures(
+    arm: &WholeArm,
+    log: &[limen::haptics::WholeTickOutput],
+    out: &Path,
+    stem: &str,
+    period_s: f64,
+) -> Result<usize> {
+    use limen::figures::{session_plots, TickRow};
+    use limen::simulation::active_label;
+    let dir = out.join("plots");
+    std::fs::create_dir_all(&dir)?;
+    let rows: Vec<TickRow> = log
+        .iter()
+        .map(|t| TickRow {
+            t_s: t.tick as f64 * period_s,
+            force_n: t.force_in_device_n.norm(),
+            penetration_m: t.penetration_m,
+            active: active_label(arm, t)
+                .split('+')
+                .filter(|s| *s != "-")
+                .map(str::to_string)
+                .collect(),
+            hip_in_robot: [t.hip_in_robot.x, t.hip_in_robot.y, t.hip_in_robot.z],
+            proxy_in_robot: [t.proxy_in_robot.x, t.proxy_in_robot.y, t.proxy_in_robot.z],
+        })
+        .collect();
+    Ok(session_plots(&rows, &dir, stem)?.len())
+}
+
+/// `limen bench --arm WHOLE.toml`: the tick's latency over the demo's sessions, with one
+/// evaluation of the kinematics (pose and Jacobian) per tick as the baseline in the same
+/// run.
+pub fn run_bench(loaded: &LoadedWholeArm, haptic: &HapticArgs, ticks: usize) -> Result<()> {
+    let arm = &loaded.arm;
+    let config = haptic.config_for(&loaded.device)?;
+    let params = JointSpaceParams {
+        period_s: config.period_s,
+        ..JointSpaceParams::default()
+    };
+    // The stylus stream: the demo's sessions, recorded once closed loop.
+    let mut stream = Vec::new();
+    for script in whole_scripts(arm) {
+        let mut teleop = WholeArmTeleoperator::new(arm, params.clone(), config.clone())?;
+        let (log, _) = run_whole(&mut teleop, &script);
+        stream.extend(log.iter().map(|t| t.hip_in_device));
+    }
+    if stream.is_empty() {
+        bail!("no sessions to replay");
+    }
+    let n = ticks.max(1);
+    println!(
+        "{}: {} joints, {} iterations per tick; tick latency over {n} ticks of the demo's sessions ({}); the 1 kHz loop allows 1000 us",
+        arm.name(),
+        arm.dof(),
+        params.iterations,
+        config.device.name
+    );
+    println!(
+        "\n{:<34} {:>10} {:>10} {:>10} {:>10} {:>11} {:>16}",
+        "", "median us", "p99 us", "p99.9 us", "max us", "ticks/s", "median / baseline"
+    );
+    let mut jacobian = [[0.0; 6]; limen::arm::MAX_CHAIN_JOINTS];
+    let q = *arm.home();
+    let baseline = time(n, &stream, |h| {
+        let p = config.mapping.robot_from_device(h);
+        let mut q = q;
+        q[0] += p.x * 1e-9; // depend on the input
+        std::hint::black_box(arm.jacobian(&q, &mut jacobian));
+    });
+    let mut teleop = WholeArmTeleoperator::new(arm, params, config.clone())?;
+    let tick = time(n, &stream, |h| {
+        std::hint::black_box(teleop.tick(h));
+    });
+    for (name, l) in [
+        ("baseline: pose and Jacobian once", &baseline),
+        ("tick: joint-space proxy", &tick),
+    ] {
+        println!(
+            "{:<34} {:>10.2} {:>10.2} {:>10.2} {:>10.1} {:>11.0} {:>16.2}",
+            name,
+            l[0],
+            l[1],
+            l[2],
+            l[3],
+            l[4],
+            l[0] / baseline[0].max(1e-9)
+        );
+    }
+    Ok(())
+}
+
+/// Median, p99, p99.9 and max of `n` calls on `stream`, microseconds, and calls per second.
+fn time(n: usize, stream: &[Point3<f64>], mut f: impl FnMut(&Point3<f64>)) -> [f64; 5] {
+    for h in stream.iter().take(100) {
+        f(h);
+    }
+    let mut us = Vec::with_capacity(n);
+    let started = Instant::now();
+    for k in 0..n {
+        let t = Instant::now();
+        f(&stream[k % stream.len()]);
+        us.push(t.elapsed().as_secs_f64() * 1e6);
+    }
+    let total = started.elapsed().as_secs_f64();
+    us.sort_by(f64::total_cmp);
+    [
+        quantile(&us, 0.5),
+        quantile(&us, 0.99),
+        quantile(&us, 0.999),
+        us[n - 1],
+        n as f64 / total,
+    ]
+}

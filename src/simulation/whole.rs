@@ -1,0 +1,303 @@
+//! Sessions for an arm positioned by all of its joints ([`WholeArm`]): a simulated hand
+//! drives the tool to the edge of its reach in six directions, and toward each joint's
+//! limit in turn, closed loop at 1 kHz through the [`WholeArmTeleoperator`]; and the tick
+//! log as CSV.
+
+use std::io::Write;
+
+use nalgebra::{Point3, Vector3};
+
+use super::operator::Hand;
+use super::sessions::{phase_target, Phase};
+use crate::arm::{column_word, Orientation, WholeArm};
+use crate::haptics::{ProxyState, WholeArmTeleoperator, WholeTickOutput};
+use crate::simulation::TICK_COLUMNS_HEAD;
+
+/// How fast the scripted hand moves, metres per second (robot frame).
+const SPEED_M_S: f64 = 0.1;
+
+/// A scripted session of a whole arm.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WholeScript {
+    /// Session name: `reach +x`, or the joint limit it aims at (`panda_joint4:max`).
+    pub name: String,
+    /// Where the hand starts, robot frame (the tool's point at home).
+    pub start_in_robot: Point3<f64>,
+    /// The direction of the push, robot frame, unit.
+    pub direction: Vector3<f64>,
+    /// The phases, in order.
+    pub phases: Vec<Phase>,
+}
+
+impl WholeScript {
+    /// Total length, seconds.
+    pub fn duration_s(&self) -> f64 {
+        self.phases.iter().map(|p| p.duration_s).sum()
+    }
+
+    /// The target at time `t` (robot frame) and the phase name.
+    pub fn target_at(&self, t: f64) -> (Point3<f64>, &'static str) {
+        phase_target(&self.start_in_robot, &self.phases, t)
+    }
+}
+
+/// Out to `to`, hold a second, and back to `start`, at the scripted speed.
+fn out_and_back(start: &Point3<f64>, to: Point3<f64>) -> Vec<Phase> {
+    let d = (to - start).norm();
+    vec![
+        Phase {
+            name: "push",
+            to_in_robot: to,
+            duration_s: (d / SPEED_M_S).max(0.5),
+        },
+        Phase {
+            name: "hold",
+            to_in_robot: to,
+            duration_s: 1.0,
+        },
+        Phase {
+            name: "back out",
+            to_in_robot: *start,
+            duration_s: (0.5 * d / SPEED_M_S).max(0.5),
+        },
+    ]
+}
+
+/// The sessions of `arm`: from the tool's point at home, a push 0.8 m along each axis of
+/// the robot frame (the reach), then for each joint with a limit within 200 degrees of
+/// home (a joint of +-360 degrees is a full turn away), toward the point the tool would
+/// have with that joint 20 % past its limit and the others at home.
+pub fn whole_scripts(arm: &WholeArm) -> Vec<WholeScript> {
+    let home = *arm.home();
+    let start = arm.point_in_root(&home);
+    let mut out = Vec::new();
+    for (name, d) in [
+        ("reach +x", Vector3::x()),
+        ("reach -x", -Vector3::x()),
+        ("reach +y", Vector3::y()),
+        ("reach -y", -Vector3::y()),
+        ("reach +z", Vector3::z()),
+        ("reach -z", -Vector3::z()),
+    ] {
+        out.push(WholeScript {
+            name: name.to_string(),
+            start_in_robot: start,
+            direction: d,
+            phases: out_and_back(&start, start + d * 0.8),
+        });
+    }
+    for (k, j) in arm.joints().iter().enumerate() {
+        if j.held {
+            continue;
+        }
+        for (bound, side) in [(j.lower_rad, "min"), (j.upper_rad, "max")] {
+            if !(bound.is_finite() && (bound - home[k]).abs() <= 200f64.to_radians()) {
+                continue;
+            }
+            let mut q = home;
+            q[k] = home[k] + 1.2 * (bound - home[k]);
+            let to = arm.point_in_root(&q);
+            let d = to - start;
+            if d.norm() < 0.01 {
+                continue; // the joint barely moves the point (a wrist roll)
+            }
+            out.push(WholeScript {
+                name: format!("{}:{side}", j.name),
+                start_in_robot: start,
+                direction: d.normalize(),
+                phases: out_and_back(&start, to),
+            });
+        }
+    }
+    out
+}
+
+/// What one whole-arm session did.
+#[derive(Clone, Debug, PartialEq)]
+pub struct WholeSummary {
+    /// Session name.
+    pub name: String,
+    /// Ticks run.
+    pub ticks: usize,
+    /// Ticks in contact.
+    pub contact_ticks: usize,
+    /// The limits that were active, in the order first seen (`reach` where the arm was
+    /// stopped by its reach or the tool's orientation, with no joint at a limit).
+    pub active: Vec<String>,
+    /// Largest force, newtons.
+    pub peak_force_n: f64,
+    /// Farthest the proxy went along the session's direction, metres.
+    pub reach_m: f64,
+    /// Largest angle between the tool's orientation and the held one, radians.
+    pub worst_orientation_rad: f64,
+    /// Whether every command was within every joint's range and velocity limit.
+    pub within_limits: bool,
+}
+
+/// Run `script` closed loop: the hand follows the script's target and is pushed back by
+/// the force; the robot starts at rest at home.
+pub fn run_whole(
+    teleop: &mut WholeArmTeleoperator<'_>,
+    script: &WholeScript,
+) -> (Vec<WholeTickOutput>, WholeSummary) {
+    let arm = teleop.arm();
+    let dt = teleop.config().period_s;
+    teleop.place_robot(arm.home());
+    let m = teleop.config().mapping.clone();
+    let mut hand = Hand::at(m.device_from_robot(&script.start_in_robot));
+    let mut force = Vector3::zeros();
+    let ticks = (script.duration_s() / dt).round() as usize;
+    let mut log = Vec::with_capacity(ticks);
+    let mut summary = WholeSummary {
+        name: script.name.clone(),
+        ticks,
+        contact_ticks: 0,
+        active: Vec::new(),
+        peak_force_n: 0.0,
+        reach_m: 0.0,
+        worst_orientation_rad: 0.0,
+        within_limits: true,
+    };
+    let mut last = *arm.home();
+    for k in 0..ticks {
+        let (target, _) = script.target_at(k as f64 * dt);
+        hand.step(&m.device_from_robot(&target), &force, dt);
+        let out = teleop.tick(&hand.position());
+        force = out.force_in_device_n;
+        summary.peak_force_n = summary.peak_force_n.max(force.norm());
+        summary.reach_m = summary
+            .reach_m
+            .max((out.proxy_in_robot - script.start_in_robot).dot(&script.direction));
+        summary.worst_orientation_rad =
+            summary.worst_orientation_rad.max(out.orientation_error_rad);
+        let speeds_ok = arm.joints().iter().enumerate().all(|(j, joint)| {
+            (out.command_rad[j] - last[j]).abs()
+                <= joint.rate.max_velocity_rad_s * dt * (1.0 + 1e-9)
+        });
+        summary.within_limits &= arm.within_limits(&out.command_rad) && speeds_ok;
+        last = out.command_rad;
+        if out.state == ProxyState::Contact {
+            summary.contact_ticks += 1;
+            let label = active_label(arm, &out);
+            for name in label.split('+') {
+                if !summary.active.iter().any(|a| a == name) {
+                    summary.active.push(name.to_string());
+                }
+            }
+        }
+        log.push(out);
+    }
+    (log, summary)
+}
+
+/// The limits holding the proxy back, `+`-separated: joints at a limit, `orientation` at
+/// the edge of its tolerance, else `reach`; `-` when free.
+pub fn active_label(arm: &WholeArm, out: &WholeTickOutput) -> String {
+    if out.state == ProxyState::Free {
+        return "-".to_string();
+    }
+    let mut label = out.active.names(arm);
+    if out.orientation_limited {
+        if !label.is_empty() {
+            label.push('+');
+        }
+        label.push_str("orientation");
+    }
+    if label.is_empty() {
+        label.push_str("reach");
+    }
+    label
+}
+
+/// How far a proxy goes from `start` along `direction` (unit) before the stylus, moving
+/// at 0.05 m/s, is 1 mm past it, metres (up to `max_m`): `proxy` takes the stylus's
+/// position (robot frame) and gives the proxy's. The reach the operator has before a
+/// limit is felt, for any renderer.
+pub fn reach_along(
+    start: &Point3<f64>,
+    direction: &Vector3<f64>,
+    max_m: f64,
+    mut proxy: impl FnMut(&Point3<f64>) -> Point3<f64>,
+) -> f64 {
+    let step = 0.05 * 1e-3;
+    let mut travelled = 0.0;
+    let mut reach: f64 = 0.0;
+    while travelled < max_m {
+        travelled += step;
+        let hip = start + direction * travelled;
+        let p = proxy(&hip);
+        reach = reach.max((p - start).dot(direction));
+        if (hip - p).norm() > 1e-3 {
+            break;
+        }
+    }
+    reach
+}
+
+/// The header row of a whole arm's tick log.
+pub fn whole_tick_columns(arm: &WholeArm) -> String {
+    let q: Vec<String> = arm
+        .joints()
+        .iter()
+        .map(|j| format!("q_{}", column_word(&j.name)))
+        .collect();
+    let dq: Vec<String> = q.iter().map(|c| format!("d{c}")).collect();
+    format!(
+        "{TICK_COLUMNS_HEAD},{},state,active,penetration_m,{},orientation_error_rad",
+        q.join(","),
+        dq.join(",")
+    )
+}
+
+/// Write `ticks` of `arm` as CSV with the header row, time from `period_s`.
+pub fn write_whole_ticks_csv(
+    out: &mut dyn Write,
+    arm: &WholeArm,
+    ticks: &[WholeTickOutput],
+    period_s: f64,
+) -> std::io::Result<()> {
+    writeln!(out, "{}", whole_tick_columns(arm))?;
+    let n = arm.dof();
+    for t in ticks {
+        let v = |p: &Point3<f64>| format!("{:.9},{:.9},{:.9}", p.x, p.y, p.z);
+        write!(
+            out,
+            "{:.3},{},{},{},{},{},{:.6},{:.6},{:.6},{:.4}",
+            t.tick as f64 * period_s,
+            t.tick,
+            u8::from(t.input_valid),
+            v(&t.hip_in_device),
+            v(&t.hip_in_robot),
+            v(&t.proxy_in_robot),
+            t.force_in_device_n.x,
+            t.force_in_device_n.y,
+            t.force_in_device_n.z,
+            t.force_scale,
+        )?;
+        for q in &t.command_rad[..n] {
+            write!(out, ",{q:.9}")?;
+        }
+        write!(
+            out,
+            ",{},{},{:.9}",
+            t.state.name(),
+            active_label(arm, t),
+            t.penetration_m
+        )?;
+        for w in &t.command_velocity_rad_s[..n] {
+            write!(out, ",{w:.9}")?;
+        }
+        writeln!(out, ",{:.9}", t.orientation_error_rad)?;
+    }
+    Ok(())
+}
+
+/// Whether the arm holds its tool's orientation (for reports).
+pub fn orientation_word(arm: &WholeArm) -> String {
+    match arm.orientation() {
+        Orientation::Held { tolerance_rad } => {
+            format!("held within {:.2} degrees", tolerance_rad.to_degrees())
+        }
+        Orientation::Free => "free".to_string(),
+    }
+}
