@@ -582,3 +582,122 @@ fn a_seven_joint_arm_is_served_whole() {
         "at rest at the end"
     );
 }
+
+/// An arm positioned by all of its joints goes through the bridge: `limen serve --arm
+/// arms/panda-7dof.toml` drives the joint-space proxy; replies and robot commands carry all
+/// seven joints in chain order, every one within the URDF's range (read here with urdf-rs)
+/// and velocity limit, joints 3, 5 and 7 moving too (the whole arm positions the point);
+/// a push past the reach is answered with a force back and the reply flags contact.
+#[test]
+fn an_arm_positioned_by_all_joints_is_served() {
+    use std::io::BufRead;
+    let root = env!("CARGO_MANIFEST_DIR");
+    let robot = RobotSide::start();
+    let mut server = start_server(&[
+        "--arm",
+        &format!("{root}/arms/panda-7dof.toml"),
+        "--robot-out",
+        &robot.addr.to_string(),
+    ]);
+    let mut line = String::new();
+    server.out.read_line(&mut line).unwrap();
+    let names: Vec<String> = (1..=7).map(|k| format!("panda_joint{k}")).collect();
+    assert!(
+        line.starts_with("joint command: 7 slots") && line.trim_end().ends_with(&names.join(", ")),
+        "{line}"
+    );
+    let urdf = urdf_rs::read_file(format!("{root}/arms/urdf/panda.urdf")).unwrap();
+    let limits: Vec<(f64, f64, f64)> = names
+        .iter()
+        .map(|n| {
+            let j = urdf.joints.iter().find(|j| &j.name == n).unwrap();
+            (j.limit.lower, j.limit.upper, j.limit.velocity)
+        })
+        .collect();
+    let within = |q: &[f64], what: &str| {
+        assert_eq!(q.len(), 7, "{what}: seven joints");
+        for (k, (&v, &(lo, hi, _))) in q.iter().zip(&limits).enumerate() {
+            assert!(
+                v >= lo - 1e-9 && v <= hi + 1e-9,
+                "{what}: {} = {v}",
+                names[k]
+            );
+        }
+    };
+    let session = server.session;
+    let device = UdpSocket::bind("127.0.0.1:0").unwrap();
+    device
+        .set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    // Rest while the proxy comes over from home, circle, then push far out along the
+    // device's -z (the robot's +x): past the reach.
+    let (mut replies, mut pushed_back) = (0, 0);
+    for seq in 1..=4000u32 {
+        let t = f64::from(seq.saturating_sub(1000)) * 1e-3;
+        let hip = if seq <= 3000 {
+            [0.02 * (2.0 * t).sin(), 0.02 * (1.3 * t).sin(), 0.0]
+        } else {
+            [0.0, 0.0, -0.1 * f64::from(seq - 3000) / 1000.0]
+        };
+        device
+            .send_to(&device_state(seq, hip, session), server.addr)
+            .unwrap();
+        let mut buf = [0u8; 512];
+        let deadline = Instant::now() + Duration::from_millis(500);
+        while Instant::now() < deadline {
+            let Ok((n, _)) = device.recv_from(&mut buf) else {
+                continue;
+            };
+            let r = decode_reply(&buf[..n], &limen::bridge::Authenticator::none())
+                .expect("replies decode");
+            assert_eq!(r.joint_count, 7);
+            within(r.joints(), "reply");
+            if r.seq == seq && r.flags & FLAG_WATCHDOG == 0 {
+                replies += 1;
+                // Past the reach: contact, and the force pushes the stylus back (+z).
+                if seq > 3900 && r.state == 1 && r.force_n[2] > 0.5 {
+                    pushed_back += 1;
+                }
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_micros(300));
+    }
+    assert!(replies >= 3900, "{replies} of 4000 states answered");
+    assert!(
+        pushed_back > 50,
+        "{pushed_back} replies pushed back past the reach"
+    );
+    let status = Command::new("kill")
+        .args(["-TERM", &server.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(server.child.wait().unwrap().success());
+    std::thread::sleep(Duration::from_millis(100));
+    robot.done.store(true, std::sync::atomic::Ordering::Relaxed);
+    robot.collector.join().unwrap();
+    let commands = robot.commands.lock().unwrap();
+    assert!(commands.len() >= 3900, "{} robot commands", commands.len());
+    let mut moved = [0.0f64; 7];
+    let home = &commands[0].q_rad;
+    for w in commands.windows(2) {
+        let (a, b) = (&w[0], &w[1]);
+        assert_eq!(b.joint_count, 7);
+        within(b.joints(), "robot command");
+        for k in 0..7 {
+            moved[k] = moved[k].max((b.q_rad[k] - home[k]).abs());
+            if b.seq == a.seq.wrapping_add(1) {
+                let speed = (b.q_rad[k] - a.q_rad[k]).abs() / 0.001;
+                assert!(
+                    speed <= limits[k].2 * (1.0 + 1e-9),
+                    "{}: {speed} rad/s",
+                    names[k]
+                );
+            }
+        }
+    }
+    for k in [2, 4, 6] {
+        assert!(moved[k] > 1e-3, "{} never moved: {moved:?}", names[k]);
+    }
+}

@@ -365,4 +365,23 @@ impl WholeArm {
         }
         out
     }
+
+    /// Joint velocities `v` in the controller's convention (`driver_sign * v`).
+    pub fn driver_rates(&self, v: &ChainConfiguration) -> ChainConfiguration {
+        let mut out = [0.0; MAX_CHAIN_JOINTS];
+        for (k, j) in self.joints.iter().enumerate() {
+            out[k] = j.driver_sign * v[k];
+        }
+        out
+    }
+
+    /// URDF values from values in the controller's convention (the inverse of
+    /// [`driver_values`](Self::driver_values)).
+    pub fn from_driver_values(&self, driver: &ChainConfiguration) -> ChainConfiguration {
+        let mut out = [0.0; MAX_CHAIN_JOINTS];
+        for (k, j) in self.joints.iter().enumerate() {
+            out[k] = (driver[k] - j.driver_offset_rad) / j.driver_sign;
+        }
+        out
+    }
 }

@@ -16,8 +16,7 @@ use std::time::{Duration, Instant};
 use super::key::{random_bytes, Authenticator, Key};
 use super::monitor::Monitor;
 use super::protocol::*;
-use crate::arm::ArmModel;
-use crate::haptics::{ProxyState, Renderer, Teleoperator, TickOutput};
+use crate::haptics::{ProxyState, Servo, TickOutput};
 
 /// How the bridge behaves.
 #[derive(Clone, Debug, PartialEq)]
@@ -180,9 +179,9 @@ struct Device {
 /// Run the bridge on `socket` until `stop` is set; returns the statistics. The last
 /// datagram to the device is a zero-force reply flagged [`FLAG_SHUTDOWN`], and the robot's
 /// last command says hold.
-pub fn run<A: ArmModel + ?Sized, R: Renderer>(
+pub fn run<S: Servo + ?Sized>(
     socket: &UdpSocket,
-    teleop: &mut Teleoperator<'_, A, R>,
+    teleop: &mut S,
     config: &BridgeConfig,
     stop: &AtomicBool,
 ) -> std::io::Result<Stats> {
@@ -191,9 +190,9 @@ pub fn run<A: ArmModel + ?Sized, R: Renderer>(
 
 /// [`run`], leaving every tick (each accepted state's, and each hold's) in `monitor` for
 /// another thread to read; the loop never waits for that reader.
-pub fn run_monitored<A: ArmModel + ?Sized, R: Renderer>(
+pub fn run_monitored<S: Servo + ?Sized>(
     socket: &UdpSocket,
-    teleop: &mut Teleoperator<'_, A, R>,
+    teleop: &mut S,
     config: &BridgeConfig,
     stop: &AtomicBool,
     monitor: Option<&Monitor>,
@@ -218,7 +217,7 @@ pub fn run_monitored<A: ArmModel + ?Sized, R: Renderer>(
     let wire = Wire {
         socket,
         config,
-        joint_count: teleop.arm().command_joints().len(),
+        joint_count: teleop.command_joint_count(),
         session,
         auth: config
             .key
@@ -274,7 +273,7 @@ pub fn run_monitored<A: ArmModel + ?Sized, R: Renderer>(
                         let silent = now.duration_since(d.last_valid);
                         // Released after a second of silence, once the robot is at
                         // rest (an arm that brakes for longer keeps its holds).
-                        let at_rest = teleop.limiter().velocity_rad_s().iter().all(|v| *v == 0.0);
+                        let at_rest = teleop.at_rest();
                         if silent > config.release_after && at_rest {
                             device = None;
                         } else if silent > config.watchdog {
@@ -292,7 +291,7 @@ pub fn run_monitored<A: ArmModel + ?Sized, R: Renderer>(
                             held.force_scale = out.force_scale;
                             show(&held);
                             let reply = reply_of(
-                                teleop.arm(),
+                                &*teleop,
                                 &held,
                                 d.last_seq,
                                 d.last_t_us,
@@ -450,7 +449,7 @@ pub fn run_monitored<A: ArmModel + ?Sized, R: Renderer>(
                 0
             };
             let reply = reply_of(
-                teleop.arm(),
+                &*teleop,
                 &out,
                 state.seq,
                 state.t_us,
@@ -481,7 +480,7 @@ pub fn run_monitored<A: ArmModel + ?Sized, R: Renderer>(
             let flags = FLAG_SHUTDOWN | FLAG_WATCHDOG;
             let mut held = teleop.hold();
             let reply = reply_of(
-                teleop.arm(),
+                &*teleop,
                 &held,
                 seq,
                 t_us,
@@ -545,8 +544,8 @@ fn slots(joint_count: usize, q: &[f64]) -> ([f64; JOINT_SLOTS], u8) {
 }
 
 #[allow(clippy::too_many_arguments)]
-fn reply_of<A: ArmModel + ?Sized>(
-    arm: &A,
+fn reply_of<S: Servo + ?Sized>(
+    servo: &S,
     out: &TickOutput,
     seq: u32,
     t_us: u64,
@@ -556,13 +555,13 @@ fn reply_of<A: ArmModel + ?Sized>(
     state: u8,
 ) -> Reply {
     let f = out.force_in_device_n * force_factor;
-    let (q_rad, joint_count) = slots(arm.command_joints().len(), &out.command_joints_rad);
+    let (q_rad, joint_count) = slots(servo.command_joint_count(), &out.command_joints_rad);
     Reply {
         seq,
         t_us,
         server_time_us,
         force_n: [f.x, f.y, f.z],
-        theta_rad: arm.paper_angles(&out.command.actuated()).theta_rad,
+        theta_rad: servo.reply_angles(out),
         q_rad,
         joint_count,
         active: out.active.bits(),

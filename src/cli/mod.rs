@@ -14,6 +14,8 @@ mod table;
 #[cfg(feature = "figures")]
 mod view;
 mod whole;
+#[cfg(feature = "figures")]
+mod whole_view;
 
 use std::path::PathBuf;
 

@@ -8,10 +8,12 @@ use std::time::{Duration, Instant};
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use limen::arm::{LoadedArm, UrdfArm};
+use limen::arm::{LoadedArm, LoadedWholeArm, UrdfArm, WholeArm};
 use limen::bridge::client::DeviceClient;
 use limen::bridge::{run_monitored, Authenticator, BridgeConfig, Key, KEY_ENV, STATS_NAMES};
-use limen::haptics::{RendererChoice, Teleoperator};
+use limen::haptics::{
+    JointSpaceParams, RendererChoice, Servo, Teleoperator, TickConfig, WholeArmTeleoperator,
+};
 use limen::sampling::JointLimitCloud;
 
 use super::load_arm;
@@ -64,18 +66,7 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
             args.watchdog_ms
         );
     }
-    let loaded: &'static LoadedArm = Box::leak(Box::new(load_arm(args.haptic.arm.as_ref())?));
-    let arm: &'static UrdfArm = &loaded.arm;
-    let config = args.haptic.config(loaded)?;
-    let cloud: Option<&'static JointLimitCloud> = args
-        .haptic
-        .sample_for(arm, args.renderer)?
-        .map(|c| &*Box::leak(Box::new(c)));
-    let renderer = args
-        .renderer
-        .build(arm, cloud, &args.haptic.proxy_params())?;
-    let tick_config = config.clone();
-    let mut teleop = Teleoperator::new(arm, renderer, config)?;
+    let (mut teleop, joints, source) = servo_of(&args)?;
     let key = match (&args.key_file, Key::from_env()) {
         (Some(file), _) => Some(
             Key::load(file)
@@ -127,13 +118,9 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
     );
     println!(
         "joint command: {} slots of {} in replies and robot commands, in this order, driver convention: {}",
-        limen::arm::ArmModel::command_joints(arm).len(),
+        joints.len(),
         limen::bridge::JOINT_SLOTS,
-        limen::arm::ArmModel::command_joints(arm)
-            .iter()
-            .map(|j| j.name.as_str())
-            .collect::<Vec<_>>()
-            .join(", ")
+        joints.join(", ")
     );
     use std::io::Write;
     std::io::stdout().flush()?;
@@ -162,10 +149,8 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
     let monitor: &'static limen::bridge::Monitor = Box::leak(Box::default());
     let view = match args.view {
         Some(port) => Some(start_view(
-            arm,
-            cloud,
+            source,
             &args.haptic,
-            tick_config,
             port,
             monitor,
             Arc::clone(&stop),
@@ -191,7 +176,7 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
                     super::realtime::Setup::default()
                 };
                 let _ = ready.send(setup);
-                run_monitored(&socket, &mut teleop, &bridge, &stop, Some(monitor))
+                run_monitored(&socket, &mut *teleop, &bridge, &stop, Some(monitor))
             })?
     };
     if args.realtime {
@@ -225,19 +210,76 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
     Ok(())
 }
 
+/// What the live view of a bridge session draws: a three-joint arm with its cloud, or an
+/// arm positioned by all of its joints.
+#[cfg_attr(not(feature = "figures"), allow(dead_code))]
+enum ViewSource {
+    Three {
+        arm: &'static UrdfArm,
+        cloud: Option<&'static JointLimitCloud>,
+        config: TickConfig,
+    },
+    Whole {
+        arm: &'static WholeArm,
+        config: TickConfig,
+    },
+}
+
+/// The tick `limen serve` drives, the names of the command's joints (driver convention,
+/// in slot order), and what its view draws: for a three-joint arm file the renderer
+/// chosen, for one positioned by all joints the joint-space proxy.
+fn servo_of(args: &ServeArgs) -> Result<(Box<dyn Servo + Send>, Vec<String>, ViewSource)> {
+    if let Some(whole) = super::whole::whole_arm_file(args.haptic.arm.as_ref())? {
+        let whole: &'static LoadedWholeArm = Box::leak(Box::new(whole));
+        let config = args.haptic.config_for(&whole.device)?;
+        let params = JointSpaceParams {
+            period_s: config.period_s,
+            ..JointSpaceParams::default()
+        };
+        let teleop = WholeArmTeleoperator::new(&whole.arm, params, config.clone())?;
+        let names = whole.arm.joints().iter().map(|j| j.name.clone()).collect();
+        let source = ViewSource::Whole {
+            arm: &whole.arm,
+            config,
+        };
+        return Ok((Box::new(teleop), names, source));
+    }
+    let loaded: &'static LoadedArm = Box::leak(Box::new(load_arm(args.haptic.arm.as_ref())?));
+    let arm: &'static UrdfArm = &loaded.arm;
+    let config = args.haptic.config(loaded)?;
+    let cloud: Option<&'static JointLimitCloud> = args
+        .haptic
+        .sample_for(arm, args.renderer)?
+        .map(|c| &*Box::leak(Box::new(c)));
+    let renderer = args
+        .renderer
+        .build(arm, cloud, &args.haptic.proxy_params())?;
+    let teleop = Teleoperator::new(arm, renderer, config.clone())?;
+    let names = limen::arm::ArmModel::command_joints(arm)
+        .iter()
+        .map(|j| j.name.clone())
+        .collect();
+    let source = ViewSource::Three { arm, cloud, config };
+    Ok((Box::new(teleop), names, source))
+}
+
 /// Serve the live view of the bridge's session on 127.0.0.1:`port`: the renderer's cloud
 /// (or, for the exact renderer, one sampled for the view), and a thread that turns the
 /// monitor's latest tick into the page's frame about 60 times a second until `stop`.
 #[cfg(feature = "figures")]
 fn start_view(
-    arm: &'static UrdfArm,
-    cloud: Option<&'static JointLimitCloud>,
+    source: ViewSource,
     haptic: &HapticArgs,
-    config: limen::haptics::TickConfig,
     port: u16,
     monitor: &'static limen::bridge::Monitor,
     stop: Arc<AtomicBool>,
 ) -> Result<SocketAddr> {
+    let (arm, cloud, config) = match source {
+        ViewSource::Three { arm, cloud, config } => (arm, cloud, config),
+        ViewSource::Whole { arm, config } => {
+            return super::whole_view::start(arm, config, port, monitor, stop)
+        }
+    };
     let cloud: &'static JointLimitCloud = match cloud {
         Some(c) => c,
         None => Box::leak(Box::new(limen::sampling::sample_boundary(
@@ -271,10 +313,8 @@ fn start_view(
 /// Without the `figures` feature there is no page to serve.
 #[cfg(not(feature = "figures"))]
 fn start_view(
-    _: &'static UrdfArm,
-    _: Option<&'static JointLimitCloud>,
+    _: ViewSource,
     _: &HapticArgs,
-    _: limen::haptics::TickConfig,
     _: u16,
     _: &'static limen::bridge::Monitor,
     _: Arc<AtomicBool>,

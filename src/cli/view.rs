@@ -74,8 +74,6 @@ const PAGE: [(&str, &[u8]); 5] = [
 ];
 
 pub fn run_view(args: ViewArgs) -> Result<()> {
-    let loaded: &'static LoadedArm = Box::leak(Box::new(load_arm(args.arm.as_ref())?));
-    let arm: &'static UrdfArm = &loaded.arm;
     if let Some(web) = &args.web {
         if !web.join("index.html").is_file() {
             bail!(
@@ -84,6 +82,18 @@ pub fn run_view(args: ViewArgs) -> Result<()> {
             );
         }
     }
+    if let Some(whole) = super::whole::whole_arm_file(args.arm.as_ref())? {
+        let whole: &'static limen::arm::LoadedWholeArm = Box::leak(Box::new(whole));
+        return super::whole_view::run(
+            whole,
+            &args.bind,
+            args.port,
+            args.web.clone(),
+            args.seconds,
+        );
+    }
+    let loaded: &'static LoadedArm = Box::leak(Box::new(load_arm(args.arm.as_ref())?));
+    let arm: &'static UrdfArm = &loaded.arm;
     let web = args.web;
     let cloud: &'static JointLimitCloud = Box::leak(Box::new(sample_boundary(arm, args.spacing)?));
     let deadline = args
@@ -130,9 +140,29 @@ pub(super) fn serve_page(
     web: Option<PathBuf>,
     deadline: Option<Instant>,
 ) -> Result<Served> {
+    serve_statics(
+        cloud_bin(cloud),
+        meta_json(arm, cloud),
+        bind,
+        port,
+        web,
+        deadline,
+    )
+}
+
+/// Serve the page with `cloud_bin` (the `/cloud.bin` of [`cloud_bin`]) and `meta_json`
+/// (the `/meta.json`), as [`serve_page`].
+pub(super) fn serve_statics(
+    cloud_bin: Vec<u8>,
+    meta_json: String,
+    bind: &str,
+    port: u16,
+    web: Option<PathBuf>,
+    deadline: Option<Instant>,
+) -> Result<Served> {
     let statics = Arc::new(Static {
-        cloud_bin: cloud_bin(cloud),
-        meta_json: meta_json(arm, cloud),
+        cloud_bin,
+        meta_json,
         web,
     });
     let frame = Arc::new(Mutex::new(String::from(NO_FRAME)));
@@ -286,7 +316,7 @@ fn cloud_bin(cloud: &JointLimitCloud) -> Vec<u8> {
     out
 }
 
-fn v3(p: &[f64; 3]) -> String {
+pub(super) fn v3(p: &[f64; 3]) -> String {
     format!("[{:.5},{:.5},{:.5}]", p[0], p[1], p[2])
 }
 

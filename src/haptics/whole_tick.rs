@@ -43,6 +43,8 @@ pub struct WholeTickOutput {
     pub command_driver_rad: ChainConfiguration,
     /// The command's velocity over the tick, radians per second.
     pub command_velocity_rad_s: ChainConfiguration,
+    /// The same in the controller's convention (`driver_sign` applied).
+    pub command_driver_velocity_rad_s: ChainConfiguration,
     /// Joints at an end of their range.
     pub active: JointLimitSet,
     /// Whether the tool's orientation is at the edge of its tolerance.
@@ -90,6 +92,16 @@ impl<'a> WholeArmTeleoperator<'a> {
             gate: ForceGate::default(),
             last_hip_in_device: None,
         })
+    }
+
+    /// Close the force gate: forces ramp in again once they have settled.
+    pub fn hold_forces(&mut self) {
+        self.gate.hold();
+    }
+
+    /// Open the force gate with the ramp at zero (a device resuming after a fault).
+    pub fn ramp_in(&mut self) {
+        self.gate.ramp_in();
     }
 
     /// The robot is at rest at `q` (moved into the limits): the proxy and the command
@@ -161,6 +173,7 @@ impl<'a> WholeArmTeleoperator<'a> {
             command_rad: contact.q_rad,
             command_driver_rad: self.arm().driver_values(&contact.q_rad),
             command_velocity_rad_s: contact.velocity_rad_s,
+            command_driver_velocity_rad_s: self.arm().driver_rates(&contact.velocity_rad_s),
             active: contact.active,
             orientation_limited: contact.orientation_limited,
             orientation_error_rad: contact.orientation_error_rad,
@@ -195,6 +208,7 @@ impl<'a> WholeArmTeleoperator<'a> {
             command_rad: q,
             command_driver_rad: self.arm().driver_values(&q),
             command_velocity_rad_s: [0.0; MAX_CHAIN_JOINTS],
+            command_driver_velocity_rad_s: [0.0; MAX_CHAIN_JOINTS],
             active: rest.active,
             orientation_limited: rest.orientation_limited,
             orientation_error_rad: rest.orientation_error_rad,

@@ -15,5 +15,5 @@ pub use sessions::{
 };
 pub use whole::{
     active_label, orientation_word, reach_along, run_whole, whole_scripts, whole_tick_columns,
-    write_whole_ticks_csv, WholeScript, WholeSummary,
+    write_whole_ticks_csv, WholeClosedLoop, WholeScript, WholeSummary,
 };

@@ -134,6 +134,40 @@ pub struct WholeSummary {
     pub within_limits: bool,
 }
 
+/// The simulated hand on the device and the whole-arm tick, closed loop: the one stepping
+/// function of the sessions and the live view.
+#[derive(Clone, Debug)]
+pub struct WholeClosedLoop {
+    hand: Hand,
+    force_in_device_n: Vector3<f64>,
+}
+
+impl WholeClosedLoop {
+    /// The hand at rest at `start_in_robot` (robot frame), the robot at rest at home.
+    pub fn start(teleop: &mut WholeArmTeleoperator<'_>, start_in_robot: &Point3<f64>) -> Self {
+        teleop.place_robot(teleop.arm().home());
+        WholeClosedLoop {
+            hand: Hand::at(teleop.config().mapping.device_from_robot(start_in_robot)),
+            force_in_device_n: Vector3::zeros(),
+        }
+    }
+
+    /// One tick: the hand moves toward `target_in_robot` under the last force, then the
+    /// teleoperator renders where it is.
+    pub fn step(
+        &mut self,
+        teleop: &mut WholeArmTeleoperator<'_>,
+        target_in_robot: &Point3<f64>,
+    ) -> WholeTickOutput {
+        let c = teleop.config();
+        let target = c.mapping.device_from_robot(target_in_robot);
+        self.hand.step(&target, &self.force_in_device_n, c.period_s);
+        let out = teleop.tick(&self.hand.position());
+        self.force_in_device_n = out.force_in_device_n;
+        out
+    }
+}
+
 /// Run `script` closed loop: the hand follows the script's target and is pushed back by
 /// the force; the robot starts at rest at home.
 pub fn run_whole(
@@ -142,10 +176,7 @@ pub fn run_whole(
 ) -> (Vec<WholeTickOutput>, WholeSummary) {
     let arm = teleop.arm();
     let dt = teleop.config().period_s;
-    teleop.place_robot(arm.home());
-    let m = teleop.config().mapping.clone();
-    let mut hand = Hand::at(m.device_from_robot(&script.start_in_robot));
-    let mut force = Vector3::zeros();
+    let mut closed_loop = WholeClosedLoop::start(teleop, &script.start_in_robot);
     let ticks = (script.duration_s() / dt).round() as usize;
     let mut log = Vec::with_capacity(ticks);
     let mut summary = WholeSummary {
@@ -161,10 +192,8 @@ pub fn run_whole(
     let mut last = *arm.home();
     for k in 0..ticks {
         let (target, _) = script.target_at(k as f64 * dt);
-        hand.step(&m.device_from_robot(&target), &force, dt);
-        let out = teleop.tick(&hand.position());
-        force = out.force_in_device_n;
-        summary.peak_force_n = summary.peak_force_n.max(force.norm());
+        let out = closed_loop.step(teleop, &target);
+        summary.peak_force_n = summary.peak_force_n.max(out.force_in_device_n.norm());
         summary.reach_m = summary
             .reach_m
             .max((out.proxy_in_robot - script.start_in_robot).dot(&script.direction));

@@ -174,3 +174,51 @@ test("the live view draws a loaded arm from its chain, its surfaces by name", { 
     server.kill();
   }
 });
+
+test("the live view draws an arm positioned by all of its joints", { timeout: 300000 }, async () => {
+  const { server, url } = startServer(["--arm", join(root, "arms", "panda-7dof.toml")]);
+  let browser;
+  try {
+    const address = await url;
+    browser = await launch();
+    const page = await browser.newPage({ viewport: { width: 1000, height: 700 } });
+    const errors = [];
+    page.on("pageerror", (e) => errors.push(String(e)));
+    await page.goto(address);
+    await page.waitForFunction(() => window.limenState && window.limenState.ready, null, { timeout: 120000 });
+    const meta = await (await fetch(address + "meta.json")).json();
+    // No cloud (the joint-space proxy samples nothing); every joint by URDF name, with its
+    // URDF range.
+    assert.equal(meta.points, 0);
+    assert.deepEqual(meta.joint_names, [1, 2, 3, 4, 5, 6, 7].map((k) => `panda_joint${k}`));
+    assert.deepEqual(meta.limits_deg[3].map((v) => Math.round(v)), [-176, -4]);
+    // The whole arm: the root, one point per joint of the chain panda_link0 ->
+    // panda_hand_tcp (7 moving, 3 fixed) and the commanded point.
+    await page.waitForFunction(() => window.limenState.frames > 5, null, { timeout: 30000 });
+    const arm = await page.evaluate(() => [window.limenState.armPoints, window.limenState.armTip]);
+    assert.equal(arm[0], 12, `arm drawn with ${arm[0]} points`);
+    // Seven joint readouts, each a number within its range.
+    const values = await page.evaluate(() =>
+      [1, 2, 3, 4, 5, 6, 7].map((k) => Number(document.getElementById(`theta${k}`).textContent)),
+    );
+    values.forEach((v, j) => {
+      const [lo, hi] = meta.limits_deg[j];
+      assert.ok(v >= lo - 0.1 && v <= hi + 0.1, `panda_joint${j + 1} at ${v}, range ${lo} to ${hi}`);
+    });
+    // The sessions reach a limit: an active limit is named (a joint's end, or the reach).
+    const named = await page.waitForFunction(
+      () => {
+        const t = document.getElementById("active").textContent;
+        return t !== "-" ? t : false;
+      },
+      null,
+      { timeout: 120000 },
+    );
+    const text = await named.jsonValue();
+    assert.ok(/panda_joint\d:(min|max)|reach|orientation/.test(text), `active: ${text}`);
+    assert.deepEqual(errors, [], "no errors on the page");
+  } finally {
+    if (browser) await browser.close();
+    server.kill();
+  }
+});

@@ -1,0 +1,196 @@
+//! The live view of an arm positioned by all of its joints (`limen view --arm` and
+//! `limen serve --view` with such an arm file): the same page, without a cloud (the
+//! joint-space proxy samples nothing), the whole arm drawn from its chain, every joint's
+//! value against its range, and the active joint limits by name.
+
+use std::net::SocketAddr;
+use std::path::PathBuf;
+use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::{Arc, Mutex};
+use std::time::{Duration, Instant};
+
+use anyhow::Result;
+use limen::arm::{LoadedWholeArm, WholeArm};
+use limen::haptics::{
+    DeviceMapping, DevicePreset, JointLimitSet, JointSpaceParams, TickConfig, TickOutput,
+    WholeArmTeleoperator,
+};
+use limen::simulation::{whole_scripts, WholeClosedLoop};
+
+use super::view::{serve_statics, v3};
+
+/// `limen view --arm WHOLE.toml`: the whole arm's demo sessions at real time.
+pub fn run(
+    loaded: &'static LoadedWholeArm,
+    bind: &str,
+    port: u16,
+    web: Option<PathBuf>,
+    seconds: Option<f64>,
+) -> Result<()> {
+    let arm = &loaded.arm;
+    let mut config = TickConfig::for_device(DevicePreset::OMNI);
+    config.mapping = DeviceMapping::from_defaults(&loaded.device)?;
+    let deadline = seconds.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
+    let served = serve_statics(no_cloud(), meta_json(arm), bind, port, web, deadline)?;
+    {
+        let frame = Arc::clone(&served.frame);
+        std::thread::Builder::new()
+            .name("simulation".into())
+            .spawn(move || simulate(arm, &config, &frame))?;
+    }
+    println!(
+        "limen view: open http://{}/ in a browser ({}, all {} joints)",
+        served.addr,
+        arm.name(),
+        arm.dof()
+    );
+    use std::io::Write;
+    std::io::stdout().flush()?;
+    served
+        .accepting
+        .join()
+        .map_err(|_| anyhow::anyhow!("the view's server thread panicked"))
+}
+
+/// `limen serve --view PORT` with a whole arm: frames from the bridge's own ticks.
+pub fn start(
+    arm: &'static WholeArm,
+    config: TickConfig,
+    port: u16,
+    monitor: &'static limen::bridge::Monitor,
+    stop: Arc<AtomicBool>,
+) -> Result<SocketAddr> {
+    let served = serve_statics(no_cloud(), meta_json(arm), "127.0.0.1", port, None, None)?;
+    let frame = Arc::clone(&served.frame);
+    std::thread::Builder::new()
+        .name("view-frames".into())
+        .spawn(move || {
+            let mut shown = 0;
+            while !stop.load(Ordering::Relaxed) {
+                if let Some((count, out)) = monitor.latest().filter(|(c, _)| *c != shown) {
+                    let json = frame_json(arm, &config, &out, "bridge", count);
+                    if let Ok(mut f) = frame.lock() {
+                        *f = json;
+                    }
+                    shown = count;
+                }
+                std::thread::sleep(Duration::from_millis(16));
+            }
+        })?;
+    Ok(served.addr)
+}
+
+/// The scripted sessions, closed loop with a simulated hand, at real time; the latest
+/// state as JSON in `frame`, about 60 times a second.
+fn simulate(arm: &WholeArm, config: &TickConfig, frame: &Mutex<String>) {
+    let params = JointSpaceParams {
+        period_s: config.period_s,
+        ..JointSpaceParams::default()
+    };
+    let Ok(mut teleop) = WholeArmTeleoperator::new(arm, params, config.clone()) else {
+        return;
+    };
+    let sessions = whole_scripts(arm);
+    let dt = config.period_s;
+    let started = Instant::now();
+    let mut ticks = 0u64;
+    loop {
+        for script in &sessions {
+            let mut closed_loop = WholeClosedLoop::start(&mut teleop, &script.start_in_robot);
+            let steps = (script.duration_s() / dt) as usize;
+            for k in 0..steps {
+                let (target, _) = script.target_at(k as f64 * dt);
+                let out = closed_loop.step(&mut teleop, &target).to_tick_output();
+                ticks += 1;
+                if ticks % 16 == 0 {
+                    let json = frame_json(arm, config, &out, &script.name, ticks);
+                    if let Ok(mut f) = frame.lock() {
+                        *f = json;
+                    }
+                    let due = started + Duration::from_secs_f64(ticks as f64 * dt);
+                    if let Some(wait) = due.checked_duration_since(Instant::now()) {
+                        std::thread::sleep(wait);
+                    }
+                }
+            }
+        }
+    }
+}
+
+/// An empty `/cloud.bin`: no points.
+fn no_cloud() -> Vec<u8> {
+    0u32.to_le_bytes().to_vec()
+}
+
+/// `/meta.json`: the root frame, no surfaces, every joint's range (degrees, URDF values;
+/// +-180 shown for a joint without one) and name.
+fn meta_json(arm: &WholeArm) -> String {
+    let finite = |x: f64, d: f64| if x.is_finite() { x.to_degrees() } else { d };
+    let limits: Vec<String> = arm
+        .joints()
+        .iter()
+        .map(|j| {
+            format!(
+                "[{:.3},{:.3}]",
+                finite(j.lower_rad, -180.0),
+                finite(j.upper_rad, 180.0)
+            )
+        })
+        .collect();
+    let names: Vec<String> = arm
+        .joints()
+        .iter()
+        .map(|j| format!("\"{}\"", j.name))
+        .collect();
+    format!(
+        "{{\"frame\":\"{}\",\"spacing_m\":0,\"points\":0,\"surfaces\":[],\"limits_deg\":[{}],\"joint_names\":[{}]}}",
+        arm.chain().root_link,
+        limits.join(","),
+        names.join(",")
+    )
+}
+
+/// One frame: as the three-joint view's, with every joint of the arm, and the active
+/// limits named `joint:min` / `joint:max` (or `reach` when the proxy is held back by
+/// neither).
+fn frame_json(
+    arm: &WholeArm,
+    config: &TickConfig,
+    out: &TickOutput,
+    session: &str,
+    ticks: u64,
+) -> String {
+    let q = arm.from_driver_values(&out.command_joints_rad);
+    let joints: Vec<String> = arm
+        .link_points(&q)
+        .iter()
+        .map(|p| v3(&[p.x, p.y, p.z]))
+        .collect();
+    let names = JointLimitSet(u32::from(out.active.bits())).names(arm);
+    let active: Vec<String> = if names.is_empty() {
+        if out.state == limen::haptics::ProxyState::Free {
+            Vec::new()
+        } else {
+            vec!["\"reach\"".to_string()]
+        }
+    } else {
+        names.split('+').map(|n| format!("\"{n}\"")).collect()
+    };
+    let theta: Vec<String> = q[..arm.dof()]
+        .iter()
+        .map(|v| format!("{:.2}", v.to_degrees()))
+        .collect();
+    let force_robot = config.mapping.rotation * out.force_in_device_n;
+    let p = out.proxy_in_robot;
+    format!(
+        "{{\"tick\":{ticks},\"session\":\"{session}\",\"state\":\"{}\",\"hip\":{},\"proxy\":{},\"force_n\":{:.4},\"force_robot\":{},\"theta_deg\":[{}],\"active\":[{}],\"joints\":[{}],\"local\":[]}}",
+        out.state.name(),
+        v3(&[out.hip_in_robot.x, out.hip_in_robot.y, out.hip_in_robot.z]),
+        v3(&[p.x, p.y, p.z]),
+        out.force_in_device_n.norm(),
+        v3(&[force_robot.x, force_robot.y, force_robot.z]),
+        theta.join(","),
+        active.join(","),
+        joints.join(",")
+    )
+}
