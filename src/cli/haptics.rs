@@ -35,23 +35,32 @@ pub struct SimulateArgs {
     haptic: HapticArgs,
 }
 
-pub fn run_simulate(args: SimulateArgs) -> Result<()> {
-    let loaded = load_arm(args.haptic.arm.as_ref())?;
-    let arm = &loaded.arm;
-    let config = args.haptic.config(&loaded)?;
-    let text = std::fs::read_to_string(&args.input)
-        .with_context(|| format!("cannot read {}", args.input.display()))?;
+/// The stylus samples of a `t,x,y,z` CSV (device frame).
+fn read_hips(path: &std::path::Path) -> Result<Vec<Point3<f64>>> {
+    let text =
+        std::fs::read_to_string(path).with_context(|| format!("cannot read {}", path.display()))?;
     let rows = read_rows(&text, &[&["t", "t_s"], &["x"], &["y"], &["z"]])?;
     if rows.is_empty() {
         bail!(
             "{}: no samples; expected rows of t,x,y,z (seconds, metres, device frame)",
-            args.input.display()
+            path.display()
         );
     }
-    let hips: Vec<Point3<f64>> = rows
+    Ok(rows
         .iter()
         .map(|(_, v)| Point3::new(v[1], v[2], v[3]))
-        .collect();
+        .collect())
+}
+
+pub fn run_simulate(args: SimulateArgs) -> Result<()> {
+    if let Some(whole) = super::whole::whole_arm_file(args.haptic.arm.as_ref())? {
+        let hips = read_hips(&args.input)?;
+        return super::whole::run_simulate(&whole, &args.haptic, &hips, &args.output);
+    }
+    let loaded = load_arm(args.haptic.arm.as_ref())?;
+    let arm = &loaded.arm;
+    let config = args.haptic.config(&loaded)?;
+    let hips = read_hips(&args.input)?;
     let period = config.period_s;
     let cloud = args.haptic.sample_for(arm, args.renderer)?;
     let renderer = args

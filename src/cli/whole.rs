@@ -216,6 +216,50 @@ fn whole_figures(
     Ok(session_plots(&rows, &dir, stem)?.len())
 }
 
+/// `limen simulate --arm WHOLE.toml`: `hips` (device frame, one per tick) through the
+/// whole-arm tick from the robot at rest at home, the tick log to `output`.
+pub fn run_simulate(
+    loaded: &LoadedWholeArm,
+    haptic: &HapticArgs,
+    hips: &[Point3<f64>],
+    output: &Path,
+) -> Result<()> {
+    let arm = &loaded.arm;
+    let config = haptic.config_for(&loaded.device)?;
+    let params = JointSpaceParams {
+        period_s: config.period_s,
+        ..JointSpaceParams::default()
+    };
+    let mut teleop = WholeArmTeleoperator::new(arm, params, config.clone())?;
+    let ticks: Vec<_> = hips.iter().map(|h| teleop.tick(h)).collect();
+    write_atomically(output, |w| {
+        write_whole_ticks_csv(w, arm, &ticks, config.period_s)
+    })?;
+    let contact = ticks
+        .iter()
+        .filter(|t| t.state != limen::haptics::ProxyState::Free)
+        .count();
+    let peak = ticks
+        .iter()
+        .map(|t| t.force_in_device_n.norm())
+        .fold(0.0, f64::max);
+    let invalid = ticks.iter().filter(|t| !t.input_valid).count();
+    let inside = ticks.iter().all(|t| arm.within_limits(&t.command_rad));
+    println!(
+        "{} ticks ({:.3} s at {} Hz) with the joint-space proxy on all {} joints: {} held back by a limit, peak force {:.2} N, {} invalid samples held; every command within every joint's range: {}",
+        ticks.len(),
+        ticks.len() as f64 * config.period_s,
+        (1.0 / config.period_s).round(),
+        arm.dof(),
+        contact,
+        peak,
+        invalid,
+        if inside { "yes" } else { "NO" }
+    );
+    println!("wrote {}", output.display());
+    Ok(())
+}
+
 /// `limen bench --arm WHOLE.toml`: the tick's latency over the demo's sessions, with one
 /// evaluation of the kinematics (pose and Jacobian) per tick as the baseline in the same
 /// run.
@@ -256,14 +300,27 @@ pub fn run_bench(loaded: &LoadedWholeArm, haptic: &HapticArgs, ticks: usize) -> 
         q[0] += p.x * 1e-9; // depend on the input
         std::hint::black_box(arm.jacobian(&q, &mut jacobian));
     });
-    let mut teleop = WholeArmTeleoperator::new(arm, params, config.clone())?;
-    let tick = time(n, &stream, |h| {
-        std::hint::black_box(teleop.tick(h));
-    });
-    for (name, l) in [
-        ("baseline: pose and Jacobian once", &baseline),
-        ("tick: joint-space proxy", &tick),
-    ] {
+    let mut rows = vec![("baseline: pose and Jacobian once".to_string(), baseline)];
+    // The default budget, then others for comparison: the worst tick of each, measured.
+    for iterations in [params.iterations, 1, 2, 8, 16] {
+        let label = if iterations == params.iterations {
+            "tick: joint-space proxy".to_string()
+        } else {
+            format!("  with {iterations} iterations")
+        };
+        let p = JointSpaceParams {
+            iterations,
+            ..params.clone()
+        };
+        let mut teleop = WholeArmTeleoperator::new(arm, p, config.clone())?;
+        rows.push((
+            label,
+            time(n, &stream, |h| {
+                std::hint::black_box(teleop.tick(h));
+            }),
+        ));
+    }
+    for (name, l) in &rows {
         println!(
             "{:<34} {:>10.2} {:>10.2} {:>10.2} {:>10.1} {:>11.0} {:>16.2}",
             name,
@@ -272,7 +329,7 @@ pub fn run_bench(loaded: &LoadedWholeArm, haptic: &HapticArgs, ticks: usize) -> 
             l[2],
             l[3],
             l[4],
-            l[0] / baseline[0].max(1e-9)
+            l[0] / rows[0].1[0].max(1e-9)
         );
     }
     Ok(())
