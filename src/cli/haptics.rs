@@ -627,7 +627,12 @@ fn bench_arms(args: &BenchArgs) -> Result<()> {
         &stream,
         Some(ms),
     )?;
+    let mut whole = Vec::new();
     for path in &args.arms {
+        if let Some(w) = super::whole::whole_arm_file(Some(path))? {
+            whole.push((path, w));
+            continue;
+        }
         let loaded = LoadedArm::from_file(path)
             .with_context(|| format!("cannot load the arm file {}", path.display()))?;
         let config = args.haptic.config(&loaded)?;
@@ -655,6 +660,14 @@ fn bench_arms(args: &BenchArgs) -> Result<()> {
                 &stream,
                 None,
             )?;
+        }
+    }
+    if !whole.is_empty() {
+        println!("\narms positioned by all joints (the joint-space proxy, no cloud):");
+        for (path, w) in &whole {
+            println!();
+            println!("{}", path.display());
+            super::whole::run_bench(w, &args.haptic, args.ticks)?;
         }
     }
     Ok(())
