@@ -315,6 +315,113 @@ fn a_joint_limit_is_felt_and_named() {
     assert!(arm.within_limits(&c.q_rad));
 }
 
+/// The shipped whole arms and variants with the orientation free (the UR5, and the
+/// SO-101 with its five joints to the gripper frame).
+fn with_free_variants() -> Vec<(String, WholeArm)> {
+    let mut out: Vec<(String, WholeArm)> = arms()
+        .iter()
+        .map(|a| (a.file.to_string(), a.arm.clone()))
+        .collect();
+    let ur5 = std::fs::read_to_string(arms_dir().join("ur5-6dof.toml"))
+        .unwrap()
+        .replace("mode = \"held\"\ntolerance_deg = 1.0", "mode = \"free\"");
+    let so101 = "name = \"SO-101, all joints\"\nurdf = \"so101.urdf\"\nroot = \"base_link\"\ntip = \"gripper_frame_link\"\npositioning = \"all\"\n\n[orientation]\nmode = \"free\"\n";
+    for (name, text, urdf) in [
+        ("ur5 free", ur5.as_str(), "urdf/ur5_robot.urdf"),
+        ("so101 free", so101, "urdf/so101.urdf"),
+    ] {
+        let urdf = std::fs::read_to_string(arms_dir().join(urdf)).unwrap();
+        let ArmFile::Whole(w) = ArmFile::from_str_with_urdf(text, &urdf).unwrap() else {
+            panic!("{name}")
+        };
+        out.push((name.to_string(), w.arm));
+    }
+    out
+}
+
+/// Held past the reach, nothing buzzes: with the stylus still 10 cm beyond the reach for
+/// two seconds, no joint of the command nor of the proxy reverses from one tick to the
+/// next (by more than 0.01 rad/s), and the proxy's point stays put; sliding out to it, the
+/// proxy's point never reverses by more than 0.05 mm. (Before the steps had to bring the
+/// tool nearer the task, the proxy stepped across the stretched arm's singularity and
+/// back on every tick: joints at +-10 rad/s alternately.)
+#[test]
+fn no_chatter_at_the_reach() {
+    for (name, arm) in with_free_variants() {
+        let mut config = TickConfig::for_device(DevicePreset::OMNI);
+        config.mapping = DeviceMapping {
+            scale: 1.0,
+            offset_in_robot_m: nalgebra::Vector3::zeros(),
+            rotation: nalgebra::Matrix3::identity(),
+        };
+        let mut t = WholeArmTeleoperator::new(&arm, JointSpaceParams::default(), config).unwrap();
+        let start = arm.point_in_root(arm.home());
+        let out_dir = Vector3::new(start.x, start.y, 0.0).normalize();
+        let mut hip = start;
+        let mut log = Vec::new();
+        let mut guard = 0;
+        loop {
+            let o = t.tick(&hip);
+            log.push(o);
+            if (hip - o.proxy_in_robot).norm() > 0.1 {
+                break;
+            }
+            hip += out_dir * 5e-5;
+            guard += 1;
+            assert!(guard < 60_000, "{name}: never reached the boundary");
+        }
+        let slide = log.len();
+        for _ in 0..2000 {
+            log.push(t.tick(&hip));
+        }
+        let reversals =
+            |from: usize, v: &dyn Fn(&limen::haptics::WholeTickOutput, usize) -> f64| {
+                let mut n = 0;
+                for w in log[from..].windows(2) {
+                    for k in 0..arm.dof() {
+                        let (a, b) = (v(&w[0], k), v(&w[1], k));
+                        if a * b < 0.0 && a.abs() > 0.01 && b.abs() > 0.01 {
+                            n += 1;
+                        }
+                    }
+                }
+                n
+            };
+        let hold = slide + 200;
+        assert_eq!(
+            reversals(hold, &|o, k| o.command_velocity_rad_s[k]),
+            0,
+            "{name}: the command"
+        );
+        let proxy_v = |k: usize| -> Vec<f64> {
+            log.windows(2)
+                .map(|w| (w[1].proxy_q_rad[k] - w[0].proxy_q_rad[k]) / 1e-3)
+                .collect()
+        };
+        for k in 0..arm.dof() {
+            let v = proxy_v(k);
+            let flips = v[hold..]
+                .windows(2)
+                .filter(|w| w[0] * w[1] < 0.0 && w[0].abs() > 0.01 && w[1].abs() > 0.01)
+                .count();
+            assert_eq!(flips, 0, "{name}: the proxy's joint {k}");
+        }
+        let moved = (log[log.len() - 1].proxy_in_robot - log[hold].proxy_in_robot).norm();
+        assert!(moved < 1e-4, "{name}: the wall moved {moved} m while held");
+        let mut worst: f64 = 0.0;
+        for w in log.windows(3) {
+            let (a, b) = (
+                w[1].proxy_in_robot - w[0].proxy_in_robot,
+                w[2].proxy_in_robot - w[1].proxy_in_robot,
+            );
+            if a.dot(&b) < 0.0 {
+                worst = worst.max(a.norm().min(b.norm()));
+            }
+        }
+        assert!(worst < 5e-5, "{name}: the proxy reversed by {worst} m");
+    }
+}
+
 fn any_hip() -> impl Strategy<Value = [f64; 3]> {
     let coordinate = prop_oneof![
         8 => -0.3f64..0.3,
@@ -329,9 +436,9 @@ fn any_hip() -> impl Strategy<Value = [f64; 3]> {
 proptest! {
     #![proptest_config(ProptestConfig::with_cases(48))]
 
-    /// Whatever the stylus does: every joint within its range and velocity limit, the
-    /// tool's orientation within its tolerance, the force finite and within the device's
-    /// maximum.
+    /// Whatever the stylus does (and the watchdog's holds between): every joint of the
+    /// command within its range, velocity and acceleration limits, the tool's orientation
+    /// within its tolerance, the force finite and within the device's maximum.
     #[test]
     fn every_tick_keeps_the_invariants(
         which in 0usize..2,
@@ -346,16 +453,24 @@ proptest! {
             Orientation::Held { tolerance_rad } => tolerance_rad,
             Orientation::Free => f64::INFINITY,
         };
-        let mut last = *a.arm.home();
-        for hip in &path {
-            for _ in 0..repeat {
-                let out = t.tick(&Point3::from(*hip));
+        let (mut last, mut last_v) = (*a.arm.home(), [0.0; MAX_CHAIN_JOINTS]);
+        let dt = config.period_s;
+        for (i, hip) in path.iter().enumerate() {
+            for r in 0..repeat {
+                // Now and then the watchdog holds instead.
+                let out = if (i + r) % 17 == 16 { t.hold() } else { t.tick(&Point3::from(*hip)) };
                 prop_assert!(a.arm.within_limits(&out.command_rad));
                 for (k, j) in a.arm.joints().iter().enumerate() {
-                    let v = (out.command_rad[k] - last[k]).abs() / config.period_s;
-                    prop_assert!(v <= j.rate.max_velocity_rad_s * (1.0 + 1e-9), "{} at {v} rad/s", j.name);
+                    let v = (out.command_rad[k] - last[k]) / dt;
+                    prop_assert!(v.abs() <= j.rate.max_velocity_rad_s * (1.0 + 1e-9), "{} at {v} rad/s", j.name);
+                    prop_assert!(
+                        (v - last_v[k]).abs() <= j.rate.max_acceleration_rad_s2 * dt * (1.0 + 1e-9) + 1e-9,
+                        "{} from {} to {v} rad/s in a tick", j.name, last_v[k]
+                    );
+                    prop_assert!((out.command_velocity_rad_s[k] - v).abs() < 1e-6);
                 }
                 last = out.command_rad;
+                last_v = out.command_velocity_rad_s;
                 prop_assert!(out.orientation_error_rad <= tolerance + 1e-9);
                 prop_assert!(out.force_in_device_n.iter().all(|f| f.is_finite()));
                 prop_assert!(out.force_in_device_n.norm() <= config.device.max_force_n + 1e-9);

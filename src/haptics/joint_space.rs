@@ -142,6 +142,9 @@ pub struct JointContact {
     pub active: JointLimitSet,
     /// Whether the tool's orientation is at the edge of its tolerance.
     pub orientation_limited: bool,
+    /// Whether a joint's velocity limit held the proxy back this tick (the stylus moved
+    /// faster than the arm can follow).
+    pub speed_limited: bool,
     /// The angle between the tool's orientation and the held one, radians (0 when free).
     pub orientation_error_rad: f64,
 }
@@ -156,7 +159,12 @@ pub struct JointSpaceProxy<'a> {
     held: UnitQuaternion<f64>,
     /// The joints that move (not held by the arm file), in chain order.
     free: [bool; MAX_CHAIN_JOINTS],
+    /// Whether a joint's speed held the proxy back during the last update.
+    speed_limited: bool,
 }
+
+/// The task counts as met within this, metres (and radians times the orientation weight).
+const CONVERGED_M: f64 = 1e-6;
 
 /// A rotation's angle, radians.
 fn angle_between(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
@@ -178,6 +186,7 @@ impl<'a> JointSpaceProxy<'a> {
             velocity: [0.0; MAX_CHAIN_JOINTS],
             held: *arm.tool_at_home(),
             free,
+            speed_limited: false,
         })
     }
 
@@ -201,6 +210,7 @@ impl<'a> JointSpaceProxy<'a> {
     pub fn place(&mut self, q: &ChainConfiguration) {
         self.q = self.arm.clamp(q);
         self.velocity = [0.0; MAX_CHAIN_JOINTS];
+        self.speed_limited = false;
     }
 
     /// The box of joint values one tick can reach from the present configuration: the
@@ -223,6 +233,7 @@ impl<'a> JointSpaceProxy<'a> {
     /// it is. Never allocates.
     pub fn update(&mut self, hip_in_robot: &Point3<f64>) -> JointContact {
         let start = self.q;
+        self.speed_limited = false;
         if hip_in_robot.coords.iter().all(|c| c.is_finite()) {
             let (lo, hi) = self.tick_box();
             for iteration in 0..self.params.iterations {
@@ -272,6 +283,7 @@ impl<'a> JointSpaceProxy<'a> {
             },
             active,
             orientation_limited: orientation_error_rad >= 0.9 * tolerance,
+            speed_limited: self.speed_limited,
             orientation_error_rad,
         }
     }
@@ -386,23 +398,47 @@ impl<'a> JointSpaceProxy<'a> {
                 next[k] = (self.q[k] + step[k]).clamp(lo[k], hi[k]);
             }
         }
-        // The orientation never leaves its tolerance (nor grows while beyond it).
-        if let Some(tolerance) = held {
-            let before = angle_between(&tool.rotation, &self.held);
-            let allowed = tolerance.max(before);
-            let mut accepted = false;
-            for _ in 0..4 {
-                let after = angle_between(&self.arm.tool_in_root(&next).rotation, &self.held);
-                if after <= allowed {
-                    accepted = true;
-                    break;
-                }
-                for (v, q) in next.iter_mut().zip(&self.q) {
-                    *v = 0.5 * (*v + q);
-                }
+        // A step is taken only if it brings the tool nearer the task (or keeps it within a
+        // micrometre of it: the spare joints' drift), and the orientation never leaves its
+        // tolerance (nor grows while beyond it); else it is halved, up to four times. At
+        // the boundary no step helps, and the proxy stays where it is instead of stepping
+        // across a singularity and back on every tick.
+        let merit = |e_p: &nalgebra::Vector3<f64>, e_w: &nalgebra::Vector3<f64>| {
+            e_p.norm_squared() + w * w * e_w.norm_squared()
+        };
+        let before = merit(&(hip - Point3::from(tool.translation.vector)), &e_w);
+        let angle_before = angle_between(&tool.rotation, &self.held);
+        let allowed = held.map_or(f64::INFINITY, |t| t.max(angle_before));
+        let mut accepted = false;
+        for _ in 0..5 {
+            let at = self.arm.tool_in_root(&next);
+            let e_w_next = if held.is_some() {
+                (self.held * at.rotation.inverse()).scaled_axis()
+            } else {
+                nalgebra::Vector3::zeros()
+            };
+            let after = merit(&(hip - Point3::from(at.translation.vector)), &e_w_next);
+            let orientation_ok =
+                held.is_none() || angle_between(&at.rotation, &self.held) <= allowed;
+            if orientation_ok && (after <= before || after <= CONVERGED_M * CONVERGED_M) {
+                accepted = true;
+                break;
             }
-            if !accepted {
-                return false;
+            for (v, q) in next.iter_mut().zip(&self.q) {
+                *v = 0.5 * (*v + q);
+            }
+        }
+        if !accepted {
+            return false;
+        }
+        // A joint that ends the step at the edge of the tick's box set by its speed (not
+        // by its range) held the proxy back: `speed`.
+        for (k, j) in self.arm.joints().iter().enumerate() {
+            if self.free[k]
+                && ((next[k] == hi[k] && hi[k] < j.upper_rad)
+                    || (next[k] == lo[k] && lo[k] > j.lower_rad))
+            {
+                self.speed_limited = true;
             }
         }
         let moved = (0..n).any(|k| next[k] != self.q[k]);

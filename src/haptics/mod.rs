@@ -9,6 +9,7 @@
 
 pub mod accuracy;
 mod base;
+mod box_limiter;
 mod choice;
 mod device;
 mod exact;
@@ -24,6 +25,7 @@ mod thin;
 mod tick;
 mod whole_tick;
 
+pub use box_limiter::BoxLimiter;
 pub use choice::RendererChoice;
 pub use device::{DeviceMapping, DevicePreset};
 pub use exact::{ExactParams, ExactRenderer};

@@ -67,8 +67,7 @@ impl<A: ArmModel + ?Sized, R: Renderer> Servo for Teleoperator<'_, A, R> {
 impl WholeTickOutput {
     /// The same tick as a [`TickOutput`]: `command` holds the first four joints (URDF
     /// values), `command_joints_rad` every joint in the controller's convention, `active`
-    /// the joint limits as bits (joint k's lower end bit 2k, its upper end bit 2k + 1),
-    /// no lag (the command is the proxy's configuration).
+    /// the joint limits as bits (joint k's lower end bit 2k, its upper end bit 2k + 1).
     pub fn to_tick_output(&self) -> TickOutput {
         let mut theta_rad = [0.0; 4];
         theta_rad.copy_from_slice(&self.command_rad[..4]);
@@ -94,7 +93,7 @@ impl WholeTickOutput {
             command_joints_rad: self.command_driver_rad,
             command_velocity_rad_s: velocity,
             command_joints_velocity_rad_s: self.command_driver_velocity_rad_s,
-            lag_m: 0.0,
+            lag_m: self.lag_m,
             active,
             state: self.state,
             penetration_m: self.penetration_m,
@@ -124,8 +123,7 @@ impl Servo for WholeArmTeleoperator<'_> {
     }
 
     fn at_rest(&self) -> bool {
-        // The proxy stops where the stylus stops: a hold is at rest at once.
-        true
+        self.limiter().at_rest_now()
     }
 
     fn command_joint_count(&self) -> usize {

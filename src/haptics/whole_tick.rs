@@ -1,21 +1,23 @@
 //! The teleoperation tick for an arm positioned by all of its joints: the stylus mapped
-//! into the robot frame, the [`JointSpaceProxy`] moved toward it, the spring from the
-//! stylus to the proxy's point as the force (with the same damping, clamp, start-up gate
-//! and ramp as the three-joint [`Teleoperator`](super::Teleoperator)), and the proxy's
-//! configuration as the joint command.
+//! into the robot frame, the [`JointSpaceProxy`] moved toward it, the joint command
+//! following the proxy's configuration through the [`BoxLimiter`], and the spring from the
+//! stylus to the proxy's point, displaced by how far the arm lags it, as the force (with
+//! the same damping, clamp, start-up gate and ramp as the three-joint
+//! [`Teleoperator`](super::Teleoperator)).
 //!
-//! Guarantees, whatever the input: every joint of the command within its range and its
-//! velocity limit, held joints where the arm file holds them, the tool's orientation within
-//! its tolerance when held; the force finite and no larger than the device's maximum; no
-//! allocation.
+//! Guarantees, whatever the input: every joint of the command within its range, velocity
+//! and acceleration limits, held joints where the arm file holds them; the proxy's tool
+//! orientation within its tolerance when held; the force finite and no larger than the
+//! device's maximum; a hold brakes to rest; no allocation.
 
 use nalgebra::{Point3, Vector3};
 
+use super::box_limiter::BoxLimiter;
 use super::gate::ForceGate;
 use super::joint_space::{JointLimitSet, JointSpaceParams, JointSpaceProxy};
 use super::renderer::ProxyState;
 use super::tick::TickConfig;
-use crate::arm::{ChainConfiguration, WholeArm, MAX_CHAIN_JOINTS};
+use crate::arm::{ChainConfiguration, WholeArm};
 use crate::{Error, Result};
 
 /// Everything one whole-arm tick produced.
@@ -36,8 +38,12 @@ pub struct WholeTickOutput {
     pub force_in_device_n: Vector3<f64>,
     /// 0 (off) to 1 (full): the start-up gate and ramp.
     pub force_scale: f64,
-    /// The joint command: every moving joint in chain order
+    /// The proxy's configuration: every moving joint in chain order
     /// ([`WholeArm::joints`]), URDF values, radians; entries past the arm's joints are 0.
+    pub proxy_q_rad: ChainConfiguration,
+    /// The joint command: the proxy's configuration as the robot can follow it (the
+    /// [`BoxLimiter`]: within every joint's range, velocity and acceleration limits), the
+    /// same joints.
     pub command_rad: ChainConfiguration,
     /// The same in the robot controller's convention (`driver_sign`, `driver_offset_deg`).
     pub command_driver_rad: ChainConfiguration,
@@ -45,8 +51,13 @@ pub struct WholeTickOutput {
     pub command_velocity_rad_s: ChainConfiguration,
     /// The same in the controller's convention (`driver_sign` applied).
     pub command_driver_velocity_rad_s: ChainConfiguration,
+    /// How far the arm at the command lags the proxy's point, robot frame, metres.
+    pub lag_m: f64,
     /// Joints at an end of their range.
     pub active: JointLimitSet,
+    /// Whether a joint's velocity limit held the proxy back (the stylus moved faster than
+    /// the arm can follow).
+    pub speed_limited: bool,
     /// Whether the tool's orientation is at the edge of its tolerance.
     pub orientation_limited: bool,
     /// Angle between the tool's orientation and the held one, radians.
@@ -61,6 +72,7 @@ pub struct WholeTickOutput {
 #[derive(Debug)]
 pub struct WholeArmTeleoperator<'a> {
     proxy: JointSpaceProxy<'a>,
+    limiter: BoxLimiter,
     config: TickConfig,
     tick: u64,
     gate: ForceGate,
@@ -86,6 +98,7 @@ impl<'a> WholeArmTeleoperator<'a> {
             });
         }
         Ok(WholeArmTeleoperator {
+            limiter: BoxLimiter::at_rest(arm, arm.home(), config.period_s),
             proxy: JointSpaceProxy::new(arm, params)?,
             config,
             tick: 0,
@@ -108,6 +121,12 @@ impl<'a> WholeArmTeleoperator<'a> {
     /// continue from there.
     pub fn place_robot(&mut self, q: &ChainConfiguration) {
         self.proxy.place(q);
+        self.limiter.reset(self.proxy.arm(), q);
+    }
+
+    /// The command limiter: where the command is and how fast it moves.
+    pub fn limiter(&self) -> &BoxLimiter {
+        &self.limiter
     }
 
     /// The configuration.
@@ -144,8 +163,20 @@ impl<'a> WholeArmTeleoperator<'a> {
         let m = &self.config.mapping;
         let hip_in_robot = m.robot_from_device(hip_in_device);
         let contact = self.proxy.update(&hip_in_robot);
+        // The robot follows the proxy's configuration as fast as its joints allow; the
+        // operator feels it hang back when it cannot keep up.
+        let arm = self.proxy.arm();
+        self.limiter.step_toward(arm, &contact.q_rad);
+        let command = *self.limiter.q_rad();
+        let lag_in_robot = arm.point_in_root(&command) - arm.point_in_root(&contact.q_rad);
+        let lag_in_robot = if lag_in_robot.iter().all(|x| x.is_finite()) {
+            lag_in_robot
+        } else {
+            Vector3::zeros()
+        };
         let proxy_in_device = m.device_from_robot(&contact.proxy_in_robot);
-        let spring = (proxy_in_device - hip_in_device) * self.config.stiffness_n_per_m;
+        let felt_in_device = m.device_from_robot(&(contact.proxy_in_robot + lag_in_robot));
+        let spring = (felt_in_device - hip_in_device) * self.config.stiffness_n_per_m;
         let velocity = match self.last_hip_in_device {
             Some(last) => (hip_in_device - last) / self.config.period_s,
             None => Vector3::zeros(),
@@ -170,10 +201,13 @@ impl<'a> WholeArmTeleoperator<'a> {
             proxy_in_robot: contact.proxy_in_robot,
             force_in_device_n: force,
             force_scale: scale,
-            command_rad: contact.q_rad,
-            command_driver_rad: self.arm().driver_values(&contact.q_rad),
-            command_velocity_rad_s: contact.velocity_rad_s,
-            command_driver_velocity_rad_s: self.arm().driver_rates(&contact.velocity_rad_s),
+            proxy_q_rad: contact.q_rad,
+            command_rad: command,
+            command_driver_rad: arm.driver_values(&command),
+            command_velocity_rad_s: *self.limiter.velocity_rad_s(),
+            command_driver_velocity_rad_s: arm.driver_rates(self.limiter.velocity_rad_s()),
+            lag_m: lag_in_robot.norm(),
+            speed_limited: contact.speed_limited,
             active: contact.active,
             orientation_limited: contact.orientation_limited,
             orientation_error_rad: contact.orientation_error_rad,
@@ -193,9 +227,10 @@ impl<'a> WholeArmTeleoperator<'a> {
     }
 
     fn held(&mut self, tick: u64, hip_in_device: &Point3<f64>) -> WholeTickOutput {
-        let q = *self.proxy.configuration();
-        self.proxy.place(&q);
-        let at = self.arm().point_in_root(&q);
+        let arm = self.proxy.arm();
+        self.limiter.brake(arm);
+        let q = *self.limiter.q_rad();
+        let at = arm.point_in_root(&q);
         let rest = self.proxy.contact(&at);
         WholeTickOutput {
             tick,
@@ -205,12 +240,15 @@ impl<'a> WholeArmTeleoperator<'a> {
             proxy_in_robot: at,
             force_in_device_n: Vector3::zeros(),
             force_scale: 0.0,
+            proxy_q_rad: rest.q_rad,
             command_rad: q,
-            command_driver_rad: self.arm().driver_values(&q),
-            command_velocity_rad_s: [0.0; MAX_CHAIN_JOINTS],
-            command_driver_velocity_rad_s: [0.0; MAX_CHAIN_JOINTS],
-            active: rest.active,
-            orientation_limited: rest.orientation_limited,
+            command_driver_rad: arm.driver_values(&q),
+            command_velocity_rad_s: *self.limiter.velocity_rad_s(),
+            command_driver_velocity_rad_s: arm.driver_rates(self.limiter.velocity_rad_s()),
+            lag_m: 0.0,
+            active: JointLimitSet::EMPTY,
+            orientation_limited: false,
+            speed_limited: false,
             orientation_error_rad: rest.orientation_error_rad,
             state: ProxyState::Free,
             penetration_m: 0.0,

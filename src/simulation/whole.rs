@@ -130,7 +130,8 @@ pub struct WholeSummary {
     pub reach_m: f64,
     /// Largest angle between the tool's orientation and the held one, radians.
     pub worst_orientation_rad: f64,
-    /// Whether every command was within every joint's range and velocity limit.
+    /// Whether every command was within every joint's range, velocity and acceleration
+    /// limit.
     pub within_limits: bool,
 }
 
@@ -189,7 +190,7 @@ pub fn run_whole(
         worst_orientation_rad: 0.0,
         within_limits: true,
     };
-    let mut last = *arm.home();
+    let (mut last, mut last_v) = (*arm.home(), [0.0; crate::arm::MAX_CHAIN_JOINTS]);
     for k in 0..ticks {
         let (target, _) = script.target_at(k as f64 * dt);
         let out = closed_loop.step(teleop, &target);
@@ -199,12 +200,15 @@ pub fn run_whole(
             .max((out.proxy_in_robot - script.start_in_robot).dot(&script.direction));
         summary.worst_orientation_rad =
             summary.worst_orientation_rad.max(out.orientation_error_rad);
-        let speeds_ok = arm.joints().iter().enumerate().all(|(j, joint)| {
-            (out.command_rad[j] - last[j]).abs()
-                <= joint.rate.max_velocity_rad_s * dt * (1.0 + 1e-9)
+        let rates_ok = arm.joints().iter().enumerate().all(|(j, joint)| {
+            let v = (out.command_rad[j] - last[j]) / dt;
+            let slack = 1.0 + 1e-9;
+            v.abs() <= joint.rate.max_velocity_rad_s * slack
+                && (v - last_v[j]).abs() <= joint.rate.max_acceleration_rad_s2 * dt * slack + 1e-9
         });
-        summary.within_limits &= arm.within_limits(&out.command_rad) && speeds_ok;
+        summary.within_limits &= arm.within_limits(&out.command_rad) && rates_ok;
         last = out.command_rad;
+        last_v = out.command_velocity_rad_s;
         if out.state == ProxyState::Contact {
             summary.contact_ticks += 1;
             let label = active_label(arm, &out);
@@ -219,18 +223,25 @@ pub fn run_whole(
     (log, summary)
 }
 
-/// The limits holding the proxy back, `+`-separated: joints at a limit, `orientation` at
-/// the edge of its tolerance, else `reach`; `-` when free.
+/// The limits holding the proxy back, `+`-separated: joints at an end of their range,
+/// `orientation` at the edge of its tolerance, `speed` where a joint's velocity limit held
+/// it back (the stylus outran the arm), else `reach` (the arm at the edge of what it can
+/// reach from where it is); `-` when free.
 pub fn active_label(arm: &WholeArm, out: &WholeTickOutput) -> String {
     if out.state == ProxyState::Free {
         return "-".to_string();
     }
     let mut label = out.active.names(arm);
-    if out.orientation_limited {
-        if !label.is_empty() {
-            label.push('+');
+    for (on, word) in [
+        (out.orientation_limited, "orientation"),
+        (out.speed_limited, "speed"),
+    ] {
+        if on {
+            if !label.is_empty() {
+                label.push('+');
+            }
+            label.push_str(word);
         }
-        label.push_str("orientation");
     }
     if label.is_empty() {
         label.push_str("reach");
@@ -272,7 +283,7 @@ pub fn whole_tick_columns(arm: &WholeArm) -> String {
         .collect();
     let dq: Vec<String> = q.iter().map(|c| format!("d{c}")).collect();
     format!(
-        "{TICK_COLUMNS_HEAD},{},state,active,penetration_m,{},orientation_error_rad",
+        "{TICK_COLUMNS_HEAD},{},state,active,penetration_m,{},lag_m,orientation_error_rad",
         q.join(","),
         dq.join(",")
     )
@@ -303,8 +314,10 @@ pub fn write_whole_ticks_csv(
             t.force_in_device_n.z,
             t.force_scale,
         )?;
+        // Joint values in full (shortest round-trip): a value at an end of a range reads
+        // back as that end, not a rounding beyond it.
         for q in &t.command_rad[..n] {
-            write!(out, ",{q:.9}")?;
+            write!(out, ",{q}")?;
         }
         write!(
             out,
@@ -316,7 +329,7 @@ pub fn write_whole_ticks_csv(
         for w in &t.command_velocity_rad_s[..n] {
             write!(out, ",{w:.9}")?;
         }
-        writeln!(out, ",{:.9}", t.orientation_error_rad)?;
+        writeln!(out, ",{:.9},{:.9}", t.lag_m, t.orientation_error_rad)?;
     }
     Ok(())
 }
