@@ -499,6 +499,14 @@ fn bad_whole_arm_files_are_refused_with_the_field() {
             ("tolerance_deg = 1.0", "tolerance_deg = 1.0\nspeed = 2"),
             "speed",
         ),
+        // Five values for seven joints: the count is the problem, named as such.
+        (("[0.0, -45.0, 0.0, -135.0, 0.0, 90.0, 45.0]", "[0.0, -45.0, 0.0, -135.0, 0.0]"), "has 5 values"),
+        (("[orientation]\nmode = \"held\"", "[unused]\nmode = \"held\""), "unused"),
+        (("[orientation]\nmode = \"held\"        # the hand keeps its orientation at home (pointing down)\ntolerance_deg = 1.0\n", ""), "add an [orientation] table"),
+        (("[orientation]", "[branch]\njoint = \"panda_joint4\"\nside = \"max\"\nbound_deg = -26.0\n\n[orientation]"), "is for an arm positioned by three joints"),
+        (("[orientation]", "[joints.panda_joint2]\npaper = { label = \"A2\", sign = 1.0, zero_deg = 0.0 }\n\n[orientation]"), "joints.panda_joint2.paper"),
+        (("[orientation]", "[joints.panda_joint7]\nmax_deg = 10.0\nhold_deg = 45.0\n\n[orientation]"), "joints.panda_joint7.hold_deg"),
+        (("positioning = \"all\"", "positioning = [\"panda_joint1\", \"panda_joint2\", \"panda_joint4\"]"), "write positioning = \"all\""),
     ] {
         let text = good.replace(change.0, change.1);
         assert_ne!(text, good, "{change:?} changed nothing");

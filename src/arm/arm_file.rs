@@ -56,11 +56,18 @@ struct FileWholeArm {
     positioning: String,
     #[serde(default)]
     home_deg: Option<Vec<f64>>,
-    orientation: FileOrientation,
+    #[serde(default)]
+    orientation: Option<FileOrientation>,
     #[serde(default)]
     joints: BTreeMap<String, FileJoint>,
     #[serde(default)]
     device: Option<FileDevice>,
+    /// Refused with a reason (a three-joint file's).
+    #[serde(default)]
+    branch: Option<toml::Value>,
+    /// Refused with a reason (a three-joint file's).
+    #[serde(default)]
+    couplings: Option<toml::Value>,
 }
 
 #[derive(Deserialize)]
@@ -178,7 +185,7 @@ impl LoadedArm {
             ArmFile::Positioned(loaded) => Ok(loaded),
             ArmFile::Whole(_) => Err(Error::format(
                 path,
-                "field `positioning` is \"all\": this command takes an arm positioned by three joints (docs/ARMS.md); `limen demo` and `limen bench --arm` take this one",
+                "field `positioning` is \"all\": this command takes an arm positioned by three joints (docs/ARMS.md); an arm positioned by all joints is taken by `limen demo`, `simulate`, `bench --arm`, `serve`, `view` and `info`",
             )),
         }
     }
@@ -259,6 +266,12 @@ fn toml_error(text: &str, e: toml::de::Error) -> Error {
 fn load_any(text: &str, read_urdf: &dyn Fn(&str) -> Result<(String, String)>) -> Result<ArmFile> {
     let table: toml::Table = toml::from_str(text).map_err(|e| toml_error(text, e))?;
     if !matches!(table.get("positioning"), Some(toml::Value::String(_))) {
+        if table.contains_key("orientation") {
+            return Err(Error::arm(
+                "orientation",
+                "is for an arm positioned by all joints: write positioning = \"all\", or remove [orientation] for three positioning joints",
+            ));
+        }
         return load_str(text, "", read_urdf).map(ArmFile::Positioned);
     }
     let file: FileWholeArm = toml::from_str(text).map_err(|e| toml_error(text, e))?;
@@ -271,19 +284,36 @@ fn load_any(text: &str, read_urdf: &dyn Fn(&str) -> Result<(String, String)>) ->
             ),
         ));
     }
+    for (key, given) in [
+        ("branch", file.branch.is_some()),
+        ("couplings", file.couplings.is_some()),
+    ] {
+        if given {
+            return Err(Error::arm(
+                key,
+                "is for an arm positioned by three joints; with positioning = \"all\" every joint is solved for each tick: remove it",
+            ));
+        }
+    }
+    let Some(orientation) = &file.orientation else {
+        return Err(Error::arm(
+            "orientation",
+            "is missing: add an [orientation] table with mode = \"held\" (the tool keeps its orientation at home, within tolerance_deg) or mode = \"free\"",
+        ));
+    };
     let (urdf_name, urdf_text) = read_urdf(&file.urdf)?;
     let chain = Chain::from_urdf_str(&urdf_text, &urdf_name, &file.root, &file.tip)?;
-    let orientation = match file.orientation.mode.as_str() {
+    let orientation = match orientation.mode.as_str() {
         "held" => Orientation::Held {
             tolerance_rad: finite(
                 "orientation.tolerance_deg".into(),
-                file.orientation
+                orientation
                     .tolerance_deg
                     .unwrap_or(DEFAULT_ORIENTATION_TOLERANCE_DEG),
             )?
             .to_radians(),
         },
-        "free" if file.orientation.tolerance_deg.is_none() => Orientation::Free,
+        "free" if orientation.tolerance_deg.is_none() => Orientation::Free,
         "free" => {
             return Err(Error::arm(
                 "orientation.tolerance_deg",

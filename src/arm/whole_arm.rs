@@ -118,10 +118,16 @@ impl WholeArm {
                     ),
                 ));
             }
-            if s.paper.is_some() || s.driver_sign.abs() != 1.0 {
+            if s.paper.is_some() {
                 return Err(Error::arm(
-                    format!("joints.{}", s.joint),
-                    "`paper` is for arms positioned by three joints, and driver_sign must be 1 or -1",
+                    format!("joints.{}.paper", s.joint),
+                    "is for arms positioned by three joints (their paper convention and surface labels): remove it",
+                ));
+            }
+            if s.driver_sign.abs() != 1.0 {
+                return Err(Error::arm(
+                    format!("joints.{}.driver_sign", s.joint),
+                    "must be 1 or -1",
                 ));
             }
         }
@@ -148,6 +154,17 @@ impl WholeArm {
             let hold = s.and_then(|s| s.hold_rad);
             if let Some(h) = hold {
                 check_hold(joint, &joint.name, h)?;
+                if !(lower_rad..=upper_rad).contains(&h) {
+                    return Err(Error::arm(
+                        format!("joints.{}.hold_deg", joint.name),
+                        format!(
+                            "{:.3} degrees is outside the joint's range here ({:.3} to {:.3} degrees, min_deg and max_deg narrowing the URDF's)",
+                            h.to_degrees(),
+                            lower_rad.to_degrees(),
+                            upper_rad.to_degrees()
+                        ),
+                    ));
+                }
             }
             joints.push(WholeJoint {
                 name: joint.name.clone(),
@@ -165,6 +182,18 @@ impl WholeArm {
                 "positioning",
                 format!("only {free} joint(s) of the chain move; the point needs at least three"),
             ));
+        }
+        if let Some(values) = &spec.home_rad {
+            if values.len() != joints.len() {
+                return Err(Error::arm(
+                    "home_deg",
+                    format!(
+                        "has {} values; give one per moving joint in chain order ({})",
+                        values.len(),
+                        names.join(", ")
+                    ),
+                ));
+            }
         }
         let mut home = [0.0; MAX_CHAIN_JOINTS];
         for (k, (j, h)) in joints.iter().zip(home.iter_mut()).enumerate() {
@@ -185,7 +214,7 @@ impl WholeArm {
                 return Err(Error::arm(
                     "home_deg",
                     format!(
-                        "give one value per moving joint in chain order ({}), each within its range; `{}` has {} degrees, its range is {} to {} degrees",
+                        "give one value per moving joint in chain order ({}), each within its range; `{}` has {:.3} degrees, its range is {:.3} to {:.3} degrees",
                         names.join(", "),
                         j.name,
                         h.to_degrees(),
@@ -201,18 +230,6 @@ impl WholeArm {
                         "`{}` is held at {} degrees; its home value must be the same",
                         j.name,
                         held.unwrap_or(0.0).to_degrees()
-                    ),
-                ));
-            }
-        }
-        if let Some(values) = &spec.home_rad {
-            if values.len() != joints.len() {
-                return Err(Error::arm(
-                    "home_deg",
-                    format!(
-                        "has {} values; give one per moving joint in chain order ({})",
-                        values.len(),
-                        names.join(", ")
                     ),
                 ));
             }

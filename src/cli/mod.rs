@@ -233,6 +233,10 @@ pub fn run(cli: Cli) -> Result<()> {
         #[cfg(feature = "figures")]
         Command::View(args) => view::run_view(args),
         Command::Info { arm } => {
+            if let Some(whole) = whole::whole_arm_file(arm.as_ref())? {
+                print!("{}", whole::describe(&whole.arm));
+                return Ok(());
+            }
             print!("{}", describe_arm(&load_arm(arm.as_ref())?));
             Ok(())
         }

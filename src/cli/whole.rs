@@ -32,6 +32,78 @@ pub fn whole_arm_file(path: Option<&PathBuf>) -> Result<Option<LoadedWholeArm>> 
     }
 }
 
+/// What `limen info` says of an arm positioned by all joints: the chain in order (the
+/// order of `home_deg`, of the log's columns and of the bridge's slots), each joint's
+/// range, velocity limit, home and whether it is held, and how the orientation is kept.
+pub fn describe(arm: &WholeArm) -> String {
+    use std::fmt::Write;
+    let mut out = String::new();
+    let chain = arm.chain();
+    let _ = writeln!(out, "{}", arm.name());
+    let _ = writeln!(
+        out,
+        "chain: {} -> {} of {} ({} moving joints), URDF {}",
+        chain.root_link,
+        chain.tip_link,
+        chain.robot,
+        arm.dof(),
+        arm.urdf_source()
+    );
+    let p = arm.point_in_tip();
+    let _ = writeln!(
+        out,
+        "commanded point: ({}, {}, {}) m in {}",
+        p.x, p.y, p.z, chain.tip_link
+    );
+    let _ = writeln!(
+        out,
+        "positioning: all joints (the joint-space proxy); tool orientation {}",
+        orientation_word(arm)
+    );
+    let _ = writeln!(
+        out,
+        "\njoints in chain order (home_deg, the log's q_ columns and the bridge's slots):"
+    );
+    let _ = writeln!(
+        out,
+        "{:<4} {:<28} {:>12} {:>12} {:>12} {:>11} {:>14}",
+        "#", "joint", "min deg", "max deg", "home deg", "max deg/s", "max deg/s^2"
+    );
+    let home = arm.home();
+    for (k, j) in arm.joints().iter().enumerate() {
+        let deg = |v: f64| {
+            if v.is_finite() {
+                format!("{:.3}", v.to_degrees())
+            } else {
+                "none".to_string()
+            }
+        };
+        let _ = writeln!(
+            out,
+            "{:<4} {:<28} {:>12} {:>12} {:>12.3} {:>11.1} {:>14.1}{}",
+            k,
+            j.name,
+            deg(j.lower_rad),
+            deg(j.upper_rad),
+            home[k].to_degrees(),
+            j.rate.max_velocity_rad_s.to_degrees(),
+            j.rate.max_acceleration_rad_s2.to_degrees(),
+            if j.held { "  held" } else { "" }
+        );
+    }
+    let at = arm.point_in_root(home);
+    let _ = writeln!(
+        out,
+        "\nat home the point is at ({:.4}, {:.4}, {:.4}) m in {}",
+        at.x, at.y, at.z, chain.root_link
+    );
+    let _ = writeln!(
+        out,
+        "limits felt: each joint's ends (joint:min, joint:max), the reach (reach), the orientation tolerance (orientation), a joint's speed (speed)"
+    );
+    out
+}
+
 /// A file name for a session: `reach +x` -> `reach-plus-x`, `elbow_joint:max` ->
 /// `elbow_joint-max`.
 fn slug(name: &str) -> String {
@@ -62,6 +134,23 @@ pub fn run_demo(
     let params = JointSpaceParams {
         period_s: config.period_s,
         ..JointSpaceParams::default()
+    };
+    // The arm to compare with, checked before anything runs or is written.
+    let three = match compare {
+        Some(path) => {
+            let t = LoadedArm::from_file(path).with_context(|| {
+                format!("cannot load the arm file {} (--compare)", path.display())
+            })?;
+            let (ours, theirs) = (&arm.chain().robot, &t.arm.chain().robot);
+            if ours != theirs {
+                bail!(
+                    "--compare {}: that arm file is of the robot `{theirs}`, this one of `{ours}`; compare with a three-joint arm file of the same robot",
+                    path.display()
+                );
+            }
+            Some(t)
+        }
+        None => None,
     };
     std::fs::create_dir_all(out).with_context(|| format!("cannot create {}", out.display()))?;
     println!(
@@ -125,7 +214,7 @@ pub fn run_demo(
         }
     }
     println!("contact: the share of ticks the proxy was held back; reach: how far the proxy went along the push;\norient: the tool's largest angle from its held orientation; limits: every command within every joint's range and velocity limit");
-    reach_table(arm, &config, compare)?;
+    reach_table(arm, &config, three.as_ref())?;
     #[cfg(feature = "figures")]
     println!(
         "\nwrote {} session plots to {}",
@@ -141,19 +230,10 @@ pub fn run_demo(
 
 /// How far the point goes from home before a limit is felt, per direction, and against
 /// the three-joint arm file `compare` (its exact renderer, from its own home).
-fn reach_table(arm: &WholeArm, config: &TickConfig, compare: Option<&PathBuf>) -> Result<()> {
-    let three = match compare {
-        Some(path) => Some(
-            LoadedArm::from_file(path)
-                .with_context(|| format!("cannot load the arm file {}", path.display()))?,
-        ),
-        None => None,
-    };
+fn reach_table(arm: &WholeArm, config: &TickConfig, three: Option<&LoadedArm>) -> Result<()> {
     println!(
         "\nreach before a limit is felt, from home, the stylus moving at 0.05 m/s (mm){}",
-        three
-            .as_ref()
-            .map_or(String::new(), |t| format!(", against {}", t.arm.name()))
+        three.map_or(String::new(), |t| format!(", against {}", t.arm.name()))
     );
     println!(
         "{:<10} {:>12} {:>14} {:>10}",
@@ -168,7 +248,7 @@ fn reach_table(arm: &WholeArm, config: &TickConfig, compare: Option<&PathBuf>) -
         let d = Vector3::from(d);
         let mut proxy = JointSpaceProxy::new(arm, params.clone())?;
         let whole = reach_along(&start, &d, 1.5, |h| proxy.update(h).proxy_in_robot);
-        let cells = match &three {
+        let cells = match three {
             Some(t) => {
                 let home = t.arm.forward(&home_configuration(&t.arm));
                 let mut exact = ExactRenderer::new(&t.arm, ExactParams::default());
