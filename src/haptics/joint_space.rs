@@ -166,6 +166,17 @@ pub struct JointSpaceProxy<'a> {
 /// The task counts as met within this, metres (and radians times the orientation weight).
 const CONVERGED_M: f64 = 1e-6;
 
+/// What one iteration did.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+enum Step {
+    /// The proxy moved.
+    Taken,
+    /// Nothing left to do (the task is met, or every joint is at the edge of its box).
+    Converged,
+    /// No step of this damping helped.
+    Refused,
+}
+
 /// A rotation's angle, radians.
 fn angle_between(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
     a.angle_to(b)
@@ -237,7 +248,18 @@ impl<'a> JointSpaceProxy<'a> {
         if hip_in_robot.coords.iter().all(|c| c.is_finite()) {
             let (lo, hi) = self.tick_box();
             for iteration in 0..self.params.iterations {
-                if !self.iterate(hip_in_robot, &lo, &hi, iteration == 0) {
+                // A step that does not help is tried again more damped (nearer the
+                // gradient, which helps wherever the error can still fall): ten and a
+                // hundred times, as Levenberg-Marquardt raises its damping.
+                let centre = iteration == 0;
+                let step = [1.0, 10.0, 100.0]
+                    .iter()
+                    .map(|m| {
+                        self.iterate(hip_in_robot, &lo, &hi, centre, m * self.params.damping_m)
+                    })
+                    .find(|s| *s != Step::Refused)
+                    .unwrap_or(Step::Refused);
+                if step != Step::Taken {
                     break;
                 }
             }
@@ -288,15 +310,16 @@ impl<'a> JointSpaceProxy<'a> {
         }
     }
 
-    /// One damped least-squares step toward `hip`, within `[lo, hi]`; false once there is
-    /// nothing left to do (converged, or no step helps).
+    /// One damped least-squares step toward `hip`, within `[lo, hi]`, with damping
+    /// `damping_m`.
     fn iterate(
         &mut self,
         hip: &Point3<f64>,
         lo: &[f64; MAX_CHAIN_JOINTS],
         hi: &[f64; MAX_CHAIN_JOINTS],
         centre: bool,
-    ) -> bool {
+        damping_m: f64,
+    ) -> Step {
         let n = self.arm.dof();
         let mut jacobian = [[0.0; 6]; MAX_CHAIN_JOINTS];
         let tool = self.arm.jacobian(&self.q, &mut jacobian);
@@ -316,7 +339,7 @@ impl<'a> JointSpaceProxy<'a> {
             nalgebra::Vector3::zeros()
         };
         if e_p.norm() < 1e-9 && e_w.norm() < 1e-9 {
-            return false;
+            return Step::Converged;
         }
         // A step of at most 5 cm: the linearisation holds.
         let e_p = e_p * (0.05 / e_p.norm()).min(1.0);
@@ -340,7 +363,7 @@ impl<'a> JointSpaceProxy<'a> {
                 }
             }
         }
-        let lambda2 = self.params.damping_m * self.params.damping_m;
+        let lambda2 = damping_m * damping_m;
         // Solve with the moving joints; pin the one that leaves its box most, repeat.
         for _ in 0..=n {
             let mut a = Matrix6::identity() * lambda2;
@@ -429,7 +452,7 @@ impl<'a> JointSpaceProxy<'a> {
             }
         }
         if !accepted {
-            return false;
+            return Step::Refused;
         }
         // A joint that ends the step at the edge of the tick's box set by its speed (not
         // by its range) held the proxy back: `speed`.
@@ -443,6 +466,10 @@ impl<'a> JointSpaceProxy<'a> {
         }
         let moved = (0..n).any(|k| next[k] != self.q[k]);
         self.q = next;
-        moved
+        if moved {
+            Step::Taken
+        } else {
+            Step::Converged
+        }
     }
 }
