@@ -165,7 +165,7 @@ fn k_reaches(
         *p = *v;
     }
     serial.set_joint_positions_clamped(&positions);
-    let solver = k::JacobianIkSolver::new(1e-7, 1e-6, 0.5, 200);
+    let solver = k::JacobianIkSolver::new(1e-7, 1e-6, 0.5, 1000);
     let v = target.translation.vector;
     let r = target.rotation.quaternion().coords;
     let goal = k::Isometry3::from_parts(
@@ -195,20 +195,27 @@ fn transparent_where_the_arm_can_follow() {
         let centre = Point3::from(home_tool.translation.vector);
         let (mut worst_gap, mut worst_force, mut checked) = (0.0f64, 0.0f64, 0);
         let mut last_k = *a.arm.home();
-        // Circles of 10 cm at 0.1 m/s, tilted, round the home point.
-        let ticks = 8000;
+        // Circles of 10 cm at 0.1 m/s, tilted, round the home point; then, for the Panda,
+        // 50 cm straight back over its base axis at 0.1 m/s (where a proxy whose steps
+        // only halve stalls).
+        let behind = if a.file.starts_with("panda") { 5000 } else { 0 };
+        let ticks = 8000 + behind;
+        let circle = |s: f64| {
+            centre + Vector3::new(0.1 * s.sin(), 0.1 * (1.0 - s.cos()), 0.04 * (0.5 * s).sin())
+        };
         for i in 0..ticks {
             let s = i as f64 * 0.001;
-            let w = 1.0;
-            let target = centre
-                + Vector3::new(
-                    0.1 * (w * s).sin(),
-                    0.1 * (1.0 - (w * s).cos()),
-                    0.04 * (0.5 * s).sin(),
-                );
+            let target = if i < 8000 {
+                circle(s)
+            } else {
+                let from = circle(8.0);
+                let back = (s - 8.0) / 5.0;
+                let smooth = back * back * (3.0 - 2.0 * back);
+                from - Vector3::new(0.5 * smooth, 0.0, 0.0)
+            };
             let hip_in_device = config.mapping.device_from_robot(&target);
             let out = t.tick(&hip_in_device);
-            if i % 200 == 0 {
+            if i % 50 == 0 {
                 let goal = Isometry3::from_parts(target.coords.into(), home_tool.rotation);
                 let Some(q) = k_reaches(&k_chain, &a.arm, &last_k, &goal) else {
                     panic!(

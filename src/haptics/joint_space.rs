@@ -166,6 +166,9 @@ pub struct JointSpaceProxy<'a> {
 /// The task counts as met within this, metres (and radians times the orientation weight).
 const CONVERGED_M: f64 = 1e-6;
 
+/// The most a joint's weight near an end of its range adds (weighted least norm).
+const MAX_WEIGHT: f64 = 99.0;
+
 /// What one iteration did.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
 enum Step {
@@ -348,6 +351,27 @@ impl<'a> JointSpaceProxy<'a> {
             let c = jacobian[k];
             Vector6::new(c[0], c[1], c[2], w * c[3], w * c[4], w * c[5])
         };
+        // Weighted least norm (after Chan and Dubey): a joint weighs 1 + |dH/dq|, with H
+        // the joint-limit criterion range^2 / 4 (upper - q) (q - lower), so that it moves
+        // less as it nears an end of its range and the others take over smoothly, rather
+        // than all at once when it is pinned there. (Weighting only the joints moving
+        // toward an end, as Chan and Dubey do, switched the weights with the motion's sign
+        // from tick to tick: a period-2 jitter in the null space.)
+        let mut inv_w = [1.0; MAX_CHAIN_JOINTS];
+        for (k, j) in self.arm.joints().iter().enumerate() {
+            let (l, u, q) = (j.lower_rad, j.upper_rad, self.q[k]);
+            if !(l.is_finite() && u.is_finite()) {
+                continue;
+            }
+            let g = (u - l).powi(2) * (2.0 * q - u - l) / (4.0 * (u - q).powi(2) * (q - l).powi(2));
+            // At most a hundred times: a joint the task needs still reaches its end in
+            // a finite time, and is pinned there (the limit felt and named).
+            inv_w[k] = if g.is_finite() {
+                1.0 / (1.0 + g.abs().min(MAX_WEIGHT))
+            } else {
+                1.0 / (1.0 + MAX_WEIGHT)
+            };
+        }
         let mut moving = self.free;
         let mut step = [0.0; MAX_CHAIN_JOINTS];
         // The spare motion toward the middle of the ranges (first iteration of a tick).
@@ -370,7 +394,7 @@ impl<'a> JointSpaceProxy<'a> {
             let mut count = 0;
             for k in (0..n).filter(|&k| moving[k]) {
                 let c = column(k);
-                a += c * c.transpose();
+                a += c * c.transpose() * inv_w[k];
                 count += 1;
             }
             if count == 0 {
@@ -390,7 +414,7 @@ impl<'a> JointSpaceProxy<'a> {
             let mut worst: Option<(usize, f64, f64)> = None;
             for k in (0..n).filter(|&k| moving[k]) {
                 let c = column(k);
-                let d = c.dot(&y) + centring[k] - c.dot(&yz);
+                let d = inv_w[k] * (c.dot(&y) - c.dot(&yz)) + centring[k];
                 step[k] = d;
                 let target = self.q[k] + d;
                 let over = if target > hi[k] {
