@@ -668,6 +668,14 @@ fn an_arm_positioned_by_all_joints_is_served() {
         pushed_back > 50,
         "{pushed_back} replies pushed back past the reach"
     );
+    // Set the whole arm moving (a jump back and to the side), then stop limen at once:
+    // every joint, the wrist's too, brakes to rest.
+    for seq in 4001..=4100u32 {
+        device
+            .send_to(&device_state(seq, [0.05, 0.03, 0.02], session), server.addr)
+            .unwrap();
+        std::thread::sleep(Duration::from_micros(900));
+    }
     let status = Command::new("kill")
         .args(["-TERM", &server.child.id().to_string()])
         .status()
@@ -699,5 +707,24 @@ fn an_arm_positioned_by_all_joints_is_served() {
     }
     for k in [2, 4, 6] {
         assert!(moved[k] > 1e-3, "{} never moved: {moved:?}", names[k]);
+    }
+    // The shutdown's holds: braking at most at the acceleration limit (4 x the URDF's
+    // velocity, the arm file's default), down to rest in every joint.
+    let last = commands.last().unwrap();
+    assert_eq!(last.velocities(), &[0.0; 7], "at rest at the end: {last:?}");
+    let holds: Vec<_> = commands.iter().filter(|c| c.flags & 1 != 0).collect();
+    assert!(holds.len() > 5, "{} hold commands", holds.len());
+    for w in holds.windows(2) {
+        if w[1].seq != w[0].seq.wrapping_add(1) {
+            continue;
+        }
+        for k in 0..7 {
+            let dv = (w[1].qd_rad_s[k] - w[0].qd_rad_s[k]).abs();
+            assert!(
+                dv <= 4.0 * limits[k].2 * 0.001 * (1.0 + 1e-9),
+                "{}: {dv} rad/s in a tick",
+                names[k]
+            );
+        }
     }
 }

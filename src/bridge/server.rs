@@ -499,10 +499,14 @@ pub fn run_monitored<S: Servo + ?Sized>(
                 command_seq = command_seq.wrapping_add(1);
                 let t = micros(Instant::now());
                 send_robot(&wire, &mut stats, &held, command_seq, t, FLAG_HOLD);
-                if held.command_velocity_rad_s == [0.0; 4] {
+                // At rest once every joint of the command is (a whole arm has more joints
+                // than the four limited ones the tick's `command_velocity_rad_s` carries).
+                if teleop.at_rest() {
                     break;
                 }
-                due += config.period;
+                // Behind (the process was starved): the missed periods are skipped, not
+                // sent in a burst.
+                due = (due + config.period).max(Instant::now());
                 if let Some(wait) = due.checked_duration_since(Instant::now()) {
                     std::thread::sleep(wait);
                 }

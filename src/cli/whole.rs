@@ -66,8 +66,16 @@ pub fn describe(arm: &WholeArm) -> String {
     );
     let _ = writeln!(
         out,
-        "{:<4} {:<28} {:>12} {:>12} {:>12} {:>11} {:>14}",
-        "#", "joint", "min deg", "max deg", "home deg", "max deg/s", "max deg/s^2"
+        "{:<4} {:<28} {:>12} {:>12} {:>12} {:>11} {:>14} {:>7} {:>11}",
+        "#",
+        "joint",
+        "min deg",
+        "max deg",
+        "home deg",
+        "max deg/s",
+        "max deg/s^2",
+        "driver",
+        "offset deg"
     );
     let home = arm.home();
     for (k, j) in arm.joints().iter().enumerate() {
@@ -80,7 +88,7 @@ pub fn describe(arm: &WholeArm) -> String {
         };
         let _ = writeln!(
             out,
-            "{:<4} {:<28} {:>12} {:>12} {:>12.3} {:>11.1} {:>14.1}{}",
+            "{:<4} {:<28} {:>12} {:>12} {:>12.3} {:>11.1} {:>14.1} {:>+7.0} {:>11.3}{}",
             k,
             j.name,
             deg(j.lower_rad),
@@ -88,6 +96,8 @@ pub fn describe(arm: &WholeArm) -> String {
             home[k].to_degrees(),
             j.rate.max_velocity_rad_s.to_degrees(),
             j.rate.max_acceleration_rad_s2.to_degrees(),
+            j.driver_sign,
+            j.driver_offset_rad.to_degrees(),
             if j.held { "  held" } else { "" }
         );
     }
@@ -96,6 +106,10 @@ pub fn describe(arm: &WholeArm) -> String {
         out,
         "\nat home the point is at ({:.4}, {:.4}, {:.4}) m in {}",
         at.x, at.y, at.z, chain.root_link
+    );
+    let _ = writeln!(
+        out,
+        "driver: the controller's convention on the bridge, q_driver = driver * q + offset"
     );
     let _ = writeln!(
         out,

@@ -202,6 +202,23 @@ mod tests {
         }
     }
 
+    /// A joint past the first four moving is motion too: the command is not at rest
+    /// (the bridge's shutdown brakes until every joint is).
+    #[test]
+    fn every_joint_counts_for_rest() {
+        let arm = panda();
+        let mut l = BoxLimiter::at_rest(&arm, arm.home(), 0.001);
+        let mut target = *arm.home();
+        target[6] += 0.5;
+        l.step_toward(&arm, &target);
+        assert!(l.velocity_rad_s()[..4].iter().all(|v| *v == 0.0));
+        assert!(!l.at_rest_now());
+        while !l.at_rest_now() {
+            l.brake(&arm);
+        }
+        assert!(l.velocity_rad_s().iter().all(|v| *v == 0.0));
+    }
+
     /// Braking from full speed toward the end of a range stops within it, at the
     /// acceleration limit, never with an instant stop.
     #[test]

@@ -53,7 +53,7 @@ pub struct WholeTickOutput {
     pub command_driver_velocity_rad_s: ChainConfiguration,
     /// How far the arm at the command lags the proxy's point, robot frame, metres.
     pub lag_m: f64,
-    /// Joints at an end of their range.
+    /// Joints at an end of their range holding the proxy back (empty while free).
     pub active: JointLimitSet,
     /// Whether a joint's velocity limit held the proxy back (the stylus moved faster than
     /// the arm can follow).
@@ -208,7 +208,13 @@ impl<'a> WholeArmTeleoperator<'a> {
             command_driver_velocity_rad_s: arm.driver_rates(self.limiter.velocity_rad_s()),
             lag_m: lag_in_robot.norm(),
             speed_limited: contact.speed_limited,
-            active: contact.active,
+            // The limits holding the proxy back: none while it reaches the stylus (a joint
+            // may rest at an end of its range while the others follow).
+            active: if contact.state == ProxyState::Free {
+                JointLimitSet::EMPTY
+            } else {
+                contact.active
+            },
             orientation_limited: contact.orientation_limited,
             orientation_error_rad: contact.orientation_error_rad,
             state: contact.state,
