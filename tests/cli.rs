@@ -627,3 +627,67 @@ fn whole_arm_files_are_refused_where_they_do_not_fit() {
     }
     assert!(out.contains("held within 1.00 degrees"), "{out}");
 }
+
+/// `limen simulate --arm arms/ur5-6dof.toml`: a stylus path through the whole-arm tick,
+/// the log's joint columns every moving joint of the chain by URDF name, and a push past
+/// the reach held back with the force pointing back.
+#[test]
+fn simulate_an_arm_positioned_by_all_joints() {
+    let dir = scratch("simulate-whole");
+    let root = env!("CARGO_MANIFEST_DIR");
+    let input = dir.join("stylus.csv");
+    let mut csv = String::from("t,x,y,z\n");
+    // Rest, then out along the device's -z (the robot's +x) by 12 cm of stylus: 72 cm of
+    // robot motion at the file's scale of 6, past the reach.
+    for k in 0..4000 {
+        let z = if k < 1000 {
+            0.0
+        } else {
+            -0.12 * f64::from(k - 1000) / 3000.0
+        };
+        csv.push_str(&format!("{},0,0,{z}\n", f64::from(k) * 1e-3));
+    }
+    std::fs::write(&input, csv).unwrap();
+    let output = dir.join("ticks.csv");
+    let run = limen(
+        &[
+            "simulate",
+            "--arm",
+            &format!("{root}/arms/ur5-6dof.toml"),
+            "--input",
+            input.to_str().unwrap(),
+            "--output",
+            output.to_str().unwrap(),
+        ],
+        "",
+    );
+    let out = text(&run.stdout);
+    assert!(run.status.success(), "{out}\n{}", text(&run.stderr));
+    assert!(
+        out.contains("every command within every joint's range: yes"),
+        "{out}"
+    );
+    let log = std::fs::read_to_string(&output).unwrap();
+    let mut lines = log.lines();
+    let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+    for j in [
+        "shoulder_pan_joint",
+        "shoulder_lift_joint",
+        "elbow_joint",
+        "wrist_1_joint",
+        "wrist_2_joint",
+        "wrist_3_joint",
+    ] {
+        assert!(header.contains(&format!("q_{j}").as_str()), "{header:?}");
+        assert!(header.contains(&format!("dq_{j}").as_str()), "{header:?}");
+    }
+    let at = |name: &str| header.iter().position(|c| *c == name).unwrap();
+    let (state, fz) = (at("state"), at("force_z"));
+    let last: Vec<&str> = log.lines().last().unwrap().split(',').collect();
+    assert_eq!(last[state], "contact");
+    let force_z: f64 = last[fz].parse().unwrap();
+    assert!(
+        force_z > 1.0,
+        "the force pushes the stylus back: {force_z} N"
+    );
+}
