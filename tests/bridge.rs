@@ -322,22 +322,28 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
         field(&stats(&device, server.addr), "watchdog_trips") - trips_before,
         1
     );
-    // Resuming: the force ramps in from zero, never jumps.
+    // Resuming: the force ramps in from zero, never jumps. The ramp is timed in seconds,
+    // so a state that arrives late (a loaded machine) may step it by as much as the time
+    // since the last one allows: measured here between sends, with a millisecond to spare.
     let mut last = 0.0f64;
+    let mut sent_last: Option<Instant> = None;
     for k in 0..400 {
         seq = seq.wrapping_add(1);
         device
             .send_to(&state(seq, [0.0, 0.0, -0.06]), server.addr)
             .unwrap();
+        let sent = Instant::now();
         let r = reply_to(&device, seq).unwrap();
         let f = (r.force_n[0].powi(2) + r.force_n[1].powi(2) + r.force_n[2].powi(2)).sqrt();
         if k == 0 {
             assert!(f <= 3.3 * 0.001 / 0.25 + 1e-9, "a kick on resume: {f} N");
         }
+        let gap_s = sent_last.map_or(0.001, |t| sent.duration_since(t).as_secs_f64());
         assert!(
-            f - last <= 3.3 * 0.001 / 0.25 + 0.05,
-            "force jumped from {last} to {f}"
+            f - last <= 3.3 * (gap_s + 0.001) / 0.25 + 0.05,
+            "force jumped from {last} to {f} in {gap_s} s"
         );
+        sent_last = Some(sent);
         last = f;
         std::thread::sleep(Duration::from_micros(500));
     }

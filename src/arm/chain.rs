@@ -267,9 +267,10 @@ impl Chain {
         self.moving().count()
     }
 
-    /// Root frame to tip frame at `q`, one value per moving joint in chain order (missing
-    /// values count as 0, extra ones are ignored).
-    pub fn tip_in_root(&self, q: &[f64]) -> Isometry3<f64> {
+    /// Root frame to each link frame in turn at `q` (one value per moving joint in chain
+    /// order; missing values count as 0, extra ones are ignored): `visit` gets every
+    /// child link's frame, root to tip; returns the tip's. No allocation.
+    fn walk(&self, q: &[f64], mut visit: impl FnMut(&Isometry3<f64>)) -> Isometry3<f64> {
         let mut t = Isometry3::identity();
         let mut values = q.iter();
         for j in &self.joints {
@@ -279,26 +280,23 @@ impl Chain {
                 0.0
             };
             t *= j.transform(value);
+            visit(&t);
         }
         t
+    }
+
+    /// Root frame to tip frame at `q`, one value per moving joint in chain order (missing
+    /// values count as 0, extra ones are ignored).
+    pub fn tip_in_root(&self, q: &[f64]) -> Isometry3<f64> {
+        self.walk(q, |_| {})
     }
 
     /// The origin of every link frame at `q` (the root's first) and `point_in_tip` last,
     /// root frame, metres.
     pub fn link_points(&self, q: &[f64], point_in_tip: &Point3<f64>) -> Vec<Point3<f64>> {
-        let mut t = Isometry3::identity();
         let mut out = vec![Point3::origin()];
-        let mut values = q.iter();
-        for j in &self.joints {
-            let value = if j.moves() {
-                values.next().copied().unwrap_or(0.0)
-            } else {
-                0.0
-            };
-            t *= j.transform(value);
-            out.push(t * Point3::origin());
-        }
-        out.push(t * point_in_tip);
+        let tip = self.walk(q, |t| out.push(t * Point3::origin()));
+        out.push(tip * point_in_tip);
         out
     }
 

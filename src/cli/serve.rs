@@ -289,24 +289,9 @@ fn start_view(
     };
     let served = super::view::serve_page(arm, cloud, "127.0.0.1", port, None, None)?;
     let retrieval = limen::retrieval::LocalRetrieval::new(arm, cloud, 0.02)?;
-    let frame = Arc::clone(&served.frame);
-    std::thread::Builder::new()
-        .name("view-frames".into())
-        .spawn(move || {
-            let mut shown = 0;
-            while !stop.load(Ordering::Relaxed) {
-                if let Some((count, out)) = monitor.latest().filter(|(c, _)| *c != shown) {
-                    let json = super::view::frame_json(
-                        arm, cloud, &retrieval, &config, &out, "bridge", count,
-                    );
-                    if let Ok(mut f) = frame.lock() {
-                        *f = json;
-                    }
-                    shown = count;
-                }
-                std::thread::sleep(Duration::from_millis(16));
-            }
-        })?;
+    super::view::follow_monitor(&served, monitor, stop, move |count, out| {
+        super::view::frame_json(arm, cloud, &retrieval, &config, out, "bridge", count)
+    })?;
     Ok(served.addr)
 }
 

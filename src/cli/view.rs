@@ -183,6 +183,34 @@ pub(super) fn serve_statics(
     })
 }
 
+/// Turn the monitor's latest tick into the page's frame (`make` gives its JSON from the
+/// tick's count and the tick) about 60 times a second, on a thread of its own, until
+/// `stop`: the bridge's ticks on the page.
+pub(super) fn follow_monitor(
+    served: &Served,
+    monitor: &'static limen::bridge::Monitor,
+    stop: Arc<std::sync::atomic::AtomicBool>,
+    make: impl Fn(u64, &TickOutput) -> String + Send + 'static,
+) -> Result<()> {
+    let frame = Arc::clone(&served.frame);
+    std::thread::Builder::new()
+        .name("view-frames".into())
+        .spawn(move || {
+            let mut shown = 0;
+            while !stop.load(std::sync::atomic::Ordering::Relaxed) {
+                if let Some((count, out)) = monitor.latest().filter(|(c, _)| *c != shown) {
+                    let json = make(count, &out);
+                    if let Ok(mut f) = frame.lock() {
+                        *f = json;
+                    }
+                    shown = count;
+                }
+                std::thread::sleep(Duration::from_millis(16));
+            }
+        })?;
+    Ok(())
+}
+
 /// Take connections until `deadline`, a thread each.
 fn accept(
     listener: &TcpListener,

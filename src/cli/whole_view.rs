@@ -5,7 +5,7 @@
 
 use std::net::SocketAddr;
 use std::path::PathBuf;
-use std::sync::atomic::{AtomicBool, Ordering};
+use std::sync::atomic::AtomicBool;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -61,22 +61,9 @@ pub fn start(
     stop: Arc<AtomicBool>,
 ) -> Result<SocketAddr> {
     let served = serve_statics(no_cloud(), meta_json(arm), "127.0.0.1", port, None, None)?;
-    let frame = Arc::clone(&served.frame);
-    std::thread::Builder::new()
-        .name("view-frames".into())
-        .spawn(move || {
-            let mut shown = 0;
-            while !stop.load(Ordering::Relaxed) {
-                if let Some((count, out)) = monitor.latest().filter(|(c, _)| *c != shown) {
-                    let json = frame_json(arm, &config, &out, "bridge", count);
-                    if let Ok(mut f) = frame.lock() {
-                        *f = json;
-                    }
-                    shown = count;
-                }
-                std::thread::sleep(Duration::from_millis(16));
-            }
-        })?;
+    super::view::follow_monitor(&served, monitor, stop, move |count, out| {
+        frame_json(arm, &config, out, "bridge", count)
+    })?;
     Ok(served.addr)
 }
 

@@ -42,6 +42,30 @@ pub fn tick_columns<A: ArmModel + ?Sized>(arm: &A) -> String {
     )
 }
 
+/// The columns of [`TICK_COLUMNS_HEAD`] of one tick (no line end): every tick log starts
+/// its rows with them, the whole arm's too.
+pub(crate) fn write_head(
+    out: &mut dyn Write,
+    t: &TickOutput,
+    period_s: f64,
+) -> std::io::Result<()> {
+    let v = |p: &nalgebra::Point3<f64>| format!("{:.9},{:.9},{:.9}", p.x, p.y, p.z);
+    write!(
+        out,
+        "{:.3},{},{},{},{},{},{:.6},{:.6},{:.6},{:.4}",
+        t.tick as f64 * period_s,
+        t.tick,
+        u8::from(t.input_valid),
+        v(&t.hip_in_device),
+        v(&t.hip_in_robot),
+        v(&t.proxy_in_robot),
+        t.force_in_device_n.x,
+        t.force_in_device_n.y,
+        t.force_in_device_n.z,
+        t.force_scale,
+    )
+}
+
 /// Write `ticks` of `arm` as CSV with the header row, time from `period_s`.
 pub fn write_ticks_csv<A: ArmModel + ?Sized>(
     out: &mut dyn Write,
@@ -53,23 +77,9 @@ pub fn write_ticks_csv<A: ArmModel + ?Sized>(
     let columns = arm.joint_columns();
     let table = arm.surfaces();
     for t in ticks {
-        let v = |p: &nalgebra::Point3<f64>| format!("{:.9},{:.9},{:.9}", p.x, p.y, p.z);
         let q = t.command.actuated();
         let w = t.command_velocity_rad_s;
-        write!(
-            out,
-            "{:.3},{},{},{},{},{},{:.6},{:.6},{:.6},{:.4}",
-            t.tick as f64 * period_s,
-            t.tick,
-            u8::from(t.input_valid),
-            v(&t.hip_in_device),
-            v(&t.hip_in_robot),
-            v(&t.proxy_in_robot),
-            t.force_in_device_n.x,
-            t.force_in_device_n.y,
-            t.force_in_device_n.z,
-            t.force_scale,
-        )?;
+        write_head(out, t, period_s)?;
         for c in columns {
             write!(out, ",{:.9}", c.value.eval(&q))?;
         }

@@ -299,21 +299,7 @@ pub fn write_whole_ticks_csv(
     writeln!(out, "{}", whole_tick_columns(arm))?;
     let n = arm.dof();
     for t in ticks {
-        let v = |p: &Point3<f64>| format!("{:.9},{:.9},{:.9}", p.x, p.y, p.z);
-        write!(
-            out,
-            "{:.3},{},{},{},{},{},{:.6},{:.6},{:.6},{:.4}",
-            t.tick as f64 * period_s,
-            t.tick,
-            u8::from(t.input_valid),
-            v(&t.hip_in_device),
-            v(&t.hip_in_robot),
-            v(&t.proxy_in_robot),
-            t.force_in_device_n.x,
-            t.force_in_device_n.y,
-            t.force_in_device_n.z,
-            t.force_scale,
-        )?;
+        super::log::write_head(out, &t.to_tick_output(), period_s)?;
         // Joint values in full (shortest round-trip): a value at an end of a range reads
         // back as that end, not a rounding beyond it.
         for q in &t.command_rad[..n] {
