@@ -1,0 +1,554 @@
+//! limen from Python: the arm, the sampled boundary, the teleoperation tick and scripted
+//! sessions, with numpy arrays in and out. The Python side is `python/limen/__init__.py`
+//! (docstrings there and here; type stubs in `__init__.pyi`).
+
+use std::path::PathBuf;
+use std::sync::{Arc, Mutex};
+
+use limen::arm::{ArmModel, LoadedArm, UrdfArm};
+use limen::haptics::{
+    DeviceMapping, DevicePreset, Neighbourhood, ProxyParams, Renderer, RendererChoice,
+    Teleoperator, TickConfig,
+};
+use limen::sampling::JointLimitCloud;
+use nalgebra::Point3;
+use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
+use pyo3::exceptions::PyException;
+use pyo3::prelude::*;
+use pyo3::types::PyDict;
+
+pyo3::create_exception!(_limen, Error, PyException, "Every error limen raises.");
+pyo3::create_exception!(
+    _limen,
+    InputError,
+    Error,
+    "A position or angle was NaN or infinite, or an array had the wrong shape."
+);
+pyo3::create_exception!(
+    _limen,
+    ArmError,
+    Error,
+    "An arm file or its URDF describes no arm limen can use (the message names the field)."
+);
+pyo3::create_exception!(
+    _limen,
+    ParameterError,
+    Error,
+    "A parameter (spacing, stiffness, renderer, device...) is out of range."
+);
+pyo3::create_exception!(
+    _limen,
+    FileError,
+    Error,
+    "A file could not be read or written, or is not a valid file of its kind."
+);
+
+/// The library's error as the Python exception of its kind, with its message.
+fn to_py(e: limen::Error) -> PyErr {
+    let message = e.to_string();
+    match e {
+        limen::Error::NonFinite { .. } => InputError::new_err(message),
+        limen::Error::InvalidArm { .. } | limen::Error::Urdf { .. } => ArmError::new_err(message),
+        limen::Error::InvalidSpacing { .. }
+        | limen::Error::TooLarge { .. }
+        | limen::Error::InvalidParameter { .. } => ParameterError::new_err(message),
+        limen::Error::Format { .. } | limen::Error::Io { .. } => FileError::new_err(message),
+        _ => Error::new_err(message),
+    }
+}
+
+/// An `N x 3` array's rows, or an InputError naming `what`.
+fn rows3(a: &PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Vec<[f64; 3]>> {
+    let view = a.as_array();
+    if view.ncols() != 3 {
+        return Err(InputError::new_err(format!(
+            "{what} must be an N x 3 array, got {} x {}",
+            view.nrows(),
+            view.ncols()
+        )));
+    }
+    Ok(view
+        .rows()
+        .into_iter()
+        .map(|r| [r[0], r[1], r[2]])
+        .collect())
+}
+
+/// `rows` as an `N x 3` numpy array.
+fn array3<'py>(py: Python<'py>, rows: &[[f64; 3]]) -> Bound<'py, PyArray2<f64>> {
+    let n = rows.len();
+    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
+    PyArray1::from_vec(py, flat)
+        .reshape([n, 3])
+        .expect("n x 3 elements reshape to n x 3")
+}
+
+/// Inverse kinematics' answer: the joint values, and whether each is within every limit.
+type Solutions<'py> = (Bound<'py, PyArray2<f64>>, Bound<'py, PyArray1<bool>>);
+
+/// An arm: the built-in youBot or one from an arm file (docs/ARMS.md), positioned by three
+/// joints. Joint values are the URDF's (radians) of the three positioning joints;
+/// positions are metres in the arm's root frame.
+#[pyclass(module = "limen", frozen)]
+struct Arm {
+    loaded: Arc<LoadedArm>,
+}
+
+#[pymethods]
+impl Arm {
+    /// The built-in KUKA youBot (the paper's arm).
+    #[staticmethod]
+    fn youbot() -> Arm {
+        Arm {
+            loaded: Arc::new(LoadedArm::youbot()),
+        }
+    }
+
+    /// The arm of an arm file (TOML) and the URDF it names.
+    #[staticmethod]
+    fn from_file(path: PathBuf) -> PyResult<Arm> {
+        Ok(Arm {
+            loaded: Arc::new(LoadedArm::from_file(&path).map_err(to_py)?),
+        })
+    }
+
+    /// The arm's name.
+    #[getter]
+    fn name(&self) -> String {
+        self.loaded.arm.name().to_string()
+    }
+
+    /// The three positioning joints' URDF names, in order.
+    #[getter]
+    fn positioning_joints(&self) -> Vec<String> {
+        let arm = &self.loaded.arm;
+        (0..3).map(|j| arm.joint_name(j).to_string()).collect()
+    }
+
+    /// Every moving joint of the chain, URDF names, in chain order (the columns of
+    /// `joint_values`).
+    #[getter]
+    fn chain_joints(&self) -> Vec<String> {
+        self.loaded.arm.moving_joint_names().to_vec()
+    }
+
+    /// The value of every moving joint of the chain (`N x len(chain_joints)`, URDF values,
+    /// radians) at an `N x 3` array of positioning joint values: held joints at their
+    /// values, coupled ones following.
+    fn joint_values<'py>(
+        &self,
+        py: Python<'py>,
+        q: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let q = rows3(&q, "q")?;
+        let arm = &self.loaded.arm;
+        let m = arm.moving_joint_names().len();
+        let flat: Vec<f64> = q
+            .iter()
+            .flat_map(|row| arm.chain_configuration(row)[..m].to_vec())
+            .collect();
+        Ok(PyArray1::from_vec(py, flat)
+            .reshape([q.len(), m])
+            .expect("n x m elements reshape to n x m"))
+    }
+
+    /// The limit surfaces: a list of `(code, name, label)`, the code being what `labels`
+    /// of a cloud hold.
+    #[getter]
+    fn surfaces(&self) -> Vec<(u8, String, String)> {
+        let table = self.loaded.arm.surfaces();
+        table
+            .surfaces()
+            .map(|s| {
+                (
+                    s.code(),
+                    table.name(s).to_string(),
+                    table.label(s).to_string(),
+                )
+            })
+            .collect()
+    }
+
+    /// Forward kinematics of an `N x 3` array of joint values (radians): `N x 3` positions.
+    fn forward<'py>(
+        &self,
+        py: Python<'py>,
+        q: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let q = rows3(&q, "q")?;
+        let arm = &self.loaded.arm;
+        let mut out = Vec::with_capacity(q.len());
+        for row in &q {
+            if !row.iter().all(|v| v.is_finite()) {
+                return Err(InputError::new_err(format!(
+                    "q has a value that is not finite: {row:?}"
+                )));
+            }
+            let p = arm.forward(row);
+            out.push([p.x, p.y, p.z]);
+        }
+        Ok(array3(py, &out))
+    }
+
+    /// Inverse kinematics of an `N x 3` array of positions (metres): the joint values on
+    /// the arm's branch (`N x 3`, radians) and whether each is within every limit.
+    fn inverse<'py>(
+        &self,
+        py: Python<'py>,
+        positions: PyReadonlyArray2<'py, f64>,
+    ) -> PyResult<Solutions<'py>> {
+        let p = rows3(&positions, "positions")?;
+        let arm = &self.loaded.arm;
+        let (mut q, mut ok) = (Vec::with_capacity(p.len()), Vec::with_capacity(p.len()));
+        for row in &p {
+            let s = arm.inverse(&Point3::from(*row)).map_err(to_py)?;
+            q.push(s.angles.actuated());
+            ok.push(s.violations.is_empty());
+        }
+        Ok((array3(py, &q), PyArray1::from_vec(py, ok)))
+    }
+
+    /// Sample the joint-limit boundary at `spacing_m` (metres). The GIL is released while
+    /// it runs.
+    fn sample(&self, py: Python<'_>, spacing_m: f64) -> PyResult<Cloud> {
+        let loaded = Arc::clone(&self.loaded);
+        let cloud = py
+            .detach(move || limen::sampling::sample_boundary(&loaded.arm, spacing_m))
+            .map_err(to_py)?;
+        Ok(Cloud {
+            cloud: Arc::new(cloud),
+        })
+    }
+}
+
+/// A sampled joint-limit boundary: arrays of positions, joint angles and surface labels.
+#[pyclass(module = "limen", frozen)]
+struct Cloud {
+    cloud: Arc<JointLimitCloud>,
+}
+
+#[pymethods]
+impl Cloud {
+    /// Number of samples.
+    fn __len__(&self) -> usize {
+        self.cloud.len()
+    }
+
+    /// The sample spacing w, metres.
+    #[getter]
+    fn spacing_m(&self) -> f64 {
+        self.cloud.spacing_m()
+    }
+
+    /// `N x 3` positions, metres, root frame.
+    #[getter]
+    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        array3(py, self.cloud.positions())
+    }
+
+    /// `N x 4` joint angles of each sample (the limited joints), radians.
+    #[getter]
+    fn angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let n = self.cloud.len();
+        let flat: Vec<f64> = self.cloud.angles().iter().flatten().copied().collect();
+        PyArray1::from_vec(py, flat)
+            .reshape([n, 4])
+            .expect("n x 4 elements reshape to n x 4")
+    }
+
+    /// `N` surface codes (see `labels_table`).
+    #[getter]
+    fn labels<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
+        PyArray1::from_vec(py, self.cloud.surfaces().iter().map(|s| s.code()).collect())
+    }
+
+    /// The surfaces: `{code: label}`.
+    #[getter]
+    fn labels_table(&self) -> std::collections::BTreeMap<u8, String> {
+        let table = self.cloud.surface_table();
+        table
+            .surfaces()
+            .map(|s| (s.code(), table.label(s).to_string()))
+            .collect()
+    }
+
+    /// Write the cloud: PLY, PCD or CSV by the file's extension (binary PLY and PCD unless
+    /// `ascii`). A failed write leaves nothing behind.
+    #[pyo3(signature = (path, ascii = false))]
+    fn write(&self, path: PathBuf, ascii: bool) -> PyResult<()> {
+        let encoding = if ascii {
+            limen::io::Encoding::Ascii
+        } else {
+            limen::io::Encoding::Binary
+        };
+        limen::io::write_cloud(&path, &self.cloud, encoding).map_err(to_py)
+    }
+}
+
+/// Read a cloud written by limen (PLY, PCD or CSV): a dict of `positions` (`N x 3`),
+/// `angles` (`N x 4`) and `labels` (`N`).
+#[pyfunction]
+fn read_cloud<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
+    let samples = limen::io::read_samples(&path).map_err(to_py)?;
+    let positions: Vec<[f64; 3]> = samples
+        .iter()
+        .map(|s| [s.position.x, s.position.y, s.position.z])
+        .collect();
+    let n = samples.len();
+    let angles: Vec<f64> = samples.iter().flat_map(|s| s.angles.theta_rad).collect();
+    let d = PyDict::new(py);
+    d.set_item("positions", array3(py, &positions))?;
+    d.set_item(
+        "angles",
+        PyArray1::from_vec(py, angles)
+            .reshape([n, 4])
+            .expect("n x 4 elements reshape to n x 4"),
+    )?;
+    d.set_item(
+        "labels",
+        PyArray1::from_vec(py, samples.iter().map(|s| s.surface.code()).collect()),
+    )?;
+    Ok(d)
+}
+
+/// The renderer of a name (the library's error, which lists the names, otherwise).
+fn choice_of(renderer: &str) -> PyResult<RendererChoice> {
+    RendererChoice::from_name(renderer).map_err(to_py)
+}
+
+fn device_of(device: &str) -> PyResult<DevicePreset> {
+    DevicePreset::by_name(device).ok_or_else(|| {
+        ParameterError::new_err(format!(
+            "`{device}` is not a device; choose one of {}",
+            DevicePreset::ALL.map(|d| d.name).join(", ")
+        ))
+    })
+}
+
+/// The tick's configuration for `device` and the arm file's mapping.
+fn config_of(loaded: &LoadedArm, device: &str) -> PyResult<TickConfig> {
+    let mut c = TickConfig::for_device(device_of(device)?);
+    c.mapping = DeviceMapping::from_defaults(&loaded.device).map_err(to_py)?;
+    Ok(c)
+}
+
+type Tick = Teleoperator<'static, UrdfArm, Box<dyn Renderer + Send + 'static>>;
+
+/// The teleoperation tick: `tick(hip_in_device)` maps the stylus (device frame, metres)
+/// into the robot frame, renders the joint limits and returns the force for the device,
+/// the joint command for the robot, the state and the active limits.
+#[pyclass(module = "limen")]
+struct Teleoperator_ {
+    // Declared first: dropped before the arm and the cloud it borrows.
+    tick: Mutex<Tick>,
+    loaded: Arc<LoadedArm>,
+    _cloud: Option<Arc<JointLimitCloud>>,
+}
+
+/// A renderer over `loaded` (and `cloud`), and its tick, borrowing them for as long as the
+/// caller keeps the two `Arc`s alive.
+fn make_tick(
+    loaded: &Arc<LoadedArm>,
+    cloud: Option<&Arc<JointLimitCloud>>,
+    renderer: &str,
+    device: &str,
+) -> PyResult<Tick> {
+    let choice = choice_of(renderer)?;
+    // SAFETY: the arm and the cloud are behind `Arc`s that the returned tick's owner keeps
+    // (`Teleoperator_`, `simulate`) and drops after the tick: the references outlive it.
+    let arm: &'static UrdfArm = unsafe { &(*Arc::as_ptr(loaded)).arm };
+    let cloud: Option<&'static JointLimitCloud> = cloud.map(|c| unsafe { &*Arc::as_ptr(c) });
+    if cloud.is_none() && choice.needs_cloud() {
+        return Err(ParameterError::new_err(format!(
+            "the {} renderer needs a cloud: pass cloud=arm.sample(0.002)",
+            choice.name()
+        )));
+    }
+    let spacing = cloud.map_or(0.002, |c| c.spacing_m());
+    let params = ProxyParams {
+        neighbourhood: Neighbourhood::Table,
+        ..ProxyParams::for_spacing(spacing)
+    };
+    let r = choice.build(arm, cloud, &params).map_err(to_py)?;
+    Teleoperator::new(arm, r, config_of(loaded, device)?).map_err(to_py)
+}
+
+#[pymethods]
+impl Teleoperator_ {
+    /// A teleoperator for `arm` with `renderer` (`cloud`, `cloud-tree`, `cloud-kdtree`:
+    /// these need `cloud`; `exact` needs none) and `device` (`omni` or `touch`).
+    #[new]
+    #[pyo3(signature = (arm, cloud = None, renderer = "cloud", device = "omni"))]
+    fn new(arm: &Arm, cloud: Option<&Cloud>, renderer: &str, device: &str) -> PyResult<Self> {
+        let loaded = Arc::clone(&arm.loaded);
+        let cloud = cloud.map(|c| Arc::clone(&c.cloud));
+        let tick = make_tick(&loaded, cloud.as_ref(), renderer, device)?;
+        Ok(Teleoperator_ {
+            tick: Mutex::new(tick),
+            loaded,
+            _cloud: cloud,
+        })
+    }
+
+    /// One servo tick for the stylus at `hip_in_device` (3 numbers, device frame, metres):
+    /// a dict of `force_in_device_n` (3, newtons), `proxy_in_robot` (3, metres),
+    /// `command_rad` (the limited joints, radians), `command_joints_rad` (every commanded
+    /// joint, the controller's convention), `state` and `active` (surface labels).
+    fn tick<'py>(&self, py: Python<'py>, hip_in_device: [f64; 3]) -> PyResult<Bound<'py, PyDict>> {
+        let mut t = self
+            .tick
+            .lock()
+            .map_err(|_| Error::new_err("the teleoperator was poisoned by an earlier panic"))?;
+        let out = t.tick(&Point3::from(hip_in_device));
+        let arm = &self.loaded.arm;
+        let table = arm.surfaces();
+        let d = PyDict::new(py);
+        let f = out.force_in_device_n;
+        d.set_item(
+            "force_in_device_n",
+            PyArray1::from_vec(py, vec![f.x, f.y, f.z]),
+        )?;
+        let p = out.proxy_in_robot;
+        d.set_item(
+            "proxy_in_robot",
+            PyArray1::from_vec(py, vec![p.x, p.y, p.z]),
+        )?;
+        d.set_item(
+            "command_rad",
+            PyArray1::from_vec(py, out.command.theta_rad[..arm.joint_count()].to_vec()),
+        )?;
+        d.set_item(
+            "command_joints_rad",
+            PyArray1::from_vec(
+                py,
+                out.command_joints_rad[..arm.command_joints().len()].to_vec(),
+            ),
+        )?;
+        d.set_item("state", out.state.name())?;
+        d.set_item(
+            "active",
+            out.active
+                .iter()
+                .map(|s| table.label(s).to_string())
+                .collect::<Vec<_>>(),
+        )?;
+        d.set_item("force_scale", out.force_scale)?;
+        Ok(d)
+    }
+}
+
+/// Run a stylus path (an `N x 3` array, device frame, metres, one row per servo tick)
+/// through the tick, the robot starting at rest lined up with the first row, as
+/// `limen simulate` does: a dict of arrays with the columns of its CSV (numbers as
+/// float arrays, `state` and `active` as lists of strings). The GIL is released while it
+/// runs.
+#[pyfunction]
+#[pyo3(signature = (arm, path, cloud = None, renderer = "cloud", device = "omni"))]
+fn simulate<'py>(
+    py: Python<'py>,
+    arm: &Arm,
+    path: PyReadonlyArray2<'py, f64>,
+    cloud: Option<&Cloud>,
+    renderer: &str,
+    device: &str,
+) -> PyResult<Bound<'py, PyDict>> {
+    let hips = rows3(&path, "path")?;
+    let loaded = Arc::clone(&arm.loaded);
+    let cloud = cloud.map(|c| Arc::clone(&c.cloud));
+    let mut tick = make_tick(&loaded, cloud.as_ref(), renderer, device)?;
+    let csv = py.detach(|| -> Result<Vec<u8>, String> {
+        let mapping = tick.config().mapping.clone();
+        if let Some(first) = hips
+            .iter()
+            .map(|h| mapping.robot_from_device(&Point3::from(*h)))
+            .find(|p| p.coords.iter().all(|c| c.is_finite()))
+        {
+            tick.place_robot(&limen::arm::feasible_configuration_near(
+                &loaded.arm,
+                &first,
+            ));
+        }
+        let ticks: Vec<_> = hips.iter().map(|h| tick.tick(&Point3::from(*h))).collect();
+        let mut out = Vec::new();
+        limen::simulation::write_ticks_csv(&mut out, &loaded.arm, &ticks, tick.config().period_s)
+            .map_err(|e| e.to_string())?;
+        Ok(out)
+    });
+    drop(tick);
+    let csv = csv.map_err(Error::new_err)?;
+    columns(py, &csv)
+}
+
+/// The same loop as ticking `path` from Python, run in Rust (the GIL released): ticks
+/// per second, to compare with the Python loop's in one run.
+#[pyfunction]
+#[pyo3(signature = (arm, path, cloud = None, renderer = "cloud", device = "omni"))]
+fn native_tick_rate(
+    py: Python<'_>,
+    arm: &Arm,
+    path: PyReadonlyArray2<'_, f64>,
+    cloud: Option<&Cloud>,
+    renderer: &str,
+    device: &str,
+) -> PyResult<f64> {
+    let hips = rows3(&path, "path")?;
+    let loaded = Arc::clone(&arm.loaded);
+    let cloud = cloud.map(|c| Arc::clone(&c.cloud));
+    let mut tick = make_tick(&loaded, cloud.as_ref(), renderer, device)?;
+    let rate = py.detach(|| {
+        let started = std::time::Instant::now();
+        for h in &hips {
+            std::hint::black_box(tick.tick(&Point3::from(*h)));
+        }
+        hips.len() as f64 / started.elapsed().as_secs_f64().max(1e-12)
+    });
+    drop(tick);
+    Ok(rate)
+}
+
+/// A CSV (header row, then rows) as a dict of columns.
+fn columns<'py>(py: Python<'py>, csv: &[u8]) -> PyResult<Bound<'py, PyDict>> {
+    let text = std::str::from_utf8(csv).map_err(|e| Error::new_err(e.to_string()))?;
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().unwrap_or("").split(',').collect();
+    let mut numbers: Vec<Vec<f64>> = vec![Vec::new(); header.len()];
+    let mut words: Vec<Vec<String>> = vec![Vec::new(); header.len()];
+    for line in lines {
+        for (k, cell) in line.split(',').enumerate().take(header.len()) {
+            match cell.parse::<f64>() {
+                Ok(v) if words[k].is_empty() => numbers[k].push(v),
+                _ => words[k].push(cell.to_string()),
+            }
+        }
+    }
+    let d = PyDict::new(py);
+    for (k, name) in header.iter().enumerate() {
+        if words[k].is_empty() {
+            d.set_item(
+                *name,
+                PyArray1::from_vec(py, std::mem::take(&mut numbers[k])),
+            )?;
+        } else {
+            d.set_item(*name, std::mem::take(&mut words[k]))?;
+        }
+    }
+    Ok(d)
+}
+
+/// The native part of the `limen` package.
+#[pymodule]
+fn _limen(m: &Bound<'_, PyModule>) -> PyResult<()> {
+    let py = m.py();
+    m.add_class::<Arm>()?;
+    m.add_class::<Cloud>()?;
+    m.add("Teleoperator", py.get_type::<Teleoperator_>())?;
+    m.add_function(wrap_pyfunction!(read_cloud, m)?)?;
+    m.add_function(wrap_pyfunction!(simulate, m)?)?;
+    m.add_function(wrap_pyfunction!(native_tick_rate, m)?)?;
+    m.add("Error", py.get_type::<Error>())?;
+    m.add("InputError", py.get_type::<InputError>())?;
+    m.add("ArmError", py.get_type::<ArmError>())?;
+    m.add("ParameterError", py.get_type::<ParameterError>())?;
+    m.add("FileError", py.get_type::<FileError>())?;
+    Ok(())
+}

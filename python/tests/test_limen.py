@@ -1,0 +1,204 @@
+"""The Python package against independent methods: pinocchio's forward kinematics on the
+youBot's URDF, the limen binary's own output for the same inputs (sampling, files,
+simulation), and bad input that must raise the right exception, never crash.
+
+LIMEN_BIN names the limen binary (CI: the one `cargo test` built); the repository root
+is two folders up.
+"""
+
+import os
+import subprocess
+import sys
+import threading
+import time
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import tomllib
+
+import limen
+
+ROOT = Path(__file__).resolve().parents[2]
+BIN = os.environ.get("LIMEN_BIN", str(ROOT / "target" / "debug" / "limen"))
+
+
+def run(*args):
+    out = subprocess.run([BIN, *map(str, args)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    return out.stdout
+
+
+@pytest.fixture(scope="module")
+def youbot():
+    return limen.Arm.youbot()
+
+
+@pytest.fixture(scope="module")
+def cloud(youbot):
+    return youbot.sample(0.005)
+
+
+def within_limits(arm, n, seed=1):
+    """n configurations of the positioning joints, from a grid inside the sampled angles."""
+    rng = np.random.default_rng(seed)
+    c = arm.sample(0.02)
+    lo, hi = c.angles[:, :3].min(axis=0), c.angles[:, :3].max(axis=0)
+    return lo + rng.random((n, 3)) * (hi - lo)
+
+
+def test_forward_kinematics_matches_pinocchio_on_the_youbot_urdf(youbot):
+    urdf = ROOT / "arms" / "urdf" / "youbot_arm.urdf"
+    spec = tomllib.loads((ROOT / "arms" / "youbot.toml").read_text())
+    model = pin.buildModelFromUrdf(str(urdf))
+    data = model.createData()
+    tip = model.getFrameId(spec["tip"])
+    point = np.array(spec.get("point_m", [0.0, 0.0, 0.0]))
+    q3 = within_limits(youbot, 200)
+    ours = youbot.forward(q3)
+    full = youbot.joint_values(q3)
+    names = youbot.chain_joints
+    worst = 0.0
+    for k in range(len(q3)):
+        q = pin.neutral(model)
+        for name, value in zip(names, full[k]):
+            j = model.getJointId(name)
+            q[model.joints[j].idx_q] = value
+        pin.framesForwardKinematics(model, data, q)
+        placement = data.oMf[tip]
+        expected = placement.rotation @ point + placement.translation
+        worst = max(worst, np.abs(expected - ours[k]).max())
+    assert worst < 1e-9, worst
+
+
+def test_inverse_kinematics_round_trips(youbot):
+    q = within_limits(youbot, 100, seed=2)
+    p = youbot.forward(q)
+    q_back, ok = youbot.inverse(p)
+    assert np.abs(youbot.forward(q_back) - p).max() < 1e-9
+    assert ok.dtype == np.bool_ and ok.shape == (100,)
+
+
+def test_sampling_matches_the_binary(youbot, tmp_path):
+    ply = tmp_path / "youbot.ply"
+    run("sample", "--spacing", "5mm", "--out", ply)
+    theirs = limen.read_cloud(ply)
+    ours = youbot.sample(0.005)
+    assert len(ours) == len(theirs["positions"])
+    assert np.array_equal(ours.labels, theirs["labels"])
+    assert np.abs(ours.positions - theirs["positions"]).max() < 1e-12
+    assert ours.labels_table[0] == "A1min"
+
+
+@pytest.mark.parametrize("name", ["cloud.ply", "cloud.pcd", "cloud.csv"])
+def test_files_round_trip(cloud, tmp_path, name):
+    path = tmp_path / name
+    cloud.write(path)
+    back = limen.read_cloud(path)
+    tolerance = 1e-6 if name.endswith(".pcd") else 1e-9  # PCD stores float positions
+    assert np.abs(back["positions"] - cloud.positions).max() < tolerance
+    assert np.array_equal(back["labels"], cloud.labels)
+
+
+def test_simulate_matches_the_binary(youbot, cloud, tmp_path):
+    t = np.arange(3000) * 1e-3
+    path = np.stack([0.01 * np.sin(t), 0.0 * t, -0.08 * t / t[-1]], axis=1)
+    csv_in = tmp_path / "hip.csv"
+    rows = (f"{a!r},{x!r},{y!r},{z!r}\n" for a, (x, y, z) in zip(t.tolist(), path.tolist()))
+    csv_in.write_text("t,x,y,z\n" + "".join(rows))
+    csv_out = tmp_path / "ticks.csv"
+    run("simulate", "--input", csv_in, "--output", csv_out, "--renderer", "exact")
+    header, *rows = csv_out.read_text().splitlines()
+    columns = header.split(",")
+    ours = limen.simulate(youbot, path, renderer="exact")
+    assert list(ours) == columns
+    cells = [r.split(",") for r in rows]
+    for k, name in enumerate(columns):
+        theirs = [c[k] for c in cells]
+        if isinstance(ours[name], list):
+            assert ours[name] == theirs, name
+        else:
+            assert np.allclose(ours[name], np.array(theirs, dtype=float), rtol=0, atol=1e-9), name
+    assert "contact" in ours["state"]
+
+
+def test_a_tick_loop_of_ten_thousand_ticks(youbot, cloud):
+    t = limen.Teleoperator(youbot, cloud)
+    hips = np.zeros((10_000, 3))
+    hips[:, 2] = -np.linspace(0.0, 0.08, 10_000)
+    started = time.perf_counter()
+    forces = [t.tick(h)["force_in_device_n"] for h in hips]
+    python_rate = len(hips) / (time.perf_counter() - started)
+    native_rate = limen.native_tick_rate(youbot, hips, cloud)
+    print(f"\n10,000 ticks: {python_rate:,.0f} ticks/s from Python, {native_rate:,.0f} in Rust")
+    assert len(forces) == 10_000
+    magnitudes = np.linalg.norm(forces, axis=1)
+    assert magnitudes.max() <= 3.3 + 1e-9
+    assert magnitudes[-1] > 1.0, "the stylus pushed 8 cm into a limit"
+
+
+def test_sampling_releases_the_gil(youbot):
+    counted = []
+    done = threading.Event()
+
+    def count():
+        while not done.is_set():
+            counted.append(1)
+            time.sleep(0.0005)
+
+    t = threading.Thread(target=count)
+    t.start()
+    started = time.perf_counter()
+    youbot.sample(0.002)
+    took = time.perf_counter() - started
+    done.set()
+    t.join()
+    # The other thread ran while the Rust side sampled (a held GIL would leave it at
+    # about one count): at least a tenth of what its sleeps allow.
+    assert len(counted) >= max(3, int(0.1 * took / 0.0005)), (len(counted), took)
+
+
+@pytest.mark.parametrize(
+    "call, error, words",
+    [
+        (lambda a: a.forward(np.zeros((4, 2))), limen.InputError, "N x 3"),
+        (lambda a: a.forward(np.array([[np.nan, 0.0, 0.0]])), limen.InputError, "finite"),
+        (lambda a: a.inverse(np.array([[np.inf, 0.0, 0.0]])), limen.InputError, "finite"),
+        (lambda a: a.sample(-1.0), limen.ParameterError, "spacing"),
+        (lambda a: a.sample(float("nan")), limen.ParameterError, "spacing"),
+        (lambda a: limen.Teleoperator(a), limen.ParameterError, "needs a cloud"),
+        (lambda a: limen.Teleoperator(a, renderer="magic"), limen.ParameterError, "renderer"),
+        (lambda a: limen.Teleoperator(a, renderer="exact", device="joystick"), limen.ParameterError, "device"),
+        (lambda a: limen.Arm.from_file("/no/such/arm.toml"), limen.FileError, "arm.toml"),
+        (lambda a: limen.read_cloud("/no/such/cloud.ply"), limen.FileError, "cloud.ply"),
+    ],
+)
+def test_bad_input_raises_the_right_error(youbot, call, error, words):
+    with pytest.raises(error) as raised:
+        call(youbot)
+    assert words in str(raised.value)
+    assert issubclass(error, limen.Error)
+
+
+def test_bad_files_raise_and_do_not_crash(tmp_path):
+    arm_file = tmp_path / "arm.toml"
+    arm_file.write_text('name = "x"\nurdf = "nowhere.urdf"\n')
+    with pytest.raises(limen.Error) as raised:
+        limen.Arm.from_file(arm_file)
+    assert "arm.toml" in str(raised.value)
+    garbage = tmp_path / "cloud.ply"
+    garbage.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 99\nend_header\n\x00\x01")
+    with pytest.raises(limen.FileError):
+        limen.read_cloud(garbage)
+    # The interpreter is still here after all of the above.
+    assert sys.version_info >= (3, 9)
+
+
+def test_the_readme_example_runs(tmp_path):
+    script = ROOT / "python" / "examples" / "quickstart.py"
+    out = subprocess.run([sys.executable, str(script), str(tmp_path)], capture_output=True, text=True)
+    assert out.returncode == 0, out.stderr
+    assert "contact from t =" in out.stdout
+    for name in ["surface.png", "force.png"]:
+        assert (tmp_path / name).stat().st_size > 10_000, name
