@@ -12,7 +12,8 @@ root frame (the device frame for the stylus), joint values radians.
 - ``Arm.youbot()``, ``Arm.from_file(path)``: an arm (docs/ARMS.md); ``forward`` and
   ``inverse`` take and give ``N x 3`` arrays.
 - ``Arm.sample(spacing_m)``: the boundary as a ``Cloud`` (``positions``, ``angles``,
-  ``labels``, ``labels_table``; ``write(path)`` as PLY, PCD or CSV).
+  ``labels``, ``labels_table``; ``local(arm, command, radius_m)``, the paper's local
+  retrieval; ``write(path)`` as PLY, PCD or CSV).
 - ``read_cloud(path)``: a file limen wrote, as a dict of arrays.
 - ``Teleoperator(arm, cloud=None, renderer="cloud", device="omni")``: ``tick(hip)``.
 - ``simulate(arm, path, cloud=None, renderer="cloud", device="omni")``: a stylus path

@@ -272,6 +272,44 @@ impl Cloud {
             .collect()
     }
 
+    /// The paper's local retrieval for the command position `command_in_robot` (3 numbers,
+    /// metres) and a contact ball of `radius_m`: a dict of `indices` (the samples fetched
+    /// from the constant-time table) and `windows`, one `(surface code, clamped point)`
+    /// per limit the command reaches: the command's configuration clamped onto that
+    /// limit's face, whose window holds every sample of the surface within `radius_m` of
+    /// the clamped point.
+    fn local<'py>(
+        &self,
+        py: Python<'py>,
+        arm: &Arm,
+        command_in_robot: [f64; 3],
+        radius_m: f64,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let retrieval =
+            limen::retrieval::LocalRetrieval::new(&arm.loaded.arm, &self.cloud, radius_m)
+                .map_err(to_py)?;
+        let local = retrieval
+            .at_position(&Point3::from(command_in_robot))
+            .map_err(to_py)?;
+        let d = PyDict::new(py);
+        d.set_item(
+            "indices",
+            PyArray1::from_vec(py, local.points(&self.cloud).map(|i| i as u64).collect()),
+        )?;
+        let windows: Vec<(u8, Bound<'py, PyArray1<f64>>)> = local
+            .windows()
+            .map(|w| {
+                let p = w.clamped_point;
+                (
+                    w.surface.code(),
+                    PyArray1::from_vec(py, vec![p.x, p.y, p.z]),
+                )
+            })
+            .collect();
+        d.set_item("windows", windows)?;
+        Ok(d)
+    }
+
     /// Write the cloud: PLY, PCD or CSV by the file's extension (binary PLY and PCD unless
     /// `ascii`). A failed write leaves nothing behind.
     #[pyo3(signature = (path, ascii = false))]

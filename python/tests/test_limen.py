@@ -91,6 +91,32 @@ def test_sampling_matches_the_binary(youbot, tmp_path):
     assert ours.labels_table[0] == "A1min"
 
 
+def test_local_retrieval_holds_every_sample_near_the_clamped_point(youbot, cloud):
+    """Brute force, as the paper defines the windows: for commands 0.05 rad beyond A2's
+    limit (from samples of that surface), every window's surface has each of its samples
+    within the contact radius of the window's clamped point among those fetched, and far
+    fewer than the whole cloud are fetched."""
+    code = next(c for c, _, label in youbot.surfaces if label == "A2max")
+    on = np.flatnonzero(cloud.labels == code)
+    q_all = cloud.angles[:, 1]
+    bound = cloud.angles[on[0], 1]
+    outward = -1.0 if abs(bound - q_all.min()) < abs(bound - q_all.max()) else 1.0
+    rng = np.random.default_rng(3)
+    for i in rng.choice(on, 30, replace=False):
+        q = cloud.angles[i, :3].copy()
+        q[1] += 0.05 * outward
+        command = youbot.forward(q[None, :])[0]
+        local = cloud.local(youbot, command, 0.01)
+        fetched = set(local["indices"].tolist())
+        assert local["windows"], "a command beyond a limit reaches it"
+        assert code in [s for s, _ in local["windows"]]
+        for surface, clamped in local["windows"]:
+            mine = np.flatnonzero(cloud.labels == surface)
+            near = mine[np.linalg.norm(cloud.positions[mine] - clamped, axis=1) <= 0.01]
+            assert set(near.tolist()) <= fetched
+        assert 0 < len(fetched) < len(cloud) / 2
+
+
 @pytest.mark.parametrize("name", ["cloud.ply", "cloud.pcd", "cloud.csv"])
 def test_files_round_trip(cloud, tmp_path, name):
     path = tmp_path / name
