@@ -464,19 +464,15 @@ fn check_followable(arm: &LevelledArm, commands: &[RobotCommand]) {
     assert!(pairs > commands.len() / 2, "{pairs} consecutive pairs");
 }
 
-/// A seven-joint arm goes through the bridge whole: `limen serve --arm arms/panda.toml`
-/// names the seven joints it commands, every reply and robot command fills seven slots in
-/// that order, every command is within the URDF's limits (read here with urdf-rs), the held
-/// joints stay at their values, joint 6 follows q2 - q4, and consecutive commands step by
-/// their velocity times the 1 ms tick.
-#[test]
-fn a_seven_joint_arm_is_served_whole() {
+/// `limen serve --arm arms/FILE` (a Panda arm file) sending commands to `robot`: the
+/// server, after checking that it names the seven joints it commands in chain order; the
+/// joints' names; and each joint's range and velocity limit, read here with urdf-rs.
+fn serve_panda(file: &str, robot: &RobotSide) -> (Server, Vec<String>, Vec<(f64, f64, f64)>) {
     use std::io::BufRead;
     let root = env!("CARGO_MANIFEST_DIR");
-    let robot = RobotSide::start();
     let mut server = start_server(&[
         "--arm",
-        &format!("{root}/arms/panda.toml"),
+        &format!("{root}/arms/{file}"),
         "--robot-out",
         &robot.addr.to_string(),
     ]);
@@ -488,16 +484,28 @@ fn a_seven_joint_arm_is_served_whole() {
         "limen serve names the command's joints in order: {line}"
     );
     let urdf = urdf_rs::read_file(format!("{root}/arms/urdf/panda.urdf")).unwrap();
-    let limits: Vec<(f64, f64)> = names
+    let limits = names
         .iter()
         .map(|n| {
             let j = urdf.joints.iter().find(|j| &j.name == n).unwrap();
-            (j.limit.lower, j.limit.upper)
+            (j.limit.lower, j.limit.upper, j.limit.velocity)
         })
         .collect();
+    (server, names, limits)
+}
+
+/// A seven-joint arm goes through the bridge whole: `limen serve --arm arms/panda.toml`
+/// names the seven joints it commands, every reply and robot command fills seven slots in
+/// that order, every command is within the URDF's limits (read here with urdf-rs), the held
+/// joints stay at their values, joint 6 follows q2 - q4, and consecutive commands step by
+/// their velocity times the 1 ms tick.
+#[test]
+fn a_seven_joint_arm_is_served_whole() {
+    let robot = RobotSide::start();
+    let (mut server, names, limits) = serve_panda("panda.toml", &robot);
     let within = |q: &[f64], what: &str| {
         assert_eq!(q.len(), 7, "{what}: seven joints");
-        for (k, (&v, &(lo, hi))) in q.iter().zip(&limits).enumerate() {
+        for (k, (&v, &(lo, hi, _))) in q.iter().zip(&limits).enumerate() {
             assert!(
                 v >= lo - 1e-9 && v <= hi + 1e-9,
                 "{what}: {} = {v} rad, outside [{lo}, {hi}]",
@@ -596,30 +604,8 @@ fn a_seven_joint_arm_is_served_whole() {
 /// a push past the reach is answered with a force back and the reply flags contact.
 #[test]
 fn an_arm_positioned_by_all_joints_is_served() {
-    use std::io::BufRead;
-    let root = env!("CARGO_MANIFEST_DIR");
     let robot = RobotSide::start();
-    let mut server = start_server(&[
-        "--arm",
-        &format!("{root}/arms/panda-7dof.toml"),
-        "--robot-out",
-        &robot.addr.to_string(),
-    ]);
-    let mut line = String::new();
-    server.out.read_line(&mut line).unwrap();
-    let names: Vec<String> = (1..=7).map(|k| format!("panda_joint{k}")).collect();
-    assert!(
-        line.starts_with("joint command: 7 slots") && line.trim_end().ends_with(&names.join(", ")),
-        "{line}"
-    );
-    let urdf = urdf_rs::read_file(format!("{root}/arms/urdf/panda.urdf")).unwrap();
-    let limits: Vec<(f64, f64, f64)> = names
-        .iter()
-        .map(|n| {
-            let j = urdf.joints.iter().find(|j| &j.name == n).unwrap();
-            (j.limit.lower, j.limit.upper, j.limit.velocity)
-        })
-        .collect();
+    let (mut server, names, limits) = serve_panda("panda-7dof.toml", &robot);
     let within = |q: &[f64], what: &str| {
         assert_eq!(q.len(), 7, "{what}: seven joints");
         for (k, (&v, &(lo, hi, _))) in q.iter().zip(&limits).enumerate() {
