@@ -375,7 +375,7 @@ type Tick = Teleoperator<'static, UrdfArm, Box<dyn Renderer + Send + 'static>>;
 /// The teleoperation tick: `tick(hip_in_device)` maps the stylus (device frame, metres)
 /// into the robot frame, renders the joint limits and returns the force for the device,
 /// the joint command for the robot, the state and the active limits.
-#[pyclass(module = "limen")]
+#[pyclass(module = "limen", name = "Teleoperator")]
 struct Teleoperator_ {
     // Declared first: dropped before the arm and the cloud it borrows.
     tick: Mutex<Tick>,
@@ -579,7 +579,7 @@ fn _limen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     let py = m.py();
     m.add_class::<Arm>()?;
     m.add_class::<Cloud>()?;
-    m.add("Teleoperator", py.get_type::<Teleoperator_>())?;
+    m.add_class::<Teleoperator_>()?;
     m.add_function(wrap_pyfunction!(read_cloud, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(native_tick_rate, m)?)?;

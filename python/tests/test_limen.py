@@ -151,6 +151,7 @@ def test_simulate_matches_the_binary(youbot, cloud, tmp_path):
 
 def test_a_tick_loop_of_ten_thousand_ticks(youbot, cloud):
     t = limen.Teleoperator(youbot, cloud)
+    assert type(t).__name__ == "Teleoperator" and type(t).__module__ == "limen"
     hips = np.zeros((10_000, 3))
     hips[:, 2] = -np.linspace(0.0, 0.08, 10_000)
     started = time.perf_counter()
