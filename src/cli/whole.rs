@@ -227,7 +227,7 @@ pub fn run_demo(
             plots += whole_figures(arm, &log, out, &name, config.period_s)?;
         }
     }
-    println!("contact: the share of ticks the proxy was held back; reach: how far the proxy went along the push;\norient: the tool's largest angle from its held orientation; limits: every command within every joint's range and velocity limit");
+    println!("contact: the share of ticks the proxy was held back; reach: how far the proxy went along the push;\norient: the tool's largest angle from its held orientation; limits: every command within every joint's range, velocity and acceleration limits");
     reach_table(arm, &config, three.as_ref())?;
     #[cfg(feature = "figures")]
     println!(
