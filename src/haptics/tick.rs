@@ -286,12 +286,7 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
         // The robot follows the proxy's configuration as fast as its joints allow.
         let target = project_to_limits(self.arm, &contact.proxy_angles.actuated());
         let step = self.limiter.step_toward(self.arm, &target);
-        let lag_in_robot = self.arm.forward(&step.q_rad) - self.arm.forward(&target);
-        let lag_in_robot = if lag_in_robot.iter().all(|x| x.is_finite()) {
-            lag_in_robot
-        } else {
-            Vector3::zeros()
-        };
+        let lag_in_robot = lag(&self.arm.forward(&step.q_rad), &self.arm.forward(&target));
         let proxy_in_device = m.device_from_robot(&contact.proxy_in_robot);
         let felt_in_device = m.device_from_robot(&(contact.proxy_in_robot + lag_in_robot));
         let spring = (felt_in_device - hip_in_device) * self.config.stiffness_n_per_m;
@@ -389,6 +384,17 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
             state: ProxyState::Free,
             penetration_m: 0.0,
         }
+    }
+}
+
+/// How far the arm at the command (`at_command`) lags the point it is to reach
+/// (`at_target`), robot frame, metres; zero where either is not finite.
+pub(crate) fn lag(at_command: &Point3<f64>, at_target: &Point3<f64>) -> Vector3<f64> {
+    let lag = at_command - at_target;
+    if lag.iter().all(|x| x.is_finite()) {
+        lag
+    } else {
+        Vector3::zeros()
     }
 }
 

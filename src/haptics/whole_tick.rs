@@ -16,7 +16,7 @@ use super::box_limiter::BoxLimiter;
 use super::gate::ForceGate;
 use super::joint_space::{JointLimitSet, JointSpaceParams, JointSpaceProxy};
 use super::renderer::ProxyState;
-use super::tick::TickConfig;
+use super::tick::{lag, TickConfig};
 use crate::arm::{ChainConfiguration, WholeArm};
 use crate::{Error, Result};
 
@@ -168,11 +168,12 @@ impl<'a> WholeArmTeleoperator<'a> {
         let arm = self.proxy.arm();
         self.limiter.step_toward(arm, &contact.q_rad);
         let command = *self.limiter.q_rad();
-        let lag_in_robot = arm.point_in_root(&command) - arm.point_in_root(&contact.q_rad);
-        let lag_in_robot = if lag_in_robot.iter().all(|x| x.is_finite()) {
-            lag_in_robot
-        } else {
+        // The proxy's point is FK of its configuration already; where the command keeps up
+        // (it equals that configuration) the lag is zero without another FK.
+        let lag_in_robot = if command == contact.q_rad {
             Vector3::zeros()
+        } else {
+            lag(&arm.point_in_root(&command), &contact.proxy_in_robot)
         };
         let proxy_in_device = m.device_from_robot(&contact.proxy_in_robot);
         let felt_in_device = m.device_from_robot(&(contact.proxy_in_robot + lag_in_robot));
