@@ -54,6 +54,52 @@ fn csv_round_trips_exactly() {
 }
 
 #[test]
+fn every_joint_column_of_any_arm_reads_back() {
+    // A three-joint Panda: its columns are q_<joint> for every moving joint, no theta.
+    let arm = limen::arm::LoadedArm::from_file(std::path::Path::new(concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/arms/panda.toml"
+    )))
+    .unwrap()
+    .arm;
+    let cloud = sample_boundary(&arm, 0.04).unwrap();
+    let names: Vec<String> = cloud
+        .joint_columns()
+        .iter()
+        .map(|c| c.name.clone())
+        .collect();
+    assert!(
+        names.len() >= 7 && names.iter().all(|n| n.starts_with("q_")),
+        "{names:?}"
+    );
+    let dir = scratch("joint-columns");
+    for (file, encoding) in [
+        ("c.ply", Encoding::Binary),
+        ("c-ascii.ply", Encoding::Ascii),
+        ("c.pcd", Encoding::Binary),
+        ("c-ascii.pcd", Encoding::Ascii),
+        ("c.csv", Encoding::Ascii),
+    ] {
+        let path = dir.join(file);
+        write_cloud(&path, &cloud, encoding).unwrap();
+        let back = limen::io::read_cloud_file(&path).unwrap();
+        assert_eq!(back.joint_columns, names, "{file}");
+        assert_eq!(back.samples.len(), cloud.len(), "{file}");
+        assert_eq!(back.joint_values.len(), cloud.len() * names.len(), "{file}");
+        for i in 0..cloud.len() {
+            for k in 0..names.len() {
+                let (ours, theirs) = (
+                    cloud.column_value(i, k),
+                    back.joint_values[i * names.len() + k],
+                );
+                assert_eq!(ours, theirs, "{file}: sample {i}, {}", names[k]);
+            }
+        }
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
 fn headers_are_what_point_cloud_tools_expect() {
     let cloud = cloud();
     let dir = scratch("headers");

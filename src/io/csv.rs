@@ -6,6 +6,7 @@ use std::io::Write;
 
 use nalgebra::Point3;
 
+use super::CloudFile;
 use crate::arm::{JointAngles, Surface, SurfaceTable};
 use crate::sampling::{JointLimitCloud, Sample};
 
@@ -34,7 +35,7 @@ pub(super) fn write(out: &mut dyn Write, cloud: &JointLimitCloud) -> std::io::Re
     Ok(())
 }
 
-pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
+pub(super) fn read(bytes: &[u8]) -> Result<CloudFile, String> {
     let text = std::str::from_utf8(bytes).map_err(|_| "CSV file is not UTF-8 text")?;
     let mut lines = text
         .lines()
@@ -55,7 +56,17 @@ pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
         ["theta1", "theta2", "theta3", "theta4"].map(|n| names.iter().position(|m| *m == n));
     // The `code` column says which surface; files without one name the youBot's.
     let table = SurfaceTable::youbot();
-    let mut out = Vec::new();
+    let joints: Vec<(String, usize)> = names
+        .iter()
+        .enumerate()
+        .filter(|(_, n)| !super::NOT_JOINT_COLUMNS.contains(n))
+        .map(|(k, n)| (n.to_string(), k))
+        .collect();
+    let mut out = CloudFile {
+        samples: Vec::new(),
+        joint_columns: joints.iter().map(|(n, _)| n.clone()).collect(),
+        joint_values: Vec::new(),
+    };
     for (n, line) in lines {
         let cells: Vec<&str> = line.split(',').map(str::trim).collect();
         let line_no = n + 1;
@@ -88,11 +99,14 @@ pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
                 *t = number(c)?;
             }
         }
-        out.push(Sample {
+        out.samples.push(Sample {
             position: Point3::new(number(xyz[0])?, number(xyz[1])?, number(xyz[2])?),
             surface,
             angles: JointAngles { theta_rad },
         });
+        for &(_, c) in &joints {
+            out.joint_values.push(number(c)?);
+        }
     }
     Ok(out)
 }

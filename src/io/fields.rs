@@ -9,11 +9,15 @@ use nalgebra::Point3;
 use crate::arm::{JointAngles, Surface};
 use crate::sampling::Sample;
 
+use super::CloudFile;
+
 /// Which columns hold our fields.
 pub(super) struct Columns {
     pub xyz: [usize; 3],
     pub surface: usize,
     pub theta: [Option<usize>; 4],
+    /// Every other column (the joint columns), by name.
+    pub joints: Vec<(String, usize)>,
 }
 
 impl Columns {
@@ -26,7 +30,35 @@ impl Columns {
                 .or_else(|| find("label"))
                 .ok_or("no `surface` (or `label`) field")?,
             theta: ["theta1", "theta2", "theta3", "theta4"].map(find),
+            joints: names
+                .iter()
+                .enumerate()
+                .filter(|(_, n)| !super::NOT_JOINT_COLUMNS.contains(&n.as_str()))
+                .map(|(k, n)| (n.clone(), k))
+                .collect(),
         })
+    }
+
+    /// An empty file of these columns, with room for `count` rows.
+    pub(super) fn file(&self, count: usize) -> CloudFile {
+        CloudFile {
+            samples: Vec::with_capacity(count),
+            joint_columns: self.joints.iter().map(|(n, _)| n.clone()).collect(),
+            joint_values: Vec::with_capacity(count.saturating_mul(self.joints.len())),
+        }
+    }
+
+    /// Add the row `values` (point `row`) to `file`.
+    pub(super) fn push(
+        &self,
+        file: &mut CloudFile,
+        values: &[f64],
+        row: usize,
+    ) -> Result<(), String> {
+        file.samples.push(self.sample(values, row)?);
+        file.joint_values
+            .extend(self.joints.iter().map(|&(_, k)| values[k]));
+        Ok(())
     }
 
     pub(super) fn sample(&self, values: &[f64], row: usize) -> Result<Sample, String> {
@@ -62,11 +94,11 @@ pub(super) fn read_ascii(
     width: usize,
     columns: &Columns,
     format: &str,
-) -> Result<Vec<Sample>, String> {
+) -> Result<CloudFile, String> {
     let text = std::str::from_utf8(body).map_err(|_| format!("ASCII {format} body is not text"))?;
     let mut rows = text.lines().filter(|l| !l.trim().is_empty());
     let mut values = vec![0.0; width];
-    let mut out = Vec::with_capacity(count.min(body.len() / 8 + 1));
+    let mut out = columns.file(count.min(body.len() / 8 + 1));
     for row in 0..count {
         let line = rows
             .next()
@@ -80,7 +112,7 @@ pub(super) fn read_ascii(
                 .parse()
                 .map_err(|_| format!("point {row}: `{w}` is not a number"))?;
         }
-        out.push(columns.sample(&values, row)?);
+        columns.push(&mut out, &values, row)?;
     }
     Ok(out)
 }

@@ -74,17 +74,47 @@ pub fn write_cloud(path: &Path, cloud: &JointLimitCloud, encoding: Encoding) -> 
     })
 }
 
+/// The columns of a cloud file that are not joint columns: the position, the surface's
+/// label (or `label`) and its code.
+const NOT_JOINT_COLUMNS: [&str; 6] = ["x", "y", "z", "surface", "label", "code"];
+
+/// A cloud file as read: its samples, and every joint column it has (whatever the arm).
+#[derive(Clone, Debug, PartialEq)]
+pub struct CloudFile {
+    /// The samples: position, surface and the youBot's `theta1..theta4` (paper
+    /// convention; zero where the file has no such column).
+    pub samples: Vec<Sample>,
+    /// The names of the file's joint columns, in the file's order (every column but
+    /// `x`, `y`, `z`, `surface` or `label`, and `code`): `q_<joint>`, `theta1`...
+    pub joint_columns: Vec<String>,
+    /// Their values, radians, one row per sample (row-major: `joint_columns.len()` per
+    /// sample).
+    pub joint_values: Vec<f64>,
+}
+
 /// Read the samples of a file written by [`write_cloud`] (or any PLY/PCD/CSV with the
 /// same fields).
 pub fn read_samples(path: &Path) -> Result<Vec<Sample>> {
+    Ok(read_cloud_file(path)?.samples)
+}
+
+/// Read a file written by [`write_cloud`] (or any PLY/PCD/CSV with the same fields) with
+/// all its joint columns.
+pub fn read_cloud_file(path: &Path) -> Result<CloudFile> {
     let format = CloudFormat::from_path(path)?;
     let bytes = std::fs::read(path).map_err(|e| Error::io(path, e))?;
-    parse_samples(&bytes, format, path)
+    parse_cloud_file(&bytes, format, path)
 }
 
 /// [`read_samples`] on a file's bytes already in memory, in `format`; `path` names it in
 /// errors. Any bytes give the samples or an error that names the problem; never a panic.
 pub fn parse_samples(bytes: &[u8], format: CloudFormat, path: &Path) -> Result<Vec<Sample>> {
+    Ok(parse_cloud_file(bytes, format, path)?.samples)
+}
+
+/// [`read_cloud_file`] on a file's bytes already in memory, in `format`; `path` names it
+/// in errors. Never a panic.
+pub fn parse_cloud_file(bytes: &[u8], format: CloudFormat, path: &Path) -> Result<CloudFile> {
     match format {
         CloudFormat::Ply => ply::read(bytes),
         CloudFormat::Pcd => pcd::read(bytes),

@@ -5,8 +5,9 @@
 use std::io::Write;
 
 use super::fields::{find_subslice, read_ascii, write_ascii_row, Columns};
+use super::CloudFile;
 use super::{column_names, header_comments, Encoding};
-use crate::sampling::{JointLimitCloud, Sample};
+use crate::sampling::JointLimitCloud;
 
 pub(super) fn write(
     out: &mut dyn Write,
@@ -69,7 +70,7 @@ pub(super) fn write(
     Ok(())
 }
 
-pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
+pub(super) fn read(bytes: &[u8]) -> Result<CloudFile, String> {
     let data_at = find_subslice(bytes, b"\nDATA ").ok_or("not a PCD file: no DATA line")? + 1;
     let line_end = bytes[data_at..]
         .iter()
@@ -121,7 +122,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
     let columns = Columns::find(&fields)?;
     let body = &bytes[line_end + 1..];
     let mut values = vec![0.0; fields.len()];
-    let mut out = Vec::with_capacity(count.min(body.len() / 4 + 1));
+    let mut out = columns.file(count.min(body.len() / 4 + 1));
     match data.as_deref() {
         Some("binary") => {
             let stride: usize = sizes.iter().sum();
@@ -149,7 +150,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
                     };
                     at += sizes[k];
                 }
-                out.push(columns.sample(&values, row)?);
+                columns.push(&mut out, &values, row)?;
             }
         }
         Some("ascii") => {

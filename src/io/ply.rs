@@ -4,8 +4,9 @@
 use std::io::Write;
 
 use super::fields::{find_subslice, read_ascii, write_ascii_row, Columns};
+use super::CloudFile;
 use super::{column_names, header_comments, Encoding};
-use crate::sampling::{JointLimitCloud, Sample};
+use crate::sampling::JointLimitCloud;
 
 pub(super) fn write(
     out: &mut dyn Write,
@@ -107,7 +108,7 @@ impl Scalar {
     }
 }
 
-pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
+pub(super) fn read(bytes: &[u8]) -> Result<CloudFile, String> {
     let end = find_subslice(bytes, b"end_header").ok_or("not a PLY file: no `end_header`")?;
     let mut body = end + "end_header".len();
     if bytes.get(body) == Some(&b'\r') {
@@ -174,7 +175,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
     let names: Vec<String> = props.iter().map(|(n, _)| n.clone()).collect();
     let columns = Columns::find(&names)?;
     let data = &bytes[body..];
-    let mut out = Vec::with_capacity(count.min(data.len() / 8 + 1));
+    let mut out = columns.file(count.min(data.len() / 8 + 1));
     let mut values = vec![0.0; props.len()];
     if binary {
         let stride: usize = props.iter().map(|(_, t)| t.size()).sum();
@@ -190,7 +191,7 @@ pub(super) fn read(bytes: &[u8]) -> Result<Vec<Sample>, String> {
                 *v = t.read_le(&data[at..]);
                 at += t.size();
             }
-            out.push(columns.sample(&values, row)?);
+            columns.push(&mut out, &values, row)?;
         }
     } else {
         return read_ascii(data, count, props.len(), &columns, "PLY");
