@@ -1,10 +1,27 @@
 """Type stubs of the `limen` package (see its docstring and docs/PYTHON.md)."""
 
 from os import PathLike
-from typing import Dict, List, Optional, Sequence, Tuple, Union
+from typing import Dict, List, Optional, Sequence, Tuple, Union, final
 
 import numpy as np
 import numpy.typing as npt
+
+__all__ = [
+    "Arm",
+    "ArmError",
+    "Cloud",
+    "Error",
+    "FileError",
+    "InputError",
+    "ParameterError",
+    "Teleoperator",
+    "WholeArm",
+    "WholeTeleoperator",
+    "load_arm",
+    "native_tick_rate",
+    "read_cloud",
+    "simulate",
+]
 
 _Path = Union[str, PathLike]
 _Array = npt.NDArray[np.float64]
@@ -15,6 +32,7 @@ class ArmError(Error): ...
 class ParameterError(Error): ...
 class FileError(Error): ...
 
+@final
 class Arm:
     @staticmethod
     def youbot() -> "Arm": ...
@@ -33,6 +51,7 @@ class Arm:
     def inverse(self, positions: _Array) -> Tuple[_Array, npt.NDArray[np.bool_]]: ...
     def sample(self, spacing_m: float) -> "Cloud": ...
 
+@final
 class Cloud:
     def __len__(self) -> int: ...
     @property
@@ -45,35 +64,78 @@ class Cloud:
     def labels(self) -> npt.NDArray[np.uint8]: ...
     @property
     def labels_table(self) -> Dict[int, str]: ...
+    @property
+    def joint_columns(self) -> List[str]: ...
+    @property
+    def joint_values(self) -> _Array: ...
     def local(
         self, arm: Arm, command_in_robot: Sequence[float], radius_m: float
     ) -> Dict[str, object]: ...
     def write(self, path: _Path, ascii: bool = False) -> None: ...
 
-def read_cloud(path: _Path) -> Dict[str, np.ndarray]: ...
+def read_cloud(path: _Path) -> Dict[str, Union[np.ndarray, List[str]]]: ...
 
+@final
+class WholeArm:
+    @staticmethod
+    def from_file(path: _Path) -> "WholeArm": ...
+    @property
+    def name(self) -> str: ...
+    @property
+    def dof(self) -> int: ...
+    @property
+    def joints(self) -> List[str]: ...
+    @property
+    def lower_rad(self) -> _Array: ...
+    @property
+    def upper_rad(self) -> _Array: ...
+    @property
+    def velocity_rad_s(self) -> _Array: ...
+    @property
+    def acceleration_rad_s2(self) -> _Array: ...
+    @property
+    def held(self) -> npt.NDArray[np.bool_]: ...
+    @property
+    def home_rad(self) -> _Array: ...
+    @property
+    def point_in_tip(self) -> _Array: ...
+    @property
+    def orientation(self) -> Tuple[str, Optional[float]]: ...
+    def forward(self, q: _Array) -> _Array: ...
+    def tool_pose(self, q: _Array) -> _Array: ...
+    def jacobian(self, q: _Array) -> _Array: ...
+    def within_limits(self, q: _Array) -> npt.NDArray[np.bool_]: ...
+
+@final
+class WholeTeleoperator:
+    def __new__(cls, arm: WholeArm, device: str = "omni") -> "WholeTeleoperator": ...
+    def tick(self, hip_in_device: Sequence[float]) -> Dict[str, object]: ...
+
+def load_arm(path: _Path) -> Union[Arm, WholeArm]: ...
+
+@final
 class Teleoperator:
-    def __init__(
-        self,
+    def __new__(
+        cls,
         arm: Arm,
         cloud: Optional[Cloud] = None,
         renderer: str = "cloud",
         device: str = "omni",
-    ) -> None: ...
+    ) -> "Teleoperator": ...
     def tick(self, hip_in_device: Sequence[float]) -> Dict[str, object]: ...
 
 def simulate(
-    arm: Arm,
+    arm: Union[Arm, WholeArm],
     path: _Array,
     cloud: Optional[Cloud] = None,
-    renderer: str = "cloud",
+    renderer: Optional[str] = None,
     device: str = "omni",
 ) -> Dict[str, Union[np.ndarray, List[str]]]: ...
 
 def native_tick_rate(
-    arm: Arm,
+    arm: Union[Arm, WholeArm],
     path: _Array,
     cloud: Optional[Cloud] = None,
-    renderer: str = "cloud",
+    renderer: Optional[str] = None,
     device: str = "omni",
 ) -> float: ...

@@ -2,20 +2,24 @@
 //! sessions, with numpy arrays in and out. The Python side is `python/limen/__init__.py`
 //! (docstrings there and here; type stubs in `__init__.pyi`).
 
+mod whole;
+
 use std::path::PathBuf;
 use std::sync::{Arc, Mutex};
 
-use limen::arm::{ArmModel, LoadedArm, UrdfArm};
+use limen::arm::{ArmFile, ArmModel, DeviceDefaults, LoadedArm, LoadedWholeArm, UrdfArm};
 use limen::haptics::{
     DeviceMapping, DevicePreset, Neighbourhood, ProxyParams, Renderer, RendererChoice,
     Teleoperator, TickConfig,
 };
 use limen::sampling::JointLimitCloud;
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
+use numpy::ndarray::{ArrayView1, ArrayView2};
 use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
+use whole::WholeArm;
 
 pyo3::create_exception!(_limen, Error, PyException, "Every error limen raises.");
 pyo3::create_exception!(
@@ -57,8 +61,12 @@ fn to_py(e: limen::Error) -> PyErr {
     }
 }
 
-/// An `N x 3` array's rows, or an InputError naming `what`.
-fn rows3(a: &PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Vec<[f64; 3]>> {
+/// An `N x 3` array's rows, read in place (numpy's memory, any strides), or an InputError
+/// naming `what`.
+fn rows3<'a>(
+    a: &'a PyReadonlyArray2<'_, f64>,
+    what: &str,
+) -> PyResult<impl Iterator<Item = [f64; 3]> + 'a> {
     let view = a.as_array();
     if view.ncols() != 3 {
         return Err(InputError::new_err(format!(
@@ -67,20 +75,49 @@ fn rows3(a: &PyReadonlyArray2<'_, f64>, what: &str) -> PyResult<Vec<[f64; 3]>> {
             view.ncols()
         )));
     }
-    Ok(view
-        .rows()
-        .into_iter()
-        .map(|r| [r[0], r[1], r[2]])
-        .collect())
+    Ok((0..view.nrows()).map(move |i| [view[[i, 0]], view[[i, 1]], view[[i, 2]]]))
 }
 
-/// `rows` as an `N x 3` numpy array.
-fn array3<'py>(py: Python<'py>, rows: &[[f64; 3]]) -> Bound<'py, PyArray2<f64>> {
+/// `rows` as an `N x 3` numpy array that takes over the vector's memory (no copy).
+pub(crate) fn array3<'py>(py: Python<'py>, rows: Vec<[f64; 3]>) -> Bound<'py, PyArray2<f64>> {
     let n = rows.len();
-    let flat: Vec<f64> = rows.iter().flatten().copied().collect();
-    PyArray1::from_vec(py, flat)
+    PyArray1::from_vec(py, rows.into_flattened())
         .reshape([n, 3])
         .expect("n x 3 elements reshape to n x 3")
+}
+
+/// A read-only numpy array of `rows` (`N x C`) that shares their memory: no copy. `owner`
+/// holds the memory (a frozen object whose data never changes) and numpy keeps it alive
+/// as the array's base for as long as the array lives.
+fn shared_rows<'py, const C: usize>(
+    owner: Bound<'py, PyAny>,
+    rows: &[[f64; C]],
+) -> PyResult<Bound<'py, PyArray2<f64>>> {
+    let view = ArrayView2::from_shape((rows.len(), C), rows.as_flattened())
+        .expect("n x C elements make an n x C view");
+    // SAFETY: `rows` lives in an `Arc` owned by `owner`, which never changes or frees it
+    // while `owner` lives, and the array holds a reference to `owner`.
+    let a = unsafe { PyArray2::borrow_from_array(&view, owner) };
+    read_only(a.as_any())?;
+    Ok(a)
+}
+
+/// Clear an array's WRITEABLE flag (numpy then refuses writes into memory it shares).
+fn read_only(a: &Bound<'_, PyAny>) -> PyResult<()> {
+    let kwargs = PyDict::new(a.py());
+    kwargs.set_item("write", false)?;
+    a.call_method("setflags", (), Some(&kwargs))?;
+    Ok(())
+}
+
+/// A point's coordinates.
+pub(crate) fn point3(p: Point3<f64>) -> [f64; 3] {
+    [p.x, p.y, p.z]
+}
+
+/// A 3-vector as a numpy array.
+pub(crate) fn vector<'py>(py: Python<'py>, v: Vector3<f64>) -> Bound<'py, PyArray1<f64>> {
+    PyArray1::from_vec(py, vec![v.x, v.y, v.z])
 }
 
 /// Inverse kinematics' answer: the joint values, and whether each is within every limit.
@@ -104,12 +141,18 @@ impl Arm {
         }
     }
 
-    /// The arm of an arm file (TOML) and the URDF it names.
+    /// The arm of an arm file (TOML) positioned by three joints, and the URDF it names.
     #[staticmethod]
     fn from_file(path: PathBuf) -> PyResult<Arm> {
-        Ok(Arm {
-            loaded: Arc::new(LoadedArm::from_file(&path).map_err(to_py)?),
-        })
+        match ArmFile::from_file(&path).map_err(to_py)? {
+            ArmFile::Positioned(loaded) => Ok(Arm {
+                loaded: Arc::new(loaded),
+            }),
+            ArmFile::Whole(_) => Err(ArmError::new_err(format!(
+                "{}: field `positioning` is \"all\": load this arm with limen.WholeArm.from_file (or limen.load_arm, which takes either kind)",
+                path.display()
+            ))),
+        }
     }
 
     /// The arm's name.
@@ -140,15 +183,15 @@ impl Arm {
         py: Python<'py>,
         q: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let q = rows3(&q, "q")?;
         let arm = &self.loaded.arm;
         let m = arm.moving_joint_names().len();
-        let flat: Vec<f64> = q
-            .iter()
-            .flat_map(|row| arm.chain_configuration(row)[..m].to_vec())
-            .collect();
+        let mut flat = Vec::new();
+        for row in rows3(&q, "q")? {
+            flat.extend_from_slice(&arm.chain_configuration(&row)[..m]);
+        }
+        let n = flat.len() / m.max(1);
         Ok(PyArray1::from_vec(py, flat)
-            .reshape([q.len(), m])
+            .reshape([n, m])
             .expect("n x m elements reshape to n x m"))
     }
 
@@ -175,19 +218,17 @@ impl Arm {
         py: Python<'py>,
         q: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
-        let q = rows3(&q, "q")?;
         let arm = &self.loaded.arm;
-        let mut out = Vec::with_capacity(q.len());
-        for row in &q {
+        let mut out = Vec::with_capacity(q.as_array().nrows());
+        for row in rows3(&q, "q")? {
             if !row.iter().all(|v| v.is_finite()) {
                 return Err(InputError::new_err(format!(
                     "q has a value that is not finite: {row:?}"
                 )));
             }
-            let p = arm.forward(row);
-            out.push([p.x, p.y, p.z]);
+            out.push(point3(arm.forward(&row)));
         }
-        Ok(array3(py, &out))
+        Ok(array3(py, out))
     }
 
     /// Inverse kinematics of an `N x 3` array of positions (metres): the joint values on
@@ -197,15 +238,15 @@ impl Arm {
         py: Python<'py>,
         positions: PyReadonlyArray2<'py, f64>,
     ) -> PyResult<Solutions<'py>> {
-        let p = rows3(&positions, "positions")?;
         let arm = &self.loaded.arm;
-        let (mut q, mut ok) = (Vec::with_capacity(p.len()), Vec::with_capacity(p.len()));
-        for row in &p {
-            let s = arm.inverse(&Point3::from(*row)).map_err(to_py)?;
+        let n = positions.as_array().nrows();
+        let (mut q, mut ok) = (Vec::with_capacity(n), Vec::with_capacity(n));
+        for row in rows3(&positions, "positions")? {
+            let s = arm.inverse(&Point3::from(row)).map_err(to_py)?;
             q.push(s.angles.actuated());
             ok.push(s.violations.is_empty());
         }
-        Ok((array3(py, &q), PyArray1::from_vec(py, ok)))
+        Ok((array3(py, q), PyArray1::from_vec(py, ok)))
     }
 
     /// Sample the joint-limit boundary at `spacing_m` (metres). The GIL is released while
@@ -215,16 +256,26 @@ impl Arm {
         let cloud = py
             .detach(move || limen::sampling::sample_boundary(&loaded.arm, spacing_m))
             .map_err(to_py)?;
-        Ok(Cloud {
-            cloud: Arc::new(cloud),
-        })
+        Ok(Cloud::new(cloud))
     }
 }
 
 /// A sampled joint-limit boundary: arrays of positions, joint angles and surface labels.
+/// Its arrays share the cloud's memory (read-only numpy arrays, no copy).
 #[pyclass(module = "limen", frozen)]
 struct Cloud {
     cloud: Arc<JointLimitCloud>,
+    /// The surface codes, one per sample (the cloud keeps them as `Surface`s).
+    labels: Vec<u8>,
+}
+
+impl Cloud {
+    fn new(cloud: JointLimitCloud) -> Cloud {
+        Cloud {
+            labels: cloud.surfaces().iter().map(|s| s.code()).collect(),
+            cloud: Arc::new(cloud),
+        }
+    }
 }
 
 #[pymethods]
@@ -240,26 +291,54 @@ impl Cloud {
         self.cloud.spacing_m()
     }
 
-    /// `N x 3` positions, metres, root frame.
+    /// `N x 3` positions, metres, root frame (read-only, shares the cloud's memory).
     #[getter]
-    fn positions<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        array3(py, self.cloud.positions())
+    fn positions<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        shared_rows(slf.clone().into_any(), slf.get().cloud.positions())
     }
 
-    /// `N x 4` joint angles of each sample (the limited joints), radians.
+    /// `N x 4` joint angles of each sample, radians (read-only, shares the cloud's memory):
+    /// the three positioning joints, then the limited joint that follows them (the youBot's
+    /// A4; the wrist joint an arm file couples), URDF values. `joint_values` names every
+    /// joint.
     #[getter]
-    fn angles<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
-        let n = self.cloud.len();
-        let flat: Vec<f64> = self.cloud.angles().iter().flatten().copied().collect();
+    fn angles<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        shared_rows(slf.clone().into_any(), slf.get().cloud.angles())
+    }
+
+    /// `N` surface codes (see `labels_table`; read-only, shares the cloud's memory).
+    #[getter]
+    fn labels<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyArray1<u8>>> {
+        let view = ArrayView1::from(slf.get().labels.as_slice());
+        // SAFETY: the labels live in the frozen `Cloud`, never changed or freed while it
+        // lives, and the array holds a reference to it.
+        let a = unsafe { PyArray1::borrow_from_array(&view, slf.clone().into_any()) };
+        read_only(a.as_any())?;
+        Ok(a)
+    }
+
+    /// The names of the joint columns its files carry: `q_<joint>` for every moving joint
+    /// of the chain, and the youBot's `theta1..theta4` (paper convention).
+    #[getter]
+    fn joint_columns(&self) -> Vec<String> {
+        self.cloud
+            .joint_columns()
+            .iter()
+            .map(|c| c.name.clone())
+            .collect()
+    }
+
+    /// `N x len(joint_columns)`: every joint column's value at each sample, radians, as the
+    /// files hold them (computed from `angles` when asked: a new array).
+    #[getter]
+    fn joint_values<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray2<f64>> {
+        let (n, k) = (self.cloud.len(), self.cloud.joint_columns().len());
+        let flat: Vec<f64> = (0..n)
+            .flat_map(|i| (0..k).map(move |c| self.cloud.column_value(i, c)))
+            .collect();
         PyArray1::from_vec(py, flat)
-            .reshape([n, 4])
-            .expect("n x 4 elements reshape to n x 4")
-    }
-
-    /// `N` surface codes (see `labels_table`).
-    #[getter]
-    fn labels<'py>(&self, py: Python<'py>) -> Bound<'py, PyArray1<u8>> {
-        PyArray1::from_vec(py, self.cloud.surfaces().iter().map(|s| s.code()).collect())
+            .reshape([n, k])
+            .expect("n x k elements reshape to n x k")
     }
 
     /// The surfaces: `{code: label}`.
@@ -323,28 +402,25 @@ impl Cloud {
     }
 }
 
-/// Read a cloud written by limen (PLY, PCD or CSV): a dict of `positions` (`N x 3`),
-/// `angles` (`N x 4`) and `labels` (`N`).
+/// Read a cloud written by limen (PLY, PCD or CSV), for any arm: a dict of `positions`
+/// (`N x 3`, metres), `labels` (`N` surface codes), `joint_columns` (the file's joint
+/// columns' names: `q_<joint>` for every moving joint, and the youBot's `theta1..theta4`)
+/// and `joint_values` (`N x len(joint_columns)`, radians).
 #[pyfunction]
 fn read_cloud<'py>(py: Python<'py>, path: PathBuf) -> PyResult<Bound<'py, PyDict>> {
-    let samples = limen::io::read_samples(&path).map_err(to_py)?;
-    let positions: Vec<[f64; 3]> = samples
-        .iter()
-        .map(|s| [s.position.x, s.position.y, s.position.z])
-        .collect();
-    let n = samples.len();
-    let angles: Vec<f64> = samples.iter().flat_map(|s| s.angles.theta_rad).collect();
+    let file = limen::io::read_cloud_file(&path).map_err(to_py)?;
+    let positions: Vec<[f64; 3]> = file.samples.iter().map(|s| point3(s.position)).collect();
+    let labels: Vec<u8> = file.samples.iter().map(|s| s.surface.code()).collect();
+    let (n, k) = (file.samples.len(), file.joint_columns.len());
     let d = PyDict::new(py);
-    d.set_item("positions", array3(py, &positions))?;
+    d.set_item("positions", array3(py, positions))?;
+    d.set_item("labels", PyArray1::from_vec(py, labels))?;
+    d.set_item("joint_columns", file.joint_columns)?;
     d.set_item(
-        "angles",
-        PyArray1::from_vec(py, angles)
-            .reshape([n, 4])
-            .expect("n x 4 elements reshape to n x 4"),
-    )?;
-    d.set_item(
-        "labels",
-        PyArray1::from_vec(py, samples.iter().map(|s| s.surface.code()).collect()),
+        "joint_values",
+        PyArray1::from_vec(py, file.joint_values)
+            .reshape([n, k])
+            .expect("n x k elements reshape to n x k"),
     )?;
     Ok(d)
 }
@@ -364,9 +440,9 @@ fn device_of(device: &str) -> PyResult<DevicePreset> {
 }
 
 /// The tick's configuration for `device` and the arm file's mapping.
-fn config_of(loaded: &LoadedArm, device: &str) -> PyResult<TickConfig> {
+pub(crate) fn config_of(defaults: &DeviceDefaults, device: &str) -> PyResult<TickConfig> {
     let mut c = TickConfig::for_device(device_of(device)?);
-    c.mapping = DeviceMapping::from_defaults(&loaded.device).map_err(to_py)?;
+    c.mapping = DeviceMapping::from_defaults(defaults).map_err(to_py)?;
     Ok(c)
 }
 
@@ -408,7 +484,7 @@ fn make_tick(
         ..ProxyParams::for_spacing(spacing)
     };
     let r = choice.build(arm, cloud, &params).map_err(to_py)?;
-    Teleoperator::new(arm, r, config_of(loaded, device)?).map_err(to_py)
+    Teleoperator::new(arm, r, config_of(&loaded.device, device)?).map_err(to_py)
 }
 
 #[pymethods]
@@ -475,73 +551,176 @@ impl Teleoperator_ {
     }
 }
 
+/// Either kind of arm, as `simulate` and `native_tick_rate` take it.
+#[derive(FromPyObject)]
+enum AnyArm<'py> {
+    Positioned(PyRef<'py, Arm>),
+    Whole(PyRef<'py, WholeArm>),
+}
+
+/// A tick over either kind of arm, owning what it borrows.
+enum AnyTick {
+    Positioned {
+        tick: Box<Tick>,
+        loaded: Arc<LoadedArm>,
+        _cloud: Option<Arc<JointLimitCloud>>,
+    },
+    Whole {
+        tick: Box<whole::WholeTeleoperatorTick>,
+        loaded: Arc<LoadedWholeArm>,
+    },
+}
+
+impl AnyTick {
+    /// The tick for `arm`: a three-joint arm's with `renderer` (default `cloud`) over
+    /// `cloud`; a whole arm's joint-space proxy, which takes neither.
+    fn new(
+        arm: &AnyArm<'_>,
+        cloud: Option<&Cloud>,
+        renderer: Option<&str>,
+        device: &str,
+    ) -> PyResult<AnyTick> {
+        match arm {
+            AnyArm::Positioned(arm) => {
+                let loaded = Arc::clone(&arm.loaded);
+                let cloud = cloud.map(|c| Arc::clone(&c.cloud));
+                let tick = make_tick(&loaded, cloud.as_ref(), renderer.unwrap_or("cloud"), device)?;
+                Ok(AnyTick::Positioned {
+                    tick: Box::new(tick),
+                    loaded,
+                    _cloud: cloud,
+                })
+            }
+            AnyArm::Whole(arm) => {
+                if cloud.is_some() || renderer.is_some() {
+                    return Err(ParameterError::new_err(
+                        "a WholeArm is rendered by the joint-space proxy, which needs no cloud and has no other renderer: pass neither `cloud` nor `renderer`",
+                    ));
+                }
+                let loaded = Arc::clone(&arm.loaded);
+                Ok(AnyTick::Whole {
+                    tick: Box::new(whole::make_whole_tick(&loaded, device)?),
+                    loaded,
+                })
+            }
+        }
+    }
+
+    /// Tick `hips` as `limen simulate` does, its CSV tick log. The three-joint robot
+    /// starts at rest lined up with the first usable row; a whole arm at home.
+    fn simulate(&mut self, hips: &[[f64; 3]]) -> std::io::Result<Vec<u8>> {
+        let mut out = Vec::new();
+        match self {
+            AnyTick::Positioned { tick, loaded, .. } => {
+                let mapping = tick.config().mapping.clone();
+                if let Some(first) = hips
+                    .iter()
+                    .map(|h| mapping.robot_from_device(&Point3::from(*h)))
+                    .find(|p| p.coords.iter().all(|c| c.is_finite()))
+                {
+                    tick.place_robot(&limen::arm::feasible_configuration_near(
+                        &loaded.arm,
+                        &first,
+                    ));
+                }
+                let ticks: Vec<_> = hips.iter().map(|h| tick.tick(&Point3::from(*h))).collect();
+                let period = tick.config().period_s;
+                limen::simulation::write_ticks_csv(&mut out, &loaded.arm, &ticks, period)?;
+            }
+            AnyTick::Whole { tick, loaded } => {
+                let ticks: Vec<_> = hips.iter().map(|h| tick.tick(&Point3::from(*h))).collect();
+                let period = tick.config().period_s;
+                limen::simulation::write_whole_ticks_csv(&mut out, &loaded.arm, &ticks, period)?;
+            }
+        }
+        Ok(out)
+    }
+
+    /// Ticks per second over `hips`.
+    fn rate(&mut self, hips: &[[f64; 3]]) -> f64 {
+        let started = std::time::Instant::now();
+        for h in hips {
+            match self {
+                AnyTick::Positioned { tick, .. } => {
+                    std::hint::black_box(tick.tick(&Point3::from(*h)));
+                }
+                AnyTick::Whole { tick, .. } => {
+                    std::hint::black_box(tick.tick(&Point3::from(*h)));
+                }
+            }
+        }
+        hips.len() as f64 / started.elapsed().as_secs_f64().max(1e-12)
+    }
+}
+
+/// A stylus path's rows, copied once: the GIL is released while they are ticked, and
+/// numpy's memory could change under another thread meanwhile.
+fn path_rows(path: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<[f64; 3]>> {
+    Ok(rows3(path, "path")?.collect())
+}
+
 /// Run a stylus path (an `N x 3` array, device frame, metres, one row per servo tick)
-/// through the tick, the robot starting at rest lined up with the first row, as
-/// `limen simulate` does: a dict of arrays with the columns of its CSV (numbers as
-/// float arrays, `state` and `active` as lists of strings). The GIL is released while it
-/// runs.
+/// through the tick, as `limen simulate` does: a dict of arrays with the columns of its
+/// CSV (numbers as float arrays, `state` and `active` as lists of strings). A three-joint
+/// arm's robot starts at rest lined up with the first row; a whole arm starts at home.
+/// The GIL is released while it runs.
 #[pyfunction]
-#[pyo3(signature = (arm, path, cloud = None, renderer = "cloud", device = "omni"))]
+#[pyo3(signature = (arm, path, cloud = None, renderer = None, device = "omni"))]
 fn simulate<'py>(
     py: Python<'py>,
-    arm: &Arm,
+    arm: AnyArm<'py>,
     path: PyReadonlyArray2<'py, f64>,
     cloud: Option<&Cloud>,
-    renderer: &str,
+    renderer: Option<&str>,
     device: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let hips = rows3(&path, "path")?;
-    let loaded = Arc::clone(&arm.loaded);
-    let cloud = cloud.map(|c| Arc::clone(&c.cloud));
-    let mut tick = make_tick(&loaded, cloud.as_ref(), renderer, device)?;
-    let csv = py.detach(|| -> Result<Vec<u8>, String> {
-        let mapping = tick.config().mapping.clone();
-        if let Some(first) = hips
-            .iter()
-            .map(|h| mapping.robot_from_device(&Point3::from(*h)))
-            .find(|p| p.coords.iter().all(|c| c.is_finite()))
-        {
-            tick.place_robot(&limen::arm::feasible_configuration_near(
-                &loaded.arm,
-                &first,
-            ));
-        }
-        let ticks: Vec<_> = hips.iter().map(|h| tick.tick(&Point3::from(*h))).collect();
-        let mut out = Vec::new();
-        limen::simulation::write_ticks_csv(&mut out, &loaded.arm, &ticks, tick.config().period_s)
-            .map_err(|e| e.to_string())?;
-        Ok(out)
-    });
+    let hips = path_rows(&path)?;
+    let mut tick = AnyTick::new(&arm, cloud, renderer, device)?;
+    let csv = py.detach(|| tick.simulate(&hips));
     drop(tick);
-    let csv = csv.map_err(Error::new_err)?;
+    let csv = csv.map_err(|e| Error::new_err(e.to_string()))?;
     columns(py, &csv)
 }
 
 /// The same loop as ticking `path` from Python, run in Rust (the GIL released): ticks
 /// per second, to compare with the Python loop's in one run.
 #[pyfunction]
-#[pyo3(signature = (arm, path, cloud = None, renderer = "cloud", device = "omni"))]
+#[pyo3(signature = (arm, path, cloud = None, renderer = None, device = "omni"))]
 fn native_tick_rate(
     py: Python<'_>,
-    arm: &Arm,
+    arm: AnyArm<'_>,
     path: PyReadonlyArray2<'_, f64>,
     cloud: Option<&Cloud>,
-    renderer: &str,
+    renderer: Option<&str>,
     device: &str,
 ) -> PyResult<f64> {
-    let hips = rows3(&path, "path")?;
-    let loaded = Arc::clone(&arm.loaded);
-    let cloud = cloud.map(|c| Arc::clone(&c.cloud));
-    let mut tick = make_tick(&loaded, cloud.as_ref(), renderer, device)?;
-    let rate = py.detach(|| {
-        let started = std::time::Instant::now();
-        for h in &hips {
-            std::hint::black_box(tick.tick(&Point3::from(*h)));
-        }
-        hips.len() as f64 / started.elapsed().as_secs_f64().max(1e-12)
-    });
+    let hips = path_rows(&path)?;
+    let mut tick = AnyTick::new(&arm, cloud, renderer, device)?;
+    let rate = py.detach(|| tick.rate(&hips));
     drop(tick);
     Ok(rate)
+}
+
+/// The arm of an arm file of either kind: an `Arm` (three positioning joints) or a
+/// `WholeArm` (`positioning = "all"`).
+#[pyfunction]
+fn load_arm(py: Python<'_>, path: PathBuf) -> PyResult<Py<PyAny>> {
+    Ok(match ArmFile::from_file(&path).map_err(to_py)? {
+        ArmFile::Positioned(loaded) => Py::new(
+            py,
+            Arm {
+                loaded: Arc::new(loaded),
+            },
+        )?
+        .into_any(),
+        ArmFile::Whole(loaded) => Py::new(
+            py,
+            WholeArm {
+                loaded: Arc::new(loaded),
+            },
+        )?
+        .into_any(),
+    })
 }
 
 /// A CSV (header row, then rows) as a dict of columns.
@@ -580,6 +759,9 @@ fn _limen(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Arm>()?;
     m.add_class::<Cloud>()?;
     m.add_class::<Teleoperator_>()?;
+    m.add_class::<WholeArm>()?;
+    m.add_class::<whole::WholeTeleoperator>()?;
+    m.add_function(wrap_pyfunction!(load_arm, m)?)?;
     m.add_function(wrap_pyfunction!(read_cloud, m)?)?;
     m.add_function(wrap_pyfunction!(simulate, m)?)?;
     m.add_function(wrap_pyfunction!(native_tick_rate, m)?)?;

@@ -229,3 +229,49 @@ def test_the_readme_example_runs(tmp_path):
     assert "contact from t =" in out.stdout
     for name in ["surface.png", "force.png"]:
         assert (tmp_path / name).stat().st_size > 10_000, name
+
+
+def test_the_clouds_arrays_share_its_memory(youbot, tmp_path):
+    c = youbot.sample(0.01)
+    positions, angles, labels = c.positions, c.angles, c.labels
+    # One memory, however often asked: no copy.
+    assert np.shares_memory(positions, c.positions)
+    assert np.shares_memory(angles, c.angles)
+    assert np.shares_memory(labels, c.labels)
+    assert positions.shape == (len(c), 3) and angles.shape == (len(c), 4)
+    assert labels.shape == (len(c),) and labels.dtype == np.uint8
+    for a in (positions, angles, labels):
+        assert not a.flags.writeable
+        with pytest.raises(ValueError):
+            a[0] = 0
+    # The values are the cloud's: the binary PLY it writes holds the same numbers.
+    c.write(tmp_path / "c.ply")
+    back = limen.read_cloud(tmp_path / "c.ply")
+    assert np.array_equal(back["positions"], positions)
+    assert back["joint_columns"] == c.joint_columns
+    assert np.array_equal(back["joint_values"], c.joint_values)
+    names = c.joint_columns
+    for k in range(3):
+        q = back["joint_values"][:, names.index("q_" + youbot.positioning_joints[k])]
+        assert np.array_equal(q, angles[:, k])
+    assert np.array_equal(back["labels"], labels)
+    # The arrays keep the cloud's memory alive after the cloud is gone.
+    copy = positions.copy()
+    del c
+    import gc
+
+    gc.collect()
+    assert np.array_equal(positions, copy)
+
+
+def test_the_type_stubs_match_the_module(tmp_path):
+    # mypy's stubtest imports the installed module and compares every name, signature and
+    # default with __init__.pyi (PEP 800 disjoint bases aside: typing has no marker for
+    # them on Python 3.9).
+    result = subprocess.run(
+        [sys.executable, "-m", "mypy.stubtest", "--ignore-disjoint-bases", "limen"],
+        cwd=tmp_path,
+        capture_output=True,
+        text=True,
+    )
+    assert result.returncode == 0, result.stdout + result.stderr
