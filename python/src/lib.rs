@@ -15,7 +15,9 @@ use limen::haptics::{
 use limen::sampling::JointLimitCloud;
 use nalgebra::{Point3, Vector3};
 use numpy::ndarray::{ArrayView1, ArrayView2};
-use numpy::{PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray2};
+use numpy::{
+    PyArray1, PyArray2, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2, PyUntypedArrayMethods,
+};
 use pyo3::exceptions::PyException;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
@@ -61,6 +63,15 @@ fn to_py(e: limen::Error) -> PyErr {
     }
 }
 
+/// An error loading an arm file: a file that cannot be read is a FileError; one whose
+/// contents describe no usable arm (its fields, its URDF) an ArmError.
+pub(crate) fn arm_file_error(e: limen::Error) -> PyErr {
+    match e {
+        limen::Error::Format { .. } => ArmError::new_err(e.to_string()),
+        other => to_py(other),
+    }
+}
+
 /// An `N x 3` array's rows, read in place (numpy's memory, any strides), or an InputError
 /// naming `what`.
 fn rows3<'a>(
@@ -76,6 +87,64 @@ fn rows3<'a>(
         )));
     }
     Ok((0..view.nrows()).map(move |i| [view[[i, 0]], view[[i, 1]], view[[i, 2]]]))
+}
+
+/// `obj` as a float64 numpy array of `ndim` dimensions: the array itself when it is one
+/// (no copy), else numpy's conversion (lists, integer arrays); anything else is an
+/// InputError naming `what` and the `expected` shape.
+fn float_array<'py>(
+    obj: &Bound<'py, PyAny>,
+    what: &str,
+    ndim: usize,
+    expected: &str,
+) -> PyResult<Bound<'py, PyAny>> {
+    let a = obj
+        .py()
+        .import("numpy")?
+        .call_method1("asarray", (obj, "float64"))
+        .map_err(|e| InputError::new_err(format!("{what} must be {expected} of numbers: {e}")))?;
+    let got: usize = a.getattr("ndim")?.extract()?;
+    if got != ndim {
+        let shape: Vec<usize> = a.getattr("shape")?.extract()?;
+        return Err(InputError::new_err(format!(
+            "{what} must be {expected}, got an array of shape {shape:?}"
+        )));
+    }
+    Ok(a)
+}
+
+/// `obj` as a 2-D float64 array ([`float_array`]).
+pub(crate) fn rows_of<'py>(
+    obj: &Bound<'py, PyAny>,
+    what: &str,
+    expected: &str,
+) -> PyResult<PyReadonlyArray2<'py, f64>> {
+    Ok(float_array(obj, what, 2, expected)?
+        .cast_into::<PyArray2<f64>>()?
+        .readonly())
+}
+
+/// `obj` as a 1-D float64 array ([`float_array`]).
+pub(crate) fn values_of<'py>(
+    obj: &Bound<'py, PyAny>,
+    what: &str,
+    expected: &str,
+) -> PyResult<PyReadonlyArray1<'py, f64>> {
+    Ok(float_array(obj, what, 1, expected)?
+        .cast_into::<PyArray1<f64>>()?
+        .readonly())
+}
+
+/// `obj` as three numbers (a position), or an InputError naming `what`.
+pub(crate) fn point_of(obj: &Bound<'_, PyAny>, what: &str) -> PyResult<[f64; 3]> {
+    let a = values_of(obj, what, "3 numbers")?;
+    match a.as_slice() {
+        Ok([x, y, z]) => Ok([*x, *y, *z]),
+        _ => Err(InputError::new_err(format!(
+            "{what} must be 3 numbers (x, y, z in metres), got {}",
+            a.len()
+        ))),
+    }
 }
 
 /// `rows` as an `N x 3` numpy array that takes over the vector's memory (no copy).
@@ -144,7 +213,7 @@ impl Arm {
     /// The arm of an arm file (TOML) positioned by three joints, and the URDF it names.
     #[staticmethod]
     fn from_file(path: PathBuf) -> PyResult<Arm> {
-        match ArmFile::from_file(&path).map_err(to_py)? {
+        match ArmFile::from_file(&path).map_err(arm_file_error)? {
             ArmFile::Positioned(loaded) => Ok(Arm {
                 loaded: Arc::new(loaded),
             }),
@@ -181,12 +250,18 @@ impl Arm {
     fn joint_values<'py>(
         &self,
         py: Python<'py>,
-        q: PyReadonlyArray2<'py, f64>,
+        q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let q = rows_of(q, "q", "an N x 3 array")?;
         let arm = &self.loaded.arm;
         let m = arm.moving_joint_names().len();
         let mut flat = Vec::new();
         for row in rows3(&q, "q")? {
+            if !row.iter().all(|v| v.is_finite()) {
+                return Err(InputError::new_err(format!(
+                    "q has a value that is not finite: {row:?}"
+                )));
+            }
             flat.extend_from_slice(&arm.chain_configuration(&row)[..m]);
         }
         let n = flat.len() / m.max(1);
@@ -216,8 +291,9 @@ impl Arm {
     fn forward<'py>(
         &self,
         py: Python<'py>,
-        q: PyReadonlyArray2<'py, f64>,
+        q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let q = rows_of(q, "q", "an N x 3 array")?;
         let arm = &self.loaded.arm;
         let mut out = Vec::with_capacity(q.as_array().nrows());
         for row in rows3(&q, "q")? {
@@ -236,8 +312,9 @@ impl Arm {
     fn inverse<'py>(
         &self,
         py: Python<'py>,
-        positions: PyReadonlyArray2<'py, f64>,
+        positions: &Bound<'py, PyAny>,
     ) -> PyResult<Solutions<'py>> {
+        let positions = rows_of(positions, "positions", "an N x 3 array")?;
         let arm = &self.loaded.arm;
         let n = positions.as_array().nrows();
         let (mut q, mut ok) = (Vec::with_capacity(n), Vec::with_capacity(n));
@@ -361,9 +438,10 @@ impl Cloud {
         &self,
         py: Python<'py>,
         arm: &Arm,
-        command_in_robot: [f64; 3],
+        command_in_robot: &Bound<'py, PyAny>,
         radius_m: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
+        let command_in_robot = point_of(command_in_robot, "command_in_robot")?;
         let retrieval =
             limen::retrieval::LocalRetrieval::new(&arm.loaded.arm, &self.cloud, radius_m)
                 .map_err(to_py)?;
@@ -464,10 +542,11 @@ struct Teleoperator_ {
 fn make_tick(
     loaded: &Arc<LoadedArm>,
     cloud: Option<&Arc<JointLimitCloud>>,
-    renderer: &str,
+    renderer: Option<&str>,
     device: &str,
 ) -> PyResult<Tick> {
-    let choice = choice_of(renderer)?;
+    // The paper's renderer over a cloud, the exact one without.
+    let choice = choice_of(renderer.unwrap_or(if cloud.is_some() { "cloud" } else { "exact" }))?;
     // SAFETY: the arm and the cloud are behind `Arc`s that the returned tick's owner keeps
     // (`Teleoperator_`, `simulate`) and drops after the tick: the references outlive it.
     let arm: &'static UrdfArm = unsafe { &(*Arc::as_ptr(loaded)).arm };
@@ -490,10 +569,17 @@ fn make_tick(
 #[pymethods]
 impl Teleoperator_ {
     /// A teleoperator for `arm` with `renderer` (`cloud`, `cloud-tree`, `cloud-kdtree`:
-    /// these need `cloud`; `exact` needs none) and `device` (`omni` or `touch`).
+    /// these need `cloud`; `exact` needs none; default `cloud` when a cloud is given, else
+    /// `exact`) and `device` (`omni` or `touch`). The robot starts at rest at the arm's
+    /// home; `line_up` moves it under the stylus.
     #[new]
-    #[pyo3(signature = (arm, cloud = None, renderer = "cloud", device = "omni"))]
-    fn new(arm: &Arm, cloud: Option<&Cloud>, renderer: &str, device: &str) -> PyResult<Self> {
+    #[pyo3(signature = (arm, cloud = None, renderer = None, device = "omni"))]
+    fn new(
+        arm: &Arm,
+        cloud: Option<&Cloud>,
+        renderer: Option<&str>,
+        device: &str,
+    ) -> PyResult<Self> {
         let loaded = Arc::clone(&arm.loaded);
         let cloud = cloud.map(|c| Arc::clone(&c.cloud));
         let tick = make_tick(&loaded, cloud.as_ref(), renderer, device)?;
@@ -504,11 +590,41 @@ impl Teleoperator_ {
         })
     }
 
+    /// Put the robot at rest where the stylus at `hip_in_device` (3 numbers, device frame,
+    /// metres) maps to, moved into the limits, as `simulate` does before its first tick:
+    /// the proxy starts there and the forces switch on at once.
+    fn line_up(&self, hip_in_device: &Bound<'_, PyAny>) -> PyResult<()> {
+        let hip = Point3::from(point_of(hip_in_device, "hip_in_device")?);
+        let mut t = self
+            .tick
+            .lock()
+            .map_err(|_| Error::new_err("the teleoperator was poisoned by an earlier panic"))?;
+        let at = t.config().mapping.robot_from_device(&hip);
+        if !at.coords.iter().all(|c| c.is_finite()) {
+            return Err(InputError::new_err(format!(
+                "hip_in_device {:?} maps to a position that is not finite",
+                [hip.x, hip.y, hip.z]
+            )));
+        }
+        t.place_robot(&limen::arm::feasible_configuration_near(
+            &self.loaded.arm,
+            &at,
+        ));
+        Ok(())
+    }
+
     /// One servo tick for the stylus at `hip_in_device` (3 numbers, device frame, metres):
     /// a dict of `force_in_device_n` (3, newtons), `proxy_in_robot` (3, metres),
     /// `command_rad` (the limited joints, radians), `command_joints_rad` (every commanded
-    /// joint, the controller's convention), `state` and `active` (surface labels).
-    fn tick<'py>(&self, py: Python<'py>, hip_in_device: [f64; 3]) -> PyResult<Bound<'py, PyDict>> {
+    /// joint, the controller's convention), `state`, `active` (surface labels),
+    /// `force_scale` and `input_valid`. A NaN or infinite position is a dropout: the robot
+    /// holds, the force is zero and `input_valid` false.
+    fn tick<'py>(
+        &self,
+        py: Python<'py>,
+        hip_in_device: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let hip_in_device = point_of(hip_in_device, "hip_in_device")?;
         let mut t = self
             .tick
             .lock()
@@ -547,6 +663,7 @@ impl Teleoperator_ {
                 .collect::<Vec<_>>(),
         )?;
         d.set_item("force_scale", out.force_scale)?;
+        d.set_item("input_valid", out.input_valid)?;
         Ok(d)
     }
 }
@@ -584,7 +701,7 @@ impl AnyTick {
             AnyArm::Positioned(arm) => {
                 let loaded = Arc::clone(&arm.loaded);
                 let cloud = cloud.map(|c| Arc::clone(&c.cloud));
-                let tick = make_tick(&loaded, cloud.as_ref(), renderer.unwrap_or("cloud"), device)?;
+                let tick = make_tick(&loaded, cloud.as_ref(), renderer, device)?;
                 Ok(AnyTick::Positioned {
                     tick: Box::new(tick),
                     loaded,
@@ -655,8 +772,10 @@ impl AnyTick {
 
 /// A stylus path's rows, copied once: the GIL is released while they are ticked, and
 /// numpy's memory could change under another thread meanwhile.
-fn path_rows(path: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<[f64; 3]>> {
-    Ok(rows3(path, "path")?.collect())
+fn path_rows(path: &Bound<'_, PyAny>) -> PyResult<Vec<[f64; 3]>> {
+    let path = rows_of(path, "path", "an N x 3 array")?;
+    let rows = rows3(&path, "path")?.collect();
+    Ok(rows)
 }
 
 /// Run a stylus path (an `N x 3` array, device frame, metres, one row per servo tick)
@@ -669,12 +788,12 @@ fn path_rows(path: &PyReadonlyArray2<'_, f64>) -> PyResult<Vec<[f64; 3]>> {
 fn simulate<'py>(
     py: Python<'py>,
     arm: AnyArm<'py>,
-    path: PyReadonlyArray2<'py, f64>,
+    path: &Bound<'py, PyAny>,
     cloud: Option<&Cloud>,
     renderer: Option<&str>,
     device: &str,
 ) -> PyResult<Bound<'py, PyDict>> {
-    let hips = path_rows(&path)?;
+    let hips = path_rows(path)?;
     let mut tick = AnyTick::new(&arm, cloud, renderer, device)?;
     let csv = py.detach(|| tick.simulate(&hips));
     drop(tick);
@@ -689,12 +808,12 @@ fn simulate<'py>(
 fn native_tick_rate(
     py: Python<'_>,
     arm: AnyArm<'_>,
-    path: PyReadonlyArray2<'_, f64>,
+    path: &Bound<'_, PyAny>,
     cloud: Option<&Cloud>,
     renderer: Option<&str>,
     device: &str,
 ) -> PyResult<f64> {
-    let hips = path_rows(&path)?;
+    let hips = path_rows(path)?;
     let mut tick = AnyTick::new(&arm, cloud, renderer, device)?;
     let rate = py.detach(|| tick.rate(&hips));
     drop(tick);
@@ -705,7 +824,7 @@ fn native_tick_rate(
 /// `WholeArm` (`positioning = "all"`).
 #[pyfunction]
 fn load_arm(py: Python<'_>, path: PathBuf) -> PyResult<Py<PyAny>> {
-    Ok(match ArmFile::from_file(&path).map_err(to_py)? {
+    Ok(match ArmFile::from_file(&path).map_err(arm_file_error)? {
         ArmFile::Positioned(loaded) => Py::new(
             py,
             Arm {

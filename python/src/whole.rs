@@ -7,11 +7,11 @@ use limen::arm::{ChainConfiguration, LoadedWholeArm, Orientation, MAX_CHAIN_JOIN
 use limen::haptics::{JointSpaceParams, WholeArmTeleoperator, WholeTickOutput};
 use nalgebra::Point3;
 use numpy::ndarray::ArrayView1;
-use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray1, PyReadonlyArray2};
+use numpy::{PyArray1, PyArray2, PyArray3, PyArrayMethods, PyReadonlyArray2};
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
 
-use crate::{config_of, point3, to_py, vector, Error, InputError};
+use crate::{config_of, point3, rows_of, to_py, values_of, vector, Error, InputError};
 
 /// An arm positioned by every moving joint of its chain (an arm file with
 /// `positioning = "all"`): joint values are `N x dof` arrays, URDF values in radians, in
@@ -70,6 +70,11 @@ impl WholeArm {
             .collect()
     }
 
+    /// `q` as an `N x dof` float64 array.
+    fn rows<'py>(&self, q: &Bound<'py, PyAny>) -> PyResult<PyReadonlyArray2<'py, f64>> {
+        rows_of(q, "q", &format!("an N x {} array", self.loaded.arm.dof()))
+    }
+
     fn joint_names(&self) -> Vec<String> {
         self.loaded
             .arm
@@ -94,7 +99,7 @@ impl WholeArm {
     /// The arm of an arm file with `positioning = "all"` and the URDF it names.
     #[staticmethod]
     fn from_file(path: std::path::PathBuf) -> PyResult<WholeArm> {
-        match limen::arm::ArmFile::from_file(&path).map_err(to_py)? {
+        match limen::arm::ArmFile::from_file(&path).map_err(crate::arm_file_error)? {
             limen::arm::ArmFile::Whole(loaded) => Ok(WholeArm {
                 loaded: Arc::new(loaded),
             }),
@@ -184,10 +189,10 @@ impl WholeArm {
     fn forward<'py>(
         &self,
         py: Python<'py>,
-        q: PyReadonlyArray2<'py, f64>,
+        q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
         let rows: Vec<[f64; 3]> = self
-            .configurations(&q, "q")?
+            .configurations(&self.rows(q)?, "q")?
             .iter()
             .map(|c| point3(self.loaded.arm.point_in_root(c)))
             .collect();
@@ -199,9 +204,9 @@ impl WholeArm {
     fn tool_pose<'py>(
         &self,
         py: Python<'py>,
-        q: PyReadonlyArray2<'py, f64>,
+        q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray3<f64>>> {
-        let configurations = self.configurations(&q, "q")?;
+        let configurations = self.configurations(&self.rows(q)?, "q")?;
         let flat: Vec<f64> = configurations
             .iter()
             .flat_map(|c| {
@@ -227,8 +232,9 @@ impl WholeArm {
     fn jacobian<'py>(
         &self,
         py: Python<'py>,
-        q: PyReadonlyArray1<'py, f64>,
+        q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray2<f64>>> {
+        let q = values_of(q, "q", &format!("{} numbers", self.loaded.arm.dof()))?;
         let c = self.configuration(q.as_array(), "q")?;
         let mut j = [[0.0; 6]; MAX_CHAIN_JOINTS];
         self.loaded.arm.jacobian(&c, &mut j);
@@ -246,9 +252,9 @@ impl WholeArm {
     fn within_limits<'py>(
         &self,
         py: Python<'py>,
-        q: PyReadonlyArray2<'py, f64>,
+        q: &Bound<'py, PyAny>,
     ) -> PyResult<Bound<'py, PyArray1<bool>>> {
-        let rows = self.configurations(&q, "q")?;
+        let rows = self.configurations(&self.rows(q)?, "q")?;
         Ok(PyArray1::from_vec(
             py,
             rows.iter()
@@ -277,15 +283,18 @@ pub(crate) fn tick_dict<'py>(
         joints(&out.command_velocity_rad_s),
     )?;
     d.set_item("state", out.state.name())?;
+    // As the tick log's `active` column: the joint limits, then `orientation` and `speed`
+    // when those hold the proxy back, `reach` when only the arm's reach does.
+    let active = limen::simulation::active_label(arm, out);
     d.set_item(
         "active",
-        out.active
-            .names(arm)
+        active
             .split('+')
-            .filter(|s| !s.is_empty())
+            .filter(|s| !s.is_empty() && *s != "-")
             .map(str::to_string)
             .collect::<Vec<_>>(),
     )?;
+    d.set_item("input_valid", out.input_valid)?;
     d.set_item("speed_limited", out.speed_limited)?;
     d.set_item("orientation_limited", out.orientation_limited)?;
     d.set_item("orientation_error_rad", out.orientation_error_rad)?;
@@ -342,9 +351,15 @@ impl WholeTeleoperator {
     /// One servo tick for the stylus at `hip_in_device` (3 numbers, device frame, metres):
     /// a dict of `force_in_device_n`, `proxy_in_robot`, `proxy_rad`, `command_rad`,
     /// `command_driver_rad`, `command_velocity_rad_s`, `state`, `active` (joint limits as
-    /// `name:min` / `name:max`), `speed_limited`, `orientation_limited`,
-    /// `orientation_error_rad`, `lag_m`, `penetration_m` and `force_scale`.
-    fn tick<'py>(&self, py: Python<'py>, hip_in_device: [f64; 3]) -> PyResult<Bound<'py, PyDict>> {
+    /// `name:min` / `name:max`, then `orientation`, `speed`, or `reach` when nothing else
+    /// holds the proxy back), `speed_limited`, `orientation_limited`,
+    /// `orientation_error_rad`, `lag_m`, `penetration_m`, `force_scale` and `input_valid`.
+    fn tick<'py>(
+        &self,
+        py: Python<'py>,
+        hip_in_device: &Bound<'py, PyAny>,
+    ) -> PyResult<Bound<'py, PyDict>> {
+        let hip_in_device = crate::point_of(hip_in_device, "hip_in_device")?;
         let mut t = self
             .tick
             .lock()

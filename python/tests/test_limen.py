@@ -165,7 +165,18 @@ def test_a_tick_loop_of_ten_thousand_ticks(youbot, cloud):
     assert magnitudes[-1] > 1.0, "the stylus pushed 8 cm into a limit"
 
 
-def test_sampling_releases_the_gil(youbot):
+def exact_session(arm):
+    path = np.zeros((60_000, 3))
+    path[:, 2] = -0.08 * np.sin(np.linspace(0.0, 20.0, 60_000)) ** 2
+    limen.simulate(arm, path, renderer="exact")
+
+
+@pytest.mark.parametrize(
+    "work",
+    [lambda a: a.sample(0.002), exact_session],
+    ids=["sampling", "simulation"],
+)
+def test_sampling_and_simulation_release_the_gil(youbot, work):
     counted = []
     done = threading.Event()
 
@@ -177,11 +188,11 @@ def test_sampling_releases_the_gil(youbot):
     t = threading.Thread(target=count)
     t.start()
     started = time.perf_counter()
-    youbot.sample(0.002)
+    work(youbot)
     took = time.perf_counter() - started
     done.set()
     t.join()
-    # The other thread ran while the Rust side sampled (a held GIL would leave it at
+    # The other thread ran while the Rust side worked (a held GIL would leave it at
     # about one count): at least a tenth of what its sleeps allow.
     assert len(counted) >= max(3, int(0.1 * took / 0.0005)), (len(counted), took)
 
@@ -194,7 +205,12 @@ def test_sampling_releases_the_gil(youbot):
         (lambda a: a.inverse(np.array([[np.inf, 0.0, 0.0]])), limen.InputError, "finite"),
         (lambda a: a.sample(-1.0), limen.ParameterError, "spacing"),
         (lambda a: a.sample(float("nan")), limen.ParameterError, "spacing"),
-        (lambda a: limen.Teleoperator(a), limen.ParameterError, "needs a cloud"),
+        (lambda a: limen.Teleoperator(a, renderer="cloud"), limen.ParameterError, "needs a cloud"),
+        (lambda a: a.forward(np.zeros(3)), limen.InputError, "shape"),
+        (lambda a: a.forward([["a", "b", "c"]]), limen.InputError, "numbers"),
+        (lambda a: a.joint_values(np.array([[np.nan, 1.0, -1.0]])), limen.InputError, "finite"),
+        (lambda a: limen.Teleoperator(a).tick([0.0, 0.0]), limen.InputError, "3 numbers"),
+        (lambda a: limen.Teleoperator(a).line_up([1e308, 1e308, 0.0]), limen.InputError, "finite"),
         (lambda a: limen.Teleoperator(a, renderer="magic"), limen.ParameterError, "renderer"),
         (lambda a: limen.Teleoperator(a, renderer="exact", device="joystick"), limen.ParameterError, "device"),
         (lambda a: limen.Arm.from_file("/no/such/arm.toml"), limen.FileError, "arm.toml"),
@@ -214,6 +230,15 @@ def test_bad_files_raise_and_do_not_crash(tmp_path):
     with pytest.raises(limen.Error) as raised:
         limen.Arm.from_file(arm_file)
     assert "arm.toml" in str(raised.value)
+    # A file whose fields describe no arm is an ArmError naming the field; one that
+    # cannot be read at all a FileError.
+    typo = tmp_path / "typo.toml"
+    text = (ROOT / "arms" / "panda.toml").read_text().replace("positioning", "positionning")
+    typo.write_text(text.replace('urdf = "urdf/', f'urdf = "{ROOT / "arms" / "urdf"}/'))
+    with pytest.raises(limen.ArmError, match="position"):
+        limen.load_arm(typo)
+    with pytest.raises(limen.FileError):
+        limen.Arm.from_file(tmp_path / "missing.toml")
     garbage = tmp_path / "cloud.ply"
     garbage.write_bytes(b"ply\nformat binary_little_endian 1.0\nelement vertex 99\nend_header\n\x00\x01")
     with pytest.raises(limen.FileError):
@@ -275,3 +300,33 @@ def test_the_type_stubs_match_the_module(tmp_path):
         text=True,
     )
     assert result.returncode == 0, result.stdout + result.stderr
+
+
+def test_arrays_lists_and_any_memory_order_are_taken(youbot):
+    q = np.array([[0.5, 0.3, -0.6], [1.0, 0.2, -0.4]])
+    expected = youbot.forward(q)
+    assert np.array_equal(youbot.forward(q.tolist()), expected)
+    assert np.array_equal(youbot.forward(np.asfortranarray(q)), expected)
+    wide = np.zeros((2, 6))
+    wide[:, ::2] = q
+    assert np.array_equal(youbot.forward(wide[:, ::2]), expected)
+    assert np.array_equal(youbot.forward(np.array([[0, 0, 0]])), youbot.forward(np.zeros((1, 3))))
+
+
+def test_line_up_puts_the_robot_under_the_stylus(youbot, cloud):
+    # From home the stylus is far from the proxy: the start-up gate keeps the force off
+    # until they meet. Lined up first, the force is on from the first tick.
+    hips = np.zeros((1500, 3))
+    hips[:, 2] = -np.linspace(0.0, 0.08, 1500)
+    at_home = limen.Teleoperator(youbot, cloud)
+    lined = limen.Teleoperator(youbot, cloud)
+    lined.line_up(hips[0])
+    home_ticks = [at_home.tick(h) for h in hips]
+    lined_ticks = [lined.tick(h) for h in hips]
+    assert lined_ticks[300]["force_scale"] == 1.0  # settled, then ramped in over 0.25 s
+    assert np.linalg.norm(lined_ticks[-1]["force_in_device_n"]) > 1.0
+    assert max(t["force_scale"] for t in home_ticks) == 0.0
+    assert lined_ticks[-1]["input_valid"] and home_ticks[-1]["input_valid"]
+    # The same path through simulate (which lines up the same way) gives the same forces.
+    logged = limen.simulate(youbot, hips, cloud)
+    assert np.allclose(logged["force_z"], [t["force_in_device_n"][2] for t in lined_ticks], atol=1e-6)

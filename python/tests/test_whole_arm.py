@@ -149,6 +149,9 @@ def test_the_tick_keeps_every_limit_and_matches_simulate():
         column = logged["q_" + name]
         assert np.allclose(commands[:, k], column, rtol=0, atol=1e-12)
     assert [t["state"] for t in ticks] == logged["state"]
+    # `active` says what the log's column says (joint limits, speed, reach...).
+    assert ["+".join(t["active"]) or "-" for t in ticks] == logged["active"]
+    assert "reach" in logged["active"] or any("panda_joint" in a for a in logged["active"])
     # The command follows the arm's kinematics: the proxy's point is FK of its joints.
     proxies = np.array([t["proxy_rad"] for t in ticks])
     points = np.array([t["proxy_in_robot"] for t in ticks])
