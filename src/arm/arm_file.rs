@@ -158,6 +158,8 @@ pub struct LoadedArm {
     pub device: DeviceDefaults,
     /// The arm file (None for the built-in youBot).
     pub path: Option<PathBuf>,
+    /// The text of the URDF it names (what a recording carries as `/robot_description`).
+    pub urdf: String,
 }
 
 impl LoadedArm {
@@ -200,6 +202,8 @@ pub struct LoadedWholeArm {
     pub device: DeviceDefaults,
     /// The arm file.
     pub path: Option<PathBuf>,
+    /// The text of the URDF it names.
+    pub urdf: String,
 }
 
 /// Either kind of arm file: three positioning joints (the sampled boundary, both
@@ -351,6 +355,7 @@ fn load_any(text: &str, read_urdf: &dyn Fn(&str) -> Result<(String, String)>) ->
         arm: WholeArm::new(chain, &spec)?,
         device: device_defaults(file.device.as_ref())?,
         path: None,
+        urdf: urdf_text,
     }))
 }
 
@@ -410,6 +415,7 @@ fn load_str(
         arm,
         device,
         path: None,
+        urdf: urdf_text,
     })
 }
 

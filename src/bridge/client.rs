@@ -9,8 +9,8 @@ use super::key::{random_bytes, Authenticator};
 use super::protocol::*;
 
 /// Where a process on this machine reaches a socket bound to `bound`: the address itself,
-/// or for an unspecified one (0.0.0.0, [::]) the loopback address of its family (an IPv4
-/// sender cannot reach a socket bound to [::1], nor the other way round).
+/// or for an unspecified one (0.0.0.0, `[::]`) the loopback address of its family (an IPv4
+/// sender cannot reach a socket bound to `[::1]`, nor the other way round).
 pub fn reachable(bound: SocketAddr) -> SocketAddr {
     let mut to = bound;
     if to.ip().is_unspecified() {
