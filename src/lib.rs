@@ -10,6 +10,7 @@ pub mod figures;
 pub mod haptics;
 pub mod io;
 pub mod retrieval;
+pub mod ros;
 pub mod sampling;
 pub mod simulation;
 
