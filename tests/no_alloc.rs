@@ -291,3 +291,42 @@ fn the_bridge_allocates_nothing_per_packet() {
     assert!(stats.get("accepted") >= 5200);
     assert!(stats.get("drop_short") > 500);
 }
+
+/// The bridge's monitor, recording: queueing a tick for the recorder (and dropping one
+/// when the queue is full) allocates nothing on the real-time thread.
+#[test]
+fn queueing_ticks_for_a_recording_allocates_nothing() {
+    let (monitor, ticks) = limen::bridge::Monitor::recording(16);
+    let out = limen::haptics::TickOutput {
+        tick: 0,
+        input_valid: true,
+        hip_in_device: nalgebra::Point3::origin(),
+        hip_in_robot: nalgebra::Point3::origin(),
+        proxy_in_robot: nalgebra::Point3::origin(),
+        force_in_device_n: nalgebra::Vector3::zeros(),
+        force_scale: 1.0,
+        command: limen::arm::JointAngles::default(),
+        command_joints_rad: [0.0; limen::arm::MAX_CHAIN_JOINTS],
+        command_velocity_rad_s: [0.0; 4],
+        command_joints_velocity_rad_s: [0.0; limen::arm::MAX_CHAIN_JOINTS],
+        lag_m: 0.0,
+        active: limen::arm::SurfaceSet::EMPTY,
+        state: limen::haptics::ProxyState::Free,
+        penetration_m: 0.0,
+    };
+    MEASURING.with(|m| m.set(true));
+    let before = ALLOCATIONS.load(Ordering::SeqCst);
+    for count in 1..=100 {
+        monitor.publish(count, &out);
+    }
+    let after = ALLOCATIONS.load(Ordering::SeqCst);
+    MEASURING.with(|m| m.set(false));
+    assert_eq!(
+        after - before,
+        0,
+        "publishing allocated {} times",
+        after - before
+    );
+    assert_eq!(ticks.try_iter().count(), 16);
+    assert_eq!(monitor.dropped(), 84);
+}

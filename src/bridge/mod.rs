@@ -11,6 +11,6 @@ pub mod protocol;
 mod server;
 
 pub use key::{random_bytes, Authenticator, Key, KEY_ENV, KEY_LEN, TAG_LEN};
-pub use monitor::Monitor;
+pub use monitor::{Monitor, RecordedTick};
 pub use protocol::JOINT_SLOTS;
 pub use server::{run, run_monitored, BridgeConfig, Stats, STATS_NAMES};

@@ -20,13 +20,24 @@ use super::{load_arm, table::read_rows};
 
 #[derive(Args, Debug)]
 pub struct SimulateArgs {
-    /// CSV of stylus samples `t,x,y,z`: seconds and metres in the device frame, one per
-    /// servo tick (a header row is optional).
+    /// The stylus: a CSV of samples `t,x,y,z` (seconds and metres in the device frame, one
+    /// per servo tick; a header row is optional), or a ROS 2 bag (FILE.mcap) with --topic.
     #[arg(long, short, value_name = "FILE")]
     input: PathBuf,
+    /// The bag's stylus topic (geometry_msgs/msg/PoseStamped or PointStamped), resampled
+    /// onto the servo ticks (docs/ROS.md).
+    #[arg(long, value_name = "NAME")]
+    topic: Option<String>,
+    /// The axes of the bag's stylus: openhaptics (x right, y up, z towards the operator)
+    /// or ros (REP 103 on the device's base: x towards the operator, y left, z up).
+    #[arg(long, default_value = "openhaptics", value_name = "FRAME")]
+    device_frame: String,
     /// CSV to write, one row per tick (columns in docs/CLI.md).
     #[arg(long, short, value_name = "FILE")]
     output: PathBuf,
+    /// Also write the session as a ROS 2 bag (MCAP; topics in docs/ROS.md).
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
     /// Renderer.
     /// Renderer: cloud (the paper's, constant-time table), cloud-tree, cloud-kdtree, exact.
     #[arg(long, value_parser = parse_renderer, default_value = "cloud", value_name = "NAME")]
@@ -52,15 +63,55 @@ fn read_hips(path: &std::path::Path) -> Result<Vec<Point3<f64>>> {
         .collect())
 }
 
+/// The stylus of `--input`: a CSV, or a bag's `--topic` resampled at `period_s`.
+fn stylus_input(args: &SimulateArgs, period_s: f64) -> Result<Vec<Point3<f64>>> {
+    let folder = args
+        .input
+        .is_dir()
+        .then(|| super::record::bag_in_folder(&args.input))
+        .flatten();
+    if let Some(bag) = folder
+        .as_ref()
+        .or(super::record::is_bag(&args.input).then_some(&args.input))
+    {
+        return super::record::stylus_from_bag(
+            bag,
+            args.topic.as_deref(),
+            &args.device_frame,
+            period_s,
+        );
+    }
+    if args.topic.is_some() {
+        bail!(
+            "--topic is for a ROS 2 bag (--input FILE.mcap); {} is read as CSV",
+            args.input.display()
+        );
+    }
+    read_hips(&args.input)
+}
+
 pub fn run_simulate(args: SimulateArgs) -> Result<()> {
+    if let Some(record) = &args.record {
+        if !super::record::is_bag(record) {
+            bail!("--record {}: name the bag FILE.mcap", record.display());
+        }
+    }
     if let Some(whole) = super::whole::whole_arm_file(args.haptic.arm.as_ref())? {
-        let hips = read_hips(&args.input)?;
-        return super::whole::run_simulate(&whole, &args.haptic, &hips, &args.output);
+        let period = args.haptic.config_for(&whole.device)?.period_s;
+        let hips = stylus_input(&args, period)?;
+        return super::whole::run_simulate(
+            &whole,
+            &args.haptic,
+            &hips,
+            &args.output,
+            args.record.as_deref(),
+        );
     }
     let loaded = load_arm(args.haptic.arm.as_ref())?;
     let arm = &loaded.arm;
     let config = args.haptic.config(&loaded)?;
-    let hips = read_hips(&args.input)?;
+    let hips = stylus_input(&args, config.period_s)?;
+    let mapping = config.mapping.clone();
     let period = config.period_s;
     let cloud = args.haptic.sample_for(arm, args.renderer)?;
     let renderer = args
@@ -70,6 +121,16 @@ pub fn run_simulate(args: SimulateArgs) -> Result<()> {
     write_atomically(&args.output, |out| {
         write_ticks_csv(out, arm, &ticks, period)
     })?;
+    if let Some(record) = &args.record {
+        super::record::record_positioned(
+            record,
+            &loaded,
+            &mapping,
+            cloud.as_ref(),
+            &[("simulate", &ticks)],
+            period,
+        )?;
+    }
     let mut motion = CommandMotion::default();
     for t in &ticks {
         motion.observe(arm, t, period);
@@ -98,6 +159,9 @@ pub fn run_simulate(args: SimulateArgs) -> Result<()> {
         motion.peak_lag_m * 1e3
     );
     println!("wrote {}", args.output.display());
+    if let Some(record) = &args.record {
+        println!("wrote {}", record.display());
+    }
     Ok(())
 }
 
@@ -126,13 +190,28 @@ pub struct DemoArgs {
     /// arm, to report how much farther the point goes before a limit is felt.
     #[arg(long, value_name = "ARM_FILE")]
     compare: Option<PathBuf>,
+    /// Also write the sessions as one ROS 2 bag (MCAP; topics in docs/ROS.md): those of the
+    /// cloud renderer one after another, a second apart, each named on /limen/session.
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<PathBuf>,
     #[command(flatten)]
     haptic: HapticArgs,
 }
 
 pub fn run_demo(args: DemoArgs) -> Result<()> {
+    if let Some(record) = &args.record {
+        if !super::record::is_bag(record) {
+            bail!("--record {}: name the bag FILE.mcap", record.display());
+        }
+    }
     if let Some(whole) = super::whole::whole_arm_file(args.haptic.arm.as_ref())? {
-        return super::whole::run_demo(&whole, &args.haptic, &args.out, args.compare.as_ref());
+        return super::whole::run_demo(
+            &whole,
+            &args.haptic,
+            &args.out,
+            args.compare.as_ref(),
+            args.record.as_deref(),
+        );
     }
     if args.compare.is_some() {
         bail!(
@@ -213,10 +292,11 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
         "lag mm"
     );
     let mut all = Vec::new();
+    let mut recorded: Vec<(&str, Vec<TickOutput>)> = Vec::new();
     #[cfg(feature = "figures")]
     let mut plots: Vec<PathBuf> = Vec::new();
     for script in &sessions {
-        for renderer in renderers.iter_mut() {
+        for (k, renderer) in renderers.iter_mut().enumerate() {
             let (log, summary) = run(
                 &mut Teleoperator::new(arm, renderer, config.clone())?,
                 script,
@@ -237,7 +317,28 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
                 config.period_s,
             )?);
             all.push(summary);
+            // The first renderer is the paper's, over the cloud.
+            if k == 0 && args.record.is_some() {
+                recorded.push((&script.name, log));
+            }
         }
+    }
+    if let Some(record) = &args.record {
+        let sessions: Vec<(&str, &[TickOutput])> =
+            recorded.iter().map(|(n, l)| (*n, l.as_slice())).collect();
+        super::record::record_positioned(
+            record,
+            &loaded,
+            &config.mapping,
+            Some(&cloud),
+            &sessions,
+            config.period_s,
+        )?;
+        println!(
+            "recorded the {} sessions of the cloud renderer in {}",
+            sessions.len(),
+            record.display()
+        );
     }
     let options = AccuracyOptions {
         probes: 200,

@@ -8,6 +8,7 @@ mod kinematics;
 mod options;
 mod progress;
 mod realtime;
+mod record;
 mod sample;
 mod serve;
 mod table;

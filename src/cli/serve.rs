@@ -55,6 +55,10 @@ pub struct ServeArgs {
     /// the port could then drive the robot. Only on a network nobody else is on.
     #[arg(long)]
     insecure_no_key: bool,
+    /// Record the session as a ROS 2 bag (MCAP; topics in docs/ROS.md), stamped with the
+    /// wall-clock time of each tick; written by a thread of its own, closed at shutdown.
+    #[arg(long, value_name = "FILE.mcap")]
+    record: Option<std::path::PathBuf>,
     #[command(flatten)]
     haptic: HapticArgs,
 }
@@ -145,8 +149,23 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
             }
         });
     }
-    // The live view reads the bridge's ticks from the monitor; the bridge never waits for it.
-    let monitor: &'static limen::bridge::Monitor = Box::leak(Box::default());
+    // The live view (and a recording) read the bridge's ticks from the monitor; the bridge
+    // never waits for them.
+    let (monitor, recording): (&'static limen::bridge::Monitor, _) = match &args.record {
+        Some(path) => {
+            if !super::record::is_bag(path) {
+                anyhow::bail!("--record {}: name the bag FILE.mcap", path.display());
+            }
+            // A minute of ticks at 1 kHz ahead of the recorder before any is dropped.
+            let (monitor, ticks) = limen::bridge::Monitor::recording(60_000);
+            let recording = super::record::start_recording(path, source.live_arm(), ticks)?;
+            (
+                Box::leak(Box::new(monitor)),
+                Some((recording, path.clone())),
+            )
+        }
+        None => (Box::leak(Box::default()), None),
+    };
     let view = match args.view {
         Some(port) => Some(start_view(
             source,
@@ -207,6 +226,14 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
         "limen serve: stopped; the device got zero force and the robot a hold. Statistics:\n{}",
         stats.report()
     );
+    if let Some((recording, path)) = recording {
+        let written = recording.finish()?;
+        println!(
+            "recorded {written} ticks in {} ({} dropped: the recorder fell behind)",
+            path.display(),
+            monitor.dropped()
+        );
+    }
     Ok(())
 }
 
@@ -216,13 +243,39 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
 enum ViewSource {
     Three {
         arm: &'static UrdfArm,
+        urdf: &'static str,
         cloud: Option<&'static JointLimitCloud>,
         config: TickConfig,
     },
     Whole {
         arm: &'static WholeArm,
+        urdf: &'static str,
         config: TickConfig,
     },
+}
+
+impl ViewSource {
+    /// What a recording of the session needs of the arm.
+    fn live_arm(&self) -> super::record::LiveArm<'static> {
+        match self {
+            ViewSource::Three {
+                arm,
+                urdf,
+                cloud,
+                config,
+            } => super::record::LiveArm::Positioned {
+                arm,
+                urdf,
+                cloud: *cloud,
+                mapping: Box::leak(Box::new(config.mapping.clone())),
+            },
+            ViewSource::Whole { arm, urdf, config } => super::record::LiveArm::Whole {
+                arm,
+                urdf,
+                mapping: Box::leak(Box::new(config.mapping.clone())),
+            },
+        }
+    }
 }
 
 /// The tick `limen serve` drives, the names of the command's joints (driver convention,
@@ -240,6 +293,7 @@ fn servo_of(args: &ServeArgs) -> Result<(Box<dyn Servo + Send>, Vec<String>, Vie
         let names = whole.arm.joints().iter().map(|j| j.name.clone()).collect();
         let source = ViewSource::Whole {
             arm: &whole.arm,
+            urdf: &whole.urdf,
             config,
         };
         return Ok((Box::new(teleop), names, source));
@@ -259,7 +313,12 @@ fn servo_of(args: &ServeArgs) -> Result<(Box<dyn Servo + Send>, Vec<String>, Vie
         .iter()
         .map(|j| j.name.clone())
         .collect();
-    let source = ViewSource::Three { arm, cloud, config };
+    let source = ViewSource::Three {
+        arm,
+        urdf: &loaded.urdf,
+        cloud,
+        config,
+    };
     Ok((Box::new(teleop), names, source))
 }
 
@@ -275,8 +334,10 @@ fn start_view(
     stop: Arc<AtomicBool>,
 ) -> Result<SocketAddr> {
     let (arm, cloud, config) = match source {
-        ViewSource::Three { arm, cloud, config } => (arm, cloud, config),
-        ViewSource::Whole { arm, config } => {
+        ViewSource::Three {
+            arm, cloud, config, ..
+        } => (arm, cloud, config),
+        ViewSource::Whole { arm, config, .. } => {
             return super::whole_view::start(arm, config, port, monitor, stop)
         }
     };

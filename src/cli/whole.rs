@@ -142,6 +142,7 @@ pub fn run_demo(
     haptic: &HapticArgs,
     out: &Path,
     compare: Option<&PathBuf>,
+    record: Option<&Path>,
 ) -> Result<()> {
     let arm = &loaded.arm;
     let config = haptic.config_for(&loaded.device)?;
@@ -196,11 +197,15 @@ pub fn run_demo(
         "session", "ticks", "contact", "peak N", "reach mm", "orient deg", "limits"
     );
     let mut inside = true;
+    let mut recorded: Vec<(String, Vec<limen::haptics::WholeTickOutput>)> = Vec::new();
     #[cfg(feature = "figures")]
     let mut plots = 0;
     for script in &sessions {
         let mut teleop = WholeArmTeleoperator::new(arm, params.clone(), config.clone())?;
         let (log, s) = run_whole(&mut teleop, script);
+        if record.is_some() {
+            recorded.push((script.name.clone(), log.clone()));
+        }
         println!(
             "{:<width$} {:>7} {:>8.0}% {:>8.2} {:>9.1} {:>10.3} {:>7}  {}",
             s.name,
@@ -236,6 +241,18 @@ pub fn run_demo(
         out.join("plots").display()
     );
     println!("wrote {} tick logs to {}", sessions.len(), out.display());
+    if let Some(record) = record {
+        let sessions: Vec<(&str, &[limen::haptics::WholeTickOutput])> = recorded
+            .iter()
+            .map(|(n, l)| (n.as_str(), l.as_slice()))
+            .collect();
+        super::record::record_whole(record, loaded, &config.mapping, &sessions, config.period_s)?;
+        println!(
+            "recorded the {} sessions in {}",
+            sessions.len(),
+            record.display()
+        );
+    }
     if !inside {
         bail!("a joint command left the limits");
     }
@@ -317,6 +334,7 @@ pub fn run_simulate(
     haptic: &HapticArgs,
     hips: &[Point3<f64>],
     output: &Path,
+    record: Option<&Path>,
 ) -> Result<()> {
     let arm = &loaded.arm;
     let config = haptic.config_for(&loaded.device)?;
@@ -329,6 +347,15 @@ pub fn run_simulate(
     write_atomically(output, |w| {
         write_whole_ticks_csv(w, arm, &ticks, config.period_s)
     })?;
+    if let Some(record) = record {
+        super::record::record_whole(
+            record,
+            loaded,
+            &config.mapping,
+            &[("simulate", &ticks)],
+            config.period_s,
+        )?;
+    }
     let contact = ticks
         .iter()
         .filter(|t| t.state != limen::haptics::ProxyState::Free)
@@ -351,6 +378,9 @@ pub fn run_simulate(
         if inside { "yes" } else { "NO" }
     );
     println!("wrote {}", output.display());
+    if let Some(record) = record {
+        println!("wrote {}", record.display());
+    }
     Ok(())
 }
 

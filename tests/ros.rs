@@ -1,0 +1,372 @@
+//! ROS 2 bags: what limen writes reads back (with the mcap crate's reader and the CDR
+//! here), `limen serve --record` records every tick of a live session, and bad bags are
+//! refused with the topic and what was found, never a panic. The bags are also read and
+//! written by the independent `rosbags` package in python/tests/test_ros_bags.py.
+
+mod common;
+use common::{device_state, scratch, start_server};
+
+use std::collections::BTreeMap;
+use std::net::UdpSocket;
+use std::path::Path;
+use std::process::Command;
+use std::time::{Duration, Instant};
+
+use limen::bridge::protocol::{decode_reply, FLAG_WATCHDOG};
+use limen::ros::{messages, read_stylus, DeviceFrame};
+use nalgebra::Point3;
+use proptest::prelude::*;
+
+/// A bag of `data` messages on `topic`, its channel as given, written with the mcap crate.
+fn bag_with(
+    path: &Path,
+    topic: &str,
+    schema: Option<(&str, &str, &[u8])>,
+    message_encoding: &str,
+    data: &[Vec<u8>],
+) {
+    let mut out = mcap::Writer::new(std::io::BufWriter::new(
+        std::fs::File::create(path).unwrap(),
+    ))
+    .unwrap();
+    let schema_id = match schema {
+        Some((name, encoding, text)) => out.add_schema(name, encoding, text).unwrap(),
+        None => 0,
+    };
+    let channel = out
+        .add_channel(schema_id, topic, message_encoding, &BTreeMap::new())
+        .unwrap();
+    for (k, d) in data.iter().enumerate() {
+        let header = mcap::records::MessageHeader {
+            channel_id: channel,
+            sequence: k as u32,
+            log_time: 1_000_000 * k as u64,
+            publish_time: 1_000_000 * k as u64,
+        };
+        out.write_to_known_channel(&header, d).unwrap();
+    }
+    out.finish().unwrap();
+}
+
+fn stamp() -> messages::Stamp<'static> {
+    messages::Stamp {
+        time_ns: 0,
+        frame_id: "base",
+    }
+}
+
+fn pose_schema() -> String {
+    messages::POSE_STAMPED.schema()
+}
+
+#[test]
+fn a_pose_stamped_topic_reads_back_one_position_per_tick() {
+    let dir = scratch("ros-pose");
+    let path = dir.join("pose.mcap");
+    let points: Vec<Point3<f64>> = (0..50)
+        .map(|k| Point3::new(0.001 * f64::from(k), -0.02, 0.03))
+        .collect();
+    let data: Vec<Vec<u8>> = points
+        .iter()
+        .map(|p| messages::pose_stamped(&stamp(), p))
+        .collect();
+    let schema = pose_schema();
+    bag_with(
+        &path,
+        "/phantom/pose",
+        Some((messages::POSE_STAMPED.name, "ros2msg", schema.as_bytes())),
+        "cdr",
+        &data,
+    );
+    let read = read_stylus(&path, "/phantom/pose", DeviceFrame::OpenHaptics, 1e-3).unwrap();
+    assert_eq!(read, points);
+    // At 2 ms a tick every message is held for two ticks; the last message ends it.
+    let held = read_stylus(&path, "/phantom/pose", DeviceFrame::OpenHaptics, 0.5e-3).unwrap();
+    assert_eq!(held.len(), 2 * points.len() - 1);
+    assert!(held.iter().enumerate().all(|(k, p)| *p == points[k / 2]));
+    // REP 103 axes: (x, y, z) is OpenHaptics' (y, z, x).
+    let ros = read_stylus(&path, "/phantom/pose", DeviceFrame::Ros, 1e-3).unwrap();
+    assert!(ros
+        .iter()
+        .zip(&points)
+        .all(|(r, p)| *r == Point3::new(p.y, p.z, p.x)));
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A bad bag: its name, its channel's schema (name, encoding, text) and message encoding,
+/// its messages, and the words its error must say.
+type BadCase<'a> = (
+    &'a str,
+    Option<(&'a str, &'a str, &'a [u8])>,
+    &'a str,
+    Vec<Vec<u8>>,
+    Vec<&'a str>,
+);
+
+#[test]
+fn bad_bags_name_the_topic_and_what_was_found() {
+    let dir = scratch("ros-bad");
+    let point = messages::point_stamped(&stamp(), &Point3::new(0.1, 0.2, 0.3));
+    let schema = pose_schema();
+    let cases: Vec<BadCase> = vec![
+        (
+            "json",
+            Some(("Pose", "jsonschema", b"{}".as_slice())),
+            "json",
+            vec![b"{\"x\": 1}".to_vec()],
+            vec!["/stylus", "`json`", "jsonschema", "cdr"],
+        ),
+        (
+            "no-schema",
+            None,
+            "cdr",
+            vec![point.clone()],
+            vec!["/stylus", "(none)"],
+        ),
+        (
+            "wrong-type",
+            Some((
+                "sensor_msgs/msg/Joy",
+                "ros2msg",
+                b"float32[] axes".as_slice(),
+            )),
+            "cdr",
+            vec![point.clone()],
+            vec!["/stylus", "sensor_msgs/msg/Joy", "PoseStamped"],
+        ),
+        (
+            "short",
+            Some((messages::POSE_STAMPED.name, "ros2msg", schema.as_bytes())),
+            "cdr",
+            vec![point[..20].to_vec()],
+            vec!["/stylus", "message 0", "does not decode"],
+        ),
+    ];
+    for (name, schema, encoding, data, words) in cases {
+        let path = dir.join(format!("{name}.mcap"));
+        bag_with(&path, "/stylus", schema, encoding, &data);
+        let e = read_stylus(&path, "/stylus", DeviceFrame::OpenHaptics, 1e-3)
+            .unwrap_err()
+            .to_string();
+        for w in words {
+            assert!(e.contains(w), "{name}: `{w}` not in: {e}");
+        }
+    }
+    // No such topic: the topics the bag has, with their types.
+    let path = dir.join("wrong-type.mcap");
+    let e = read_stylus(&path, "/phantom/pose", DeviceFrame::OpenHaptics, 1e-3)
+        .unwrap_err()
+        .to_string();
+    assert!(
+        e.contains("/phantom/pose") && e.contains("/stylus (sensor_msgs/msg/Joy)"),
+        "{e}"
+    );
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+#[test]
+fn a_bag_cut_anywhere_is_an_error_never_a_panic() {
+    let dir = scratch("ros-cut");
+    let path = dir.join("whole.mcap");
+    let data: Vec<Vec<u8>> = (0..20)
+        .map(|k| messages::point_stamped(&stamp(), &Point3::new(f64::from(k), 0.0, 0.0)))
+        .collect();
+    let schema = messages::POINT_STAMPED.schema();
+    bag_with(
+        &path,
+        "/stylus",
+        Some((messages::POINT_STAMPED.name, "ros2msg", schema.as_bytes())),
+        "cdr",
+        &data,
+    );
+    let bytes = std::fs::read(&path).unwrap();
+    assert_eq!(
+        read_stylus(&path, "/stylus", DeviceFrame::OpenHaptics, 1e-3)
+            .unwrap()
+            .len(),
+        20
+    );
+    let cut = dir.join("cut.mcap");
+    for n in 0..bytes.len() {
+        std::fs::write(&cut, &bytes[..n]).unwrap();
+        let e = read_stylus(&cut, "/stylus", DeviceFrame::OpenHaptics, 1e-3);
+        assert!(
+            e.is_err(),
+            "a bag cut at {n} of {} bytes was read",
+            bytes.len()
+        );
+    }
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+proptest! {
+    #[test]
+    fn any_message_bytes_decode_or_are_refused(bytes in proptest::collection::vec(any::<u8>(), 0..80)) {
+        let _ = messages::stamped_position(&bytes);
+        let mut with_header = vec![0u8, 1, 0, 0];
+        with_header.extend(&bytes);
+        let _ = messages::stamped_position(&with_header);
+    }
+}
+
+/// The messages of `topic` in a bag limen wrote, read with the mcap crate.
+fn messages_on(bytes: &[u8], topic: &str) -> Vec<(u64, Vec<u8>)> {
+    mcap::MessageStream::new(bytes)
+        .unwrap()
+        .map(|m| m.unwrap())
+        .filter(|m| m.channel.topic == topic)
+        .map(|m| (m.log_time, m.data.into_owned()))
+        .collect()
+}
+
+/// `limen serve --record`: every state the bridge answers is a tick in the bag, in order,
+/// stamped with the wall clock, with the force the reply carried; the bag is closed at
+/// shutdown.
+#[test]
+fn serve_records_every_tick_of_a_live_session() {
+    let dir = scratch("ros-serve");
+    let path = dir.join("live.mcap");
+    let before = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    let mut server = start_server(&["--record", path.to_str().unwrap()]);
+    let device = UdpSocket::bind("127.0.0.1:0").unwrap();
+    device
+        .set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    let mut answered: Vec<([f64; 3], [f64; 3])> = Vec::new();
+    for seq in 1..=1500u32 {
+        let t = f64::from(seq) * 1e-3;
+        let hip = [0.01 * t.sin(), 0.005 * t, -0.06 * t / 1.5];
+        device
+            .send_to(&device_state(seq, hip, server.session), server.addr)
+            .unwrap();
+        let mut buf = [0u8; 512];
+        let deadline = Instant::now() + Duration::from_millis(500);
+        while Instant::now() < deadline {
+            let Ok((n, _)) = device.recv_from(&mut buf) else {
+                continue;
+            };
+            let r = decode_reply(&buf[..n], &limen::bridge::Authenticator::none()).unwrap();
+            if r.seq == seq && r.flags & FLAG_WATCHDOG == 0 {
+                answered.push((hip, r.force_n));
+                break;
+            }
+        }
+        std::thread::sleep(Duration::from_micros(300));
+    }
+    assert!(
+        answered.len() >= 1450,
+        "{} of 1500 answered",
+        answered.len()
+    );
+    let status = Command::new("kill")
+        .args(["-TERM", &server.child.id().to_string()])
+        .status()
+        .unwrap();
+    assert!(status.success());
+    assert!(server.child.wait().unwrap().success());
+    let after = std::time::SystemTime::now()
+        .duration_since(std::time::UNIX_EPOCH)
+        .unwrap()
+        .as_nanos() as u64;
+    let bytes = std::fs::read(&path).expect("the bag is in place after shutdown");
+    let summary = mcap::Summary::read(&bytes)
+        .unwrap()
+        .expect("a closed bag has a summary");
+    assert!(summary.stats.is_some());
+    let stylus = messages_on(&bytes, "/limen/stylus");
+    let force = messages_on(&bytes, "/limen/force");
+    assert_eq!(stylus.len(), force.len());
+    assert!(stylus.windows(2).all(|w| w[0].0 <= w[1].0), "in time order");
+    assert!(stylus.iter().all(|(t, _)| (before..=after).contains(t)));
+    // The answered states, in order, among the recorded ticks (others are holds), each
+    // with the force its reply carried (the force is the first field after the header).
+    let mut k = 0;
+    for ((_, stylus), (_, wrench)) in stylus.iter().zip(&force) {
+        let hip = messages::stamped_position(stylus).unwrap();
+        if k < answered.len() && hip == Point3::from(answered[k].0) {
+            // A WrenchStamped's force is the first three float64 after its header.
+            let f = messages::stamped_position(wrench).unwrap();
+            for a in 0..3 {
+                assert!(
+                    (f[a] - answered[k].1[a]).abs() < 1e-5,
+                    "tick {k}: force {f:?} against the reply's {:?}",
+                    answered[k].1
+                );
+            }
+            k += 1;
+        }
+    }
+    assert_eq!(k, answered.len(), "every answered state is a recorded tick");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A recording is whole or absent: one dropped before `finish` leaves nothing, and one
+/// that cannot be created says where.
+#[test]
+fn an_unfinished_recording_leaves_nothing() {
+    let dir = scratch("ros-unfinished");
+    let loaded = limen::arm::LoadedArm::youbot();
+    let mapping = limen::haptics::DeviceMapping::default();
+    let arm = limen::ros::BagArm {
+        urdf: &loaded.urdf,
+        chain: loaded.arm.chain(),
+        mapping: &mapping,
+    };
+    let bag = limen::ros::SessionBag::create(&dir.join("s.mcap"), &arm, 0).unwrap();
+    drop(bag);
+    assert_eq!(std::fs::read_dir(&dir).unwrap().count(), 0);
+    let e = limen::ros::SessionBag::create(&dir.join("no/such/dir/s.mcap"), &arm, 0)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("no/such/dir"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
+
+/// A bag whose chunks are compressed (here: an uncompressed chunk relabelled `zstd`) is
+/// refused with the compression named and what to do.
+#[test]
+fn compressed_chunks_are_refused_by_name() {
+    let dir = scratch("ros-zstd");
+    let path = dir.join("plain.mcap");
+    let data = vec![messages::point_stamped(
+        &stamp(),
+        &Point3::new(0.1, 0.2, 0.3),
+    )];
+    let schema = messages::POINT_STAMPED.schema();
+    bag_with(
+        &path,
+        "/stylus",
+        Some((messages::POINT_STAMPED.name, "ros2msg", schema.as_bytes())),
+        "cdr",
+        &data,
+    );
+    let mut bytes = std::fs::read(&path).unwrap();
+    // Walk the records after the 8 magic bytes (opcode, u64 length, body) to the first
+    // chunk (0x06); its compression string follows three u64 and a u32 in the body.
+    let mut at = 8;
+    loop {
+        let len = u64::from_le_bytes(bytes[at + 1..at + 9].try_into().unwrap()) as usize;
+        if bytes[at] == 0x06 {
+            let name = at + 9 + 28;
+            assert_eq!(
+                &bytes[name..name + 4],
+                &[0, 0, 0, 0],
+                "an uncompressed chunk"
+            );
+            bytes.splice(name..name + 4, [4, 0, 0, 0, b'z', b's', b't', b'd']);
+            bytes[at + 1..at + 9].copy_from_slice(&((len + 4) as u64).to_le_bytes());
+            break;
+        }
+        at += 9 + len;
+    }
+    let zstd = dir.join("zstd.mcap");
+    std::fs::write(&zstd, &bytes).unwrap();
+    let e = read_stylus(&zstd, "/stylus", DeviceFrame::OpenHaptics, 1e-3)
+        .unwrap_err()
+        .to_string();
+    assert!(e.contains("`zstd`") && e.contains("convert"), "{e}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}
