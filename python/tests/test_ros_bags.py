@@ -185,7 +185,7 @@ def test_a_whole_arm_session(tmp_path):
     write_csv(tmp_path / "hip.csv", hips)
     limen("simulate", "--arm", arm, "--input", tmp_path / "hip.csv", "--output", tmp_path / "t.csv", "--record", tmp_path / "w.mcap")
     (bag, types), log = read_bag(tmp_path / "w.mcap"), read_log(tmp_path / "t.csv")
-    assert "/limen/cloud" not in bag, "the joint-space proxy has no cloud"
+    assert "/limen/cloud" not in types, "the joint-space proxy has no cloud, nor its topic"
     for topic in PER_TICK:
         assert len(bag[topic]) == len(log), topic
     names = [f"panda_joint{j}" for j in range(1, 8)]
@@ -286,4 +286,10 @@ def test_bad_bags_name_the_topic_and_what_was_found(tmp_path, youbot_session):
     assert "not an MCAP file" in err
     err = limen_fails("simulate", "--input", good, "--output", tmp_path / "x.csv")
     assert "--topic" in err
+    # A sqlite3 bag (rosbag2's storage before Iron), as its folder or its file.
+    with Writer(tmp_path / "sql", version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
+        w.add_connection("/phantom/pose", "geometry_msgs/msg/PoseStamped", typestore=STORE)
+    for given in (tmp_path / "sql", next((tmp_path / "sql").glob("*.db3"))):
+        err = limen_fails("simulate", "--input", given, "--topic", "/phantom/pose", "--output", tmp_path / "x.csv")
+        assert "sqlite3" in err and "ros2 bag convert" in err, err
     assert not (tmp_path / "x.csv").exists()

@@ -65,11 +65,14 @@ fn read_hips(path: &std::path::Path) -> Result<Vec<Point3<f64>>> {
 
 /// The stylus of `--input`: a CSV, or a bag's `--topic` resampled at `period_s`.
 fn stylus_input(args: &SimulateArgs, period_s: f64) -> Result<Vec<Point3<f64>>> {
-    let folder = args
-        .input
-        .is_dir()
-        .then(|| super::record::bag_in_folder(&args.input))
-        .flatten();
+    if super::record::is_sqlite_bag(&args.input) {
+        return Err(super::record::sqlite_bag(&args.input));
+    }
+    let folder = if args.input.is_dir() {
+        super::record::bag_in_folder(&args.input)?
+    } else {
+        None
+    };
     if let Some(bag) = folder
         .as_ref()
         .or(super::record::is_bag(&args.input).then_some(&args.input))

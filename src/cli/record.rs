@@ -16,14 +16,38 @@ pub fn is_bag(path: &Path) -> bool {
         .is_some_and(|e| e.eq_ignore_ascii_case("mcap"))
 }
 
-/// The MCAP file of a bag given as rosbag2's folder (`metadata.yaml` and one `.mcap`).
-pub fn bag_in_folder(path: &Path) -> Option<std::path::PathBuf> {
-    let mut found = std::fs::read_dir(path)
-        .ok()?
+/// The MCAP file of a bag given as a folder holding one `.mcap` file (rosbag2's bag
+/// folder), or `None` for a folder with no bag in it; a folder of several, or a sqlite3
+/// bag, is an error that says what to do.
+pub fn bag_in_folder(path: &Path) -> Result<Option<std::path::PathBuf>> {
+    let files: Vec<std::path::PathBuf> = std::fs::read_dir(path)?
         .filter_map(|e| e.ok().map(|e| e.path()))
-        .filter(|p| is_bag(p));
-    let first = found.next()?;
-    found.next().is_none().then_some(first)
+        .collect();
+    let bags: Vec<&std::path::PathBuf> = files.iter().filter(|p| is_bag(p)).collect();
+    match bags.as_slice() {
+        [one] => Ok(Some((*one).clone())),
+        [] if files.iter().any(|p| is_sqlite_bag(p)) => Err(sqlite_bag(path)),
+        [] => Ok(None),
+        many => bail!(
+            "{}: the folder holds {} .mcap files; name the one to replay",
+            path.display(),
+            many.len()
+        ),
+    }
+}
+
+/// Whether `path` is a sqlite3 bag file (`.db3`).
+pub fn is_sqlite_bag(path: &Path) -> bool {
+    path.extension()
+        .is_some_and(|e| e.eq_ignore_ascii_case("db3"))
+}
+
+/// The error for a sqlite3 bag.
+pub fn sqlite_bag(path: &Path) -> anyhow::Error {
+    anyhow::anyhow!(
+        "{}: a sqlite3 bag (rosbag2's storage before Iron); limen reads MCAP bags: convert it with `ros2 bag convert` (storage_id: mcap)",
+        path.display()
+    )
 }
 
 /// The stylus of a bag's `topic` in `frame` (`openhaptics` or `ros`), one per tick.

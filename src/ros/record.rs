@@ -106,7 +106,10 @@ const LATCHED_QOS: &str = "- history: 3\n  depth: 0\n  reliability: 1\n  durabil
 /// renamed by [`finish`](Self::finish): a recording is whole or absent.
 pub struct SessionBag {
     out: Option<mcap::Writer<BufWriter<File>>>,
-    channels: [u16; TOPICS.len()],
+    /// Each topic's channel, made at its first message (a bag lists only the topics it
+    /// has), and each schema's id.
+    channels: [Option<u16>; TOPICS.len()],
+    schemas: BTreeMap<&'static str, u16>,
     sequence: u32,
     temp: PathBuf,
     path: PathBuf,
@@ -147,30 +150,9 @@ impl SessionBag {
             .profile("ros2")
             .library(concat!("limen ", env!("CARGO_PKG_VERSION")))
             .compression(None);
-        let mut out = options
+        let out = options
             .create(BufWriter::new(file))
             .map_err(|e| mcap_error(path, e))?;
-        let mut channels = [0u16; TOPICS.len()];
-        let mut schemas: BTreeMap<&str, u16> = BTreeMap::new();
-        for (k, (_, topic, ty, latched)) in TOPICS.iter().enumerate() {
-            let schema = match schemas.get(ty.name) {
-                Some(id) => *id,
-                None => {
-                    let id = out
-                        .add_schema(ty.name, "ros2msg", ty.schema().as_bytes())
-                        .map_err(|e| mcap_error(path, e))?;
-                    schemas.insert(ty.name, id);
-                    id
-                }
-            };
-            let mut metadata = BTreeMap::new();
-            if *latched {
-                metadata.insert("offered_qos_profiles".to_string(), LATCHED_QOS.to_string());
-            }
-            channels[k] = out
-                .add_channel(schema, topic, "cdr", &metadata)
-                .map_err(|e| mcap_error(path, e))?;
-        }
         let chain = arm.chain.clone();
         let mut parent = chain.root_link.clone();
         let mut moving = Vec::new();
@@ -185,7 +167,8 @@ impl SessionBag {
         }
         let mut bag = SessionBag {
             out: Some(out),
-            channels,
+            channels: [None; TOPICS.len()],
+            schemas: BTreeMap::new(),
             sequence: 0,
             temp,
             path: path.to_path_buf(),
@@ -216,8 +199,39 @@ impl SessionBag {
         Ok(bag)
     }
 
+    /// The channel of `topic`, made (with its schema) the first time.
+    fn channel(&mut self, topic: Topic) -> Result<u16> {
+        if let Some(id) = self.channels[topic as usize] {
+            return Ok(id);
+        }
+        let (_, name, ty, latched) = TOPICS[topic as usize];
+        let out = self
+            .out
+            .as_mut()
+            .expect("a bag being written has its writer");
+        let schema = match self.schemas.get(ty.name) {
+            Some(id) => *id,
+            None => {
+                let id = out
+                    .add_schema(ty.name, "ros2msg", ty.schema().as_bytes())
+                    .map_err(|e| mcap_error(&self.path, e))?;
+                self.schemas.insert(ty.name, id);
+                id
+            }
+        };
+        let mut metadata = BTreeMap::new();
+        if latched {
+            metadata.insert("offered_qos_profiles".to_string(), LATCHED_QOS.to_string());
+        }
+        let id = out
+            .add_channel(schema, name, "cdr", &metadata)
+            .map_err(|e| mcap_error(&self.path, e))?;
+        self.channels[topic as usize] = Some(id);
+        Ok(id)
+    }
+
     fn write(&mut self, topic: Topic, time_ns: u64, data: &[u8]) -> Result<()> {
-        let channel_id = self.channels[topic as usize];
+        let channel_id = self.channel(topic)?;
         self.sequence += 1;
         let header = MessageHeader {
             channel_id,
