@@ -48,6 +48,18 @@ fn bag_with(
     out.finish().unwrap();
 }
 
+/// A bag of `data` on `/stylus`, as ROS 2 messages of type `ty`.
+fn stylus_bag(path: &Path, ty: messages::MessageType, data: &[Vec<u8>]) {
+    let schema = ty.schema();
+    bag_with(
+        path,
+        "/stylus",
+        Some((ty.name, "ros2msg", schema.as_bytes())),
+        "cdr",
+        data,
+    );
+}
+
 fn stamp() -> messages::Stamp<'static> {
     messages::Stamp {
         time_ns: 0,
@@ -171,14 +183,7 @@ fn a_bag_cut_anywhere_is_an_error_never_a_panic() {
     let data: Vec<Vec<u8>> = (0..20)
         .map(|k| messages::point_stamped(&stamp(), &Point3::new(f64::from(k), 0.0, 0.0)))
         .collect();
-    let schema = messages::POINT_STAMPED.schema();
-    bag_with(
-        &path,
-        "/stylus",
-        Some((messages::POINT_STAMPED.name, "ros2msg", schema.as_bytes())),
-        "cdr",
-        &data,
-    );
+    stylus_bag(&path, messages::POINT_STAMPED, &data);
     let bytes = std::fs::read(&path).unwrap();
     assert_eq!(
         read_stylus(&path, "/stylus", DeviceFrame::OpenHaptics, 1e-3)
@@ -335,14 +340,7 @@ fn compressed_chunks_are_refused_by_name() {
         &stamp(),
         &Point3::new(0.1, 0.2, 0.3),
     )];
-    let schema = messages::POINT_STAMPED.schema();
-    bag_with(
-        &path,
-        "/stylus",
-        Some((messages::POINT_STAMPED.name, "ros2msg", schema.as_bytes())),
-        "cdr",
-        &data,
-    );
+    stylus_bag(&path, messages::POINT_STAMPED, &data);
     let mut bytes = std::fs::read(&path).unwrap();
     // Walk the records after the 8 magic bytes (opcode, u64 length, body) to the first
     // chunk (0x06); its compression string follows three u64 and a u32 in the body.

@@ -6,12 +6,10 @@ LIMEN_BIN names the limen binary (CI: the one `cargo test` built); the repositor
 is two folders up.
 """
 
-import os
 import subprocess
 import sys
 import threading
 import time
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -20,14 +18,7 @@ import tomllib
 
 import limen
 
-ROOT = Path(__file__).resolve().parents[2]
-BIN = os.environ.get("LIMEN_BIN", str(ROOT / "target" / "debug" / "limen"))
-
-
-def run(*args):
-    out = subprocess.run([BIN, *map(str, args)], capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
-    return out.stdout
+from binary import ROOT, assert_columns_match, run, write_path_csv
 
 
 @pytest.fixture(scope="module")
@@ -130,22 +121,10 @@ def test_files_round_trip(cloud, tmp_path, name):
 def test_simulate_matches_the_binary(youbot, cloud, tmp_path):
     t = np.arange(3000) * 1e-3
     path = np.stack([0.01 * np.sin(t), 0.0 * t, -0.08 * t / t[-1]], axis=1)
-    csv_in = tmp_path / "hip.csv"
-    rows = (f"{a!r},{x!r},{y!r},{z!r}\n" for a, (x, y, z) in zip(t.tolist(), path.tolist()))
-    csv_in.write_text("t,x,y,z\n" + "".join(rows))
-    csv_out = tmp_path / "ticks.csv"
-    run("simulate", "--input", csv_in, "--output", csv_out, "--renderer", "exact")
-    header, *rows = csv_out.read_text().splitlines()
-    columns = header.split(",")
+    write_path_csv(tmp_path / "hip.csv", path)
+    run("simulate", "--input", tmp_path / "hip.csv", "--output", tmp_path / "ticks.csv", "--renderer", "exact")
     ours = limen.simulate(youbot, path, renderer="exact")
-    assert list(ours) == columns
-    cells = [r.split(",") for r in rows]
-    for k, name in enumerate(columns):
-        theirs = [c[k] for c in cells]
-        if isinstance(ours[name], list):
-            assert ours[name] == theirs, name
-        else:
-            assert np.allclose(ours[name], np.array(theirs, dtype=float), rtol=0, atol=1e-9), name
+    assert_columns_match(ours, tmp_path / "ticks.csv")
     assert "contact" in ours["state"]
 
 

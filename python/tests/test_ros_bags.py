@@ -6,9 +6,7 @@ LIMEN_BIN names the limen binary, as in test_limen.py.
 
 import csv
 import math
-import os
 import shutil
-import subprocess
 from pathlib import Path
 
 import numpy as np
@@ -17,8 +15,8 @@ from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
-ROOT = Path(__file__).resolve().parents[2]
-BIN = os.environ.get("LIMEN_BIN", str(ROOT / "target" / "debug" / "limen"))
+from binary import ROOT, run, run_fails, write_path_csv
+
 STORE = get_typestore(Stores.ROS2_HUMBLE)
 PER_TICK = [
     "/limen/stylus",
@@ -31,26 +29,9 @@ PER_TICK = [
 ONCE = ["/robot_description", "/tf_static"]
 
 
-def limen(*args):
-    out = subprocess.run([BIN, *map(str, args)], capture_output=True, text=True)
-    assert out.returncode == 0, out.stderr
-    return out.stdout
-
-
-def limen_fails(*args):
-    out = subprocess.run([BIN, *map(str, args)], capture_output=True, text=True)
-    assert out.returncode != 0
-    return out.stderr
-
-
 def stylus_path(n=3000):
     t = np.arange(n) * 1e-3
     return np.stack([0.01 * np.sin(t), 0.0 * t, -0.08 * t / t[-1]], axis=1)
-
-
-def write_csv(path, hips):
-    rows = (f"{k * 1e-3!r},{x!r},{y!r},{z!r}\n" for k, (x, y, z) in enumerate(hips.tolist()))
-    path.write_text("t,x,y,z\n" + "".join(rows))
 
 
 def read_log(path):
@@ -81,8 +62,8 @@ def stamp_ns(header):
 @pytest.fixture(scope="module")
 def youbot_session(tmp_path_factory):
     d = tmp_path_factory.mktemp("youbot")
-    write_csv(d / "hip.csv", stylus_path())
-    limen("simulate", "--input", d / "hip.csv", "--output", d / "ticks.csv", "--record", d / "s.mcap", "--spacing", "5mm")
+    write_path_csv(d / "hip.csv", stylus_path())
+    run("simulate", "--input", d / "hip.csv", "--output", d / "ticks.csv", "--record", d / "s.mcap", "--spacing", "5mm")
     return read_bag(d / "s.mcap"), read_log(d / "ticks.csv"), d
 
 
@@ -145,7 +126,7 @@ def test_the_arm_and_the_cloud_are_in_the_bag(youbot_session):
     table = {int(k): v for k, v in __import__("json").loads(labels).items()}
     assert table[3] == "A2max" and set(np.unique(points["label"])) <= set(table)
     # The same cloud as `limen sample` writes at that spacing.
-    limen("sample", "--spacing", "5mm", "--out", d / "cloud.csv")
+    run("sample", "--spacing", "5mm", "--out", d / "cloud.csv")
     rows = np.loadtxt(d / "cloud.csv", delimiter=",", skiprows=1, usecols=(0, 1, 2), comments="#")
     assert len(rows) == len(points)
     assert np.allclose(np.stack([points["x"], points["y"], points["z"]], axis=1), rows, atol=1e-6)
@@ -182,8 +163,8 @@ def test_a_whole_arm_session(tmp_path):
     arm = ROOT / "arms" / "panda-7dof.toml"
     hips = stylus_path(2000)
     hips[:, 2] = 0.12 * np.sin(np.linspace(0, np.pi, 2000))
-    write_csv(tmp_path / "hip.csv", hips)
-    limen("simulate", "--arm", arm, "--input", tmp_path / "hip.csv", "--output", tmp_path / "t.csv", "--record", tmp_path / "w.mcap")
+    write_path_csv(tmp_path / "hip.csv", hips)
+    run("simulate", "--arm", arm, "--input", tmp_path / "hip.csv", "--output", tmp_path / "t.csv", "--record", tmp_path / "w.mcap")
     (bag, types), log = read_bag(tmp_path / "w.mcap"), read_log(tmp_path / "t.csv")
     assert "/limen/cloud" not in types, "the joint-space proxy has no cloud, nor its topic"
     for topic in PER_TICK:
@@ -209,7 +190,7 @@ def test_a_whole_arm_session(tmp_path):
 
 
 def test_a_demo_records_every_session_one_after_another(tmp_path):
-    limen("demo", "--out", tmp_path / "d", "--record", tmp_path / "d.mcap", "--spacing", "5mm")
+    run("demo", "--out", tmp_path / "d", "--record", tmp_path / "d.mcap", "--spacing", "5mm")
     bag, _ = read_bag(tmp_path / "d.mcap")
     names = [m.data for _, m in bag["/limen/session"]]
     logs = {n: read_log(tmp_path / "d" / f"ticks-{n}-cloud.csv") for n in names}
@@ -246,13 +227,13 @@ def write_stylus_bag(path, hips, msgtype, period_ns=1_000_000, start_ns=5_000_00
 
 def test_a_recorded_pose_stamped_stylus_replays_as_the_same_path_from_csv(tmp_path):
     hips = stylus_path()
-    write_csv(tmp_path / "hip.csv", hips)
+    write_path_csv(tmp_path / "hip.csv", hips)
     bag = write_stylus_bag(tmp_path / "bag", hips, "geometry_msgs/msg/PoseStamped")
-    limen("simulate", "--input", tmp_path / "hip.csv", "--output", tmp_path / "from-csv.csv")
-    limen("simulate", "--input", bag, "--topic", "/phantom/pose", "--output", tmp_path / "from-bag.csv")
+    run("simulate", "--input", tmp_path / "hip.csv", "--output", tmp_path / "from-csv.csv")
+    run("simulate", "--input", bag, "--topic", "/phantom/pose", "--output", tmp_path / "from-bag.csv")
     assert (tmp_path / "from-bag.csv").read_text() == (tmp_path / "from-csv.csv").read_text()
     # rosbag2's folder (metadata.yaml and the .mcap) is taken as the bag.
-    limen("simulate", "--input", tmp_path / "bag", "--topic", "/phantom/pose", "--output", tmp_path / "from-folder.csv")
+    run("simulate", "--input", tmp_path / "bag", "--topic", "/phantom/pose", "--output", tmp_path / "from-folder.csv")
     assert (tmp_path / "from-folder.csv").read_text() == (tmp_path / "from-csv.csv").read_text()
 
 
@@ -262,34 +243,34 @@ def test_a_500_hz_point_stamped_stylus_in_ros_axes_is_held_for_two_ticks(tmp_pat
     # (OpenHaptics x), z up (OpenHaptics y).
     in_ros = hips[:, [2, 0, 1]]
     bag = write_stylus_bag(tmp_path / "bag", in_ros, "geometry_msgs/msg/PointStamped", period_ns=2_000_000)
-    limen("simulate", "--input", bag, "--topic", "/phantom/pose", "--device-frame", "ros", "--output", tmp_path / "from-bag.csv")
+    run("simulate", "--input", bag, "--topic", "/phantom/pose", "--device-frame", "ros", "--output", tmp_path / "from-bag.csv")
     held = np.repeat(hips, 2, axis=0)[: 2 * len(hips) - 1]
-    write_csv(tmp_path / "held.csv", held)
-    limen("simulate", "--input", tmp_path / "held.csv", "--output", tmp_path / "from-csv.csv")
+    write_path_csv(tmp_path / "held.csv", held)
+    run("simulate", "--input", tmp_path / "held.csv", "--output", tmp_path / "from-csv.csv")
     assert (tmp_path / "from-bag.csv").read_text() == (tmp_path / "from-csv.csv").read_text()
 
 
 def test_bad_bags_name_the_topic_and_what_was_found(tmp_path, youbot_session):
     _, _, d = youbot_session
     good = d / "s.mcap"
-    err = limen_fails("simulate", "--input", good, "--topic", "/no/such", "--output", tmp_path / "x.csv")
+    err = run_fails("simulate", "--input", good, "--topic", "/no/such", "--output", tmp_path / "x.csv")
     assert "/no/such" in err and "/limen/stylus (geometry_msgs/msg/PointStamped)" in err
-    err = limen_fails("simulate", "--input", good, "--topic", "/limen/force", "--output", tmp_path / "x.csv")
+    err = run_fails("simulate", "--input", good, "--topic", "/limen/force", "--output", tmp_path / "x.csv")
     assert "/limen/force" in err and "WrenchStamped" in err and "PoseStamped" in err
     data = good.read_bytes()
     for cut in (len(data) // 3, len(data) - 100):
         (tmp_path / "cut.mcap").write_bytes(data[:cut])
-        err = limen_fails("simulate", "--input", tmp_path / "cut.mcap", "--topic", "/limen/stylus", "--output", tmp_path / "x.csv")
+        err = run_fails("simulate", "--input", tmp_path / "cut.mcap", "--topic", "/limen/stylus", "--output", tmp_path / "x.csv")
         assert "truncated" in err
     (tmp_path / "junk.mcap").write_bytes(b"not a bag at all")
-    err = limen_fails("simulate", "--input", tmp_path / "junk.mcap", "--topic", "/limen/stylus", "--output", tmp_path / "x.csv")
+    err = run_fails("simulate", "--input", tmp_path / "junk.mcap", "--topic", "/limen/stylus", "--output", tmp_path / "x.csv")
     assert "not an MCAP file" in err
-    err = limen_fails("simulate", "--input", good, "--output", tmp_path / "x.csv")
+    err = run_fails("simulate", "--input", good, "--output", tmp_path / "x.csv")
     assert "--topic" in err
     # A sqlite3 bag (rosbag2's storage before Iron), as its folder or its file.
     with Writer(tmp_path / "sql", version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
         w.add_connection("/phantom/pose", "geometry_msgs/msg/PoseStamped", typestore=STORE)
     for given in (tmp_path / "sql", next((tmp_path / "sql").glob("*.db3"))):
-        err = limen_fails("simulate", "--input", given, "--topic", "/phantom/pose", "--output", tmp_path / "x.csv")
+        err = run_fails("simulate", "--input", given, "--topic", "/phantom/pose", "--output", tmp_path / "x.csv")
         assert "sqlite3" in err and "ros2 bag convert" in err, err
     assert not (tmp_path / "x.csv").exists()

@@ -4,10 +4,7 @@ tick against the `limen` binary, the limits on every tick, and bad input.
 LIMEN_BIN names the limen binary, as in test_limen.py.
 """
 
-import os
-import subprocess
 import time
-from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -15,8 +12,8 @@ import pytest
 
 import limen
 
-ROOT = Path(__file__).resolve().parents[2]
-BIN = os.environ.get("LIMEN_BIN", str(ROOT / "target" / "debug" / "limen"))
+from binary import ROOT, assert_columns_match, run, write_path_csv
+
 ARMS = {
     "panda": (ROOT / "arms" / "panda-7dof.toml", ROOT / "arms" / "urdf" / "panda.urdf", "panda_hand_tcp"),
     "ur5": (ROOT / "arms" / "ur5-6dof.toml", ROOT / "arms" / "urdf" / "ur5_robot.urdf", "tool0"),
@@ -105,27 +102,10 @@ def test_simulate_matches_the_binary(tmp_path):
     arm_file = ARMS["panda"][0]
     arm = limen.WholeArm.from_file(arm_file)
     path = stylus_path()
-    csv_in = tmp_path / "hip.csv"
-    t = np.arange(len(path)) * 1e-3
-    rows = (f"{a!r},{x!r},{y!r},{z!r}\n" for a, (x, y, z) in zip(t.tolist(), path.tolist()))
-    csv_in.write_text("t,x,y,z\n" + "".join(rows))
-    csv_out = tmp_path / "ticks.csv"
-    subprocess.run(
-        [BIN, "simulate", "--arm", str(arm_file), "--input", str(csv_in), "--output", str(csv_out)],
-        check=True,
-        capture_output=True,
-    )
-    header, *lines = csv_out.read_text().splitlines()
-    columns = header.split(",")
+    write_path_csv(tmp_path / "hip.csv", path)
+    run("simulate", "--arm", arm_file, "--input", tmp_path / "hip.csv", "--output", tmp_path / "ticks.csv")
     ours = limen.simulate(arm, path)
-    assert list(ours) == columns
-    cells = [r.split(",") for r in lines]
-    for k, name in enumerate(columns):
-        theirs = [c[k] for c in cells]
-        if isinstance(ours[name], list):
-            assert ours[name] == theirs, name
-        else:
-            assert np.allclose(ours[name], np.array(theirs, dtype=float), rtol=0, atol=1e-9), name
+    assert_columns_match(ours, tmp_path / "ticks.csv")
     assert "contact" in ours["state"]
 
 

@@ -85,8 +85,42 @@ fn cloud_parts(cloud: &JointLimitCloud) -> (Vec<u8>, Vec<(u8, String)>) {
     (codes, labels)
 }
 
-/// Write a three-joint arm's session (`ticks`, one per period from `start_ns`) to `path`,
-/// with the cloud it ran against, if any.
+/// What one tick puts in a bag: the tick, the limits holding the proxy back, and the
+/// joint command (names, URDF values, velocities).
+type BagTick = (TickOutput, Vec<String>, Vec<String>, Vec<f64>, Vec<f64>);
+
+/// Write `sessions` to a bag at `path`: the arm's URDF and frames, the cloud if any, then
+/// each session named on `/limen/session`, its ticks one period apart from 0, a second
+/// between sessions. `tick` says what each tick puts in the bag.
+fn record_sessions<T>(
+    path: &Path,
+    arm: &BagArm<'_>,
+    cloud: Option<&JointLimitCloud>,
+    sessions: &[(&str, &[T])],
+    period_s: f64,
+    tick: impl Fn(&T) -> BagTick,
+) -> Result<()> {
+    let mut bag = SessionBag::create(path, arm, 0)?;
+    if let Some(cloud) = cloud {
+        let (codes, table) = cloud_parts(cloud);
+        bag.cloud(0, cloud.positions(), &codes, &table)?;
+    }
+    let mut start = 0;
+    for (session, ticks) in sessions {
+        bag.session(tick_ns(0, start, period_s), session)?;
+        for (k, t) in ticks.iter().enumerate() {
+            let (out, active, names, position, velocity) = tick(t);
+            let time = tick_ns(0, start + k, period_s);
+            bag.tick(time, &out, &active, &names, &position, &velocity)?;
+        }
+        start += ticks.len() + (1.0 / period_s).round() as usize;
+    }
+    bag.finish()?;
+    Ok(())
+}
+
+/// Write a three-joint arm's sessions (`limen simulate`, `demo`) to `path`, with the
+/// cloud it ran against, if any.
 pub fn record_positioned(
     path: &Path,
     loaded: &LoadedArm,
@@ -95,42 +129,25 @@ pub fn record_positioned(
     sessions: &[(&str, &[TickOutput])],
     period_s: f64,
 ) -> Result<()> {
-    let arm = &loaded.arm;
-    let mut bag = SessionBag::create(
-        path,
-        &BagArm {
-            urdf: &loaded.urdf,
-            chain: arm.chain(),
-            mapping,
-        },
-        0,
-    )?;
-    if let Some(cloud) = cloud {
-        let (codes, table) = cloud_parts(cloud);
-        bag.cloud(0, cloud.positions(), &codes, &table)?;
-    }
     let live = LiveArm::Positioned {
-        arm,
+        arm: &loaded.arm,
         urdf: &loaded.urdf,
         cloud,
         mapping,
     };
-    let mut start = 0;
-    for (session, ticks) in sessions {
-        bag.session(tick_ns(0, start, period_s), session)?;
-        for (k, out) in ticks.iter().enumerate() {
-            let (names, position, velocity, active) = live.joint_state(out);
-            let t = tick_ns(0, start + k, period_s);
-            bag.tick(t, out, &active, &names, &position, &velocity)?;
-        }
-        // A second between sessions.
-        start += ticks.len() + (1.0 / period_s).round() as usize;
-    }
-    bag.finish()?;
-    Ok(())
+    let arm = BagArm {
+        urdf: &loaded.urdf,
+        chain: loaded.arm.chain(),
+        mapping,
+    };
+    record_sessions(path, &arm, cloud, sessions, period_s, |out| {
+        let (names, position, velocity, active) = live.joint_state(out);
+        (*out, active, names, position, velocity)
+    })
 }
 
-/// Write a whole arm's sessions to `path`.
+/// Write a whole arm's sessions to `path` (their `active` as the tick log's, with the
+/// speed, orientation and reach words the bridge's ticks do not carry).
 pub fn record_whole(
     path: &Path,
     loaded: &LoadedWholeArm,
@@ -138,41 +155,32 @@ pub fn record_whole(
     sessions: &[(&str, &[WholeTickOutput])],
     period_s: f64,
 ) -> Result<()> {
-    let arm = &loaded.arm;
-    let mut bag = SessionBag::create(
-        path,
-        &BagArm {
-            urdf: &loaded.urdf,
-            chain: arm.chain(),
-            mapping,
-        },
-        0,
-    )?;
-    let names: Vec<String> = arm.joints().iter().map(|j| j.name.clone()).collect();
-    let n = arm.dof();
-    let mut start = 0;
-    for (session, ticks) in sessions {
-        bag.session(tick_ns(0, start, period_s), session)?;
-        for (k, out) in ticks.iter().enumerate() {
-            let active: Vec<String> = limen::simulation::active_label(arm, out)
-                .split('+')
-                .filter(|s| !s.is_empty() && *s != "-")
-                .map(str::to_string)
-                .collect();
-            let t = tick_ns(0, start + k, period_s);
-            bag.tick(
-                t,
-                &out.to_tick_output(),
-                &active,
-                &names,
-                &out.command_rad[..n],
-                &out.command_velocity_rad_s[..n],
-            )?;
-        }
-        start += ticks.len() + (1.0 / period_s).round() as usize;
-    }
-    bag.finish()?;
-    Ok(())
+    let whole = &loaded.arm;
+    let names: Vec<String> = whole.joints().iter().map(|j| j.name.clone()).collect();
+    let n = whole.dof();
+    let arm = BagArm {
+        urdf: &loaded.urdf,
+        chain: whole.chain(),
+        mapping,
+    };
+    record_sessions(path, &arm, None, sessions, period_s, |out| {
+        (
+            out.to_tick_output(),
+            active_words(&limen::simulation::active_label(whole, out)),
+            names.clone(),
+            out.command_rad[..n].to_vec(),
+            out.command_velocity_rad_s[..n].to_vec(),
+        )
+    })
+}
+
+/// A tick log's `active` label (`a+b`, `-` when free) as its words.
+fn active_words(label: &str) -> Vec<String> {
+    label
+        .split('+')
+        .filter(|s| !s.is_empty() && *s != "-")
+        .map(str::to_string)
+        .collect()
 }
 
 /// The arm of a live recording (`limen serve --record`): its ticks come through the
@@ -227,11 +235,7 @@ impl LiveArm<'_> {
                     arm.joints().iter().map(|j| j.name.clone()).collect(),
                     position[..n].to_vec(),
                     velocity[..n].to_vec(),
-                    limits
-                        .split('+')
-                        .filter(|s| !s.is_empty())
-                        .map(str::to_string)
-                        .collect(),
+                    active_words(&limits),
                 )
             }
         }
