@@ -224,9 +224,25 @@ fn messages_on(bytes: &[u8], topic: &str) -> Vec<(u64, Vec<u8>)> {
         .collect()
 }
 
+/// The velocities of a `sensor_msgs/msg/JointState` (read with the CDR reader: header,
+/// names, positions, then velocities).
+fn joint_velocities(data: &[u8]) -> Vec<f64> {
+    let mut r = limen::ros::cdr::CdrReader::new(data).unwrap();
+    r.i32().unwrap();
+    r.u32().unwrap();
+    r.string().unwrap();
+    for _ in 0..r.u32().unwrap() {
+        r.string().unwrap();
+    }
+    for _ in 0..r.u32().unwrap() {
+        r.f64().unwrap();
+    }
+    (0..r.u32().unwrap()).map(|_| r.f64().unwrap()).collect()
+}
+
 /// `limen serve --record`: every state the bridge answers is a tick in the bag, in order,
-/// stamped with the wall clock, with the force the reply carried; the bag is closed at
-/// shutdown.
+/// stamped with the wall clock, with the force the reply carried, then the shutdown's
+/// braking to rest; the bag is closed at shutdown.
 #[test]
 fn serve_records_every_tick_of_a_live_session() {
     let dir = scratch("ros-serve");
@@ -305,6 +321,14 @@ fn serve_records_every_tick_of_a_live_session() {
         }
     }
     assert_eq!(k, answered.len(), "every answered state is a recorded tick");
+    // The shutdown's braking is recorded too: the last joint command is at rest.
+    let joints = messages_on(&bytes, "/joint_states");
+    assert_eq!(joints.len(), stylus.len());
+    let last = joint_velocities(&joints.last().unwrap().1);
+    assert!(
+        last.iter().all(|v| v.abs() < 1e-9),
+        "the last recorded command is at rest: {last:?}"
+    );
     std::fs::remove_dir_all(&dir).unwrap();
 }
 

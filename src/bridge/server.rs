@@ -498,6 +498,7 @@ pub fn run_monitored<S: Servo + ?Sized>(
             for _ in 0..SHUTDOWN_TICKS_MAX {
                 command_seq = command_seq.wrapping_add(1);
                 let t = micros(Instant::now());
+                show(&held);
                 send_robot(&wire, &mut stats, &held, command_seq, t, FLAG_HOLD);
                 // At rest once every joint of the command is (a whole arm has more joints
                 // than the four limited ones the tick's `command_velocity_rad_s` carries).
