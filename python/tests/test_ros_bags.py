@@ -267,6 +267,12 @@ def test_bad_bags_name_the_topic_and_what_was_found(tmp_path, youbot_session):
     assert "not an MCAP file" in err
     err = run_fails("simulate", "--input", good, "--output", tmp_path / "x.csv")
     assert "--topic" in err
+    # A recording must be named .mcap, checked before anything runs.
+    write_path_csv(tmp_path / "hip.csv", stylus_path(10))
+    for command in (["simulate", "--input", tmp_path / "hip.csv", "--output", tmp_path / "x.csv"], ["serve", "--bind", "127.0.0.1:0"]):
+        err = run_fails(*command, "--record", tmp_path / "s.txt")
+        assert "FILE.mcap" in err, err
+    assert not (tmp_path / "x.csv").exists() and not (tmp_path / "s.txt").exists()
     # A sqlite3 bag (rosbag2's storage before Iron), as its folder or its file.
     with Writer(tmp_path / "sql", version=8, storage_plugin=StoragePlugin.SQLITE3) as w:
         w.add_connection("/phantom/pose", "geometry_msgs/msg/PoseStamped", typestore=STORE)

@@ -94,11 +94,7 @@ fn stylus_input(args: &SimulateArgs, period_s: f64) -> Result<Vec<Point3<f64>>> 
 }
 
 pub fn run_simulate(args: SimulateArgs) -> Result<()> {
-    if let Some(record) = &args.record {
-        if !super::record::is_bag(record) {
-            bail!("--record {}: name the bag FILE.mcap", record.display());
-        }
-    }
+    super::record::check_record_path(args.record.as_deref())?;
     if let Some(whole) = super::whole::whole_arm_file(args.haptic.arm.as_ref())? {
         let period = args.haptic.config_for(&whole.device)?.period_s;
         let hips = stylus_input(&args, period)?;
@@ -202,11 +198,7 @@ pub struct DemoArgs {
 }
 
 pub fn run_demo(args: DemoArgs) -> Result<()> {
-    if let Some(record) = &args.record {
-        if !super::record::is_bag(record) {
-            bail!("--record {}: name the bag FILE.mcap", record.display());
-        }
-    }
+    super::record::check_record_path(args.record.as_deref())?;
     if let Some(whole) = super::whole::whole_arm_file(args.haptic.arm.as_ref())? {
         return super::whole::run_demo(
             &whole,

@@ -69,9 +69,19 @@ pub fn stylus_from_bag(
     Ok(limen::ros::read_stylus(path, topic, frame, period_s)?)
 }
 
-/// Tick `k`'s time on the tick clock: `k` periods after `start_ns`.
-fn tick_ns(start_ns: u64, k: usize, period_s: f64) -> u64 {
-    start_ns + (k as f64 * period_s * 1e9).round() as u64
+/// Tick `k`'s time on the tick clock of a simulated session: `k` periods after 0.
+fn tick_ns(k: usize, period_s: f64) -> u64 {
+    (k as f64 * period_s * 1e9).round() as u64
+}
+
+/// `--record`'s file, checked before anything runs: it must be named `.mcap`.
+pub fn check_record_path(record: Option<&Path>) -> Result<()> {
+    match record {
+        Some(path) if !is_bag(path) => {
+            bail!("--record {}: name the bag FILE.mcap", path.display())
+        }
+        _ => Ok(()),
+    }
 }
 
 /// The cloud's positions, codes and label table (for the bag).
@@ -107,10 +117,10 @@ fn record_sessions<T>(
     }
     let mut start = 0;
     for (session, ticks) in sessions {
-        bag.session(tick_ns(0, start, period_s), session)?;
+        bag.session(tick_ns(start, period_s), session)?;
         for (k, t) in ticks.iter().enumerate() {
             let (out, active, names, position, velocity) = tick(t);
-            let time = tick_ns(0, start + k, period_s);
+            let time = tick_ns(start + k, period_s);
             bag.tick(time, &out, &active, &names, &position, &velocity)?;
         }
         start += ticks.len() + (1.0 / period_s).round() as usize;

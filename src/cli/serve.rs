@@ -64,6 +64,7 @@ pub struct ServeArgs {
 }
 
 pub fn run_serve(args: ServeArgs) -> Result<()> {
+    super::record::check_record_path(args.record.as_deref())?;
     if !(args.watchdog_ms.is_finite() && args.watchdog_ms > 0.0) {
         bail!(
             "--watchdog-ms must be a positive number of milliseconds, got {}",
@@ -153,9 +154,6 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
     // never waits for them.
     let (monitor, recording): (&'static limen::bridge::Monitor, _) = match &args.record {
         Some(path) => {
-            if !super::record::is_bag(path) {
-                anyhow::bail!("--record {}: name the bag FILE.mcap", path.display());
-            }
             // A minute of ticks at 1 kHz ahead of the recorder before any is dropped.
             let (monitor, ticks) = limen::bridge::Monitor::recording(60_000);
             let recording = super::record::start_recording(path, source.live_arm(), ticks)?;
