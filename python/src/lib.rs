@@ -442,6 +442,13 @@ impl Cloud {
         radius_m: f64,
     ) -> PyResult<Bound<'py, PyDict>> {
         let command_in_robot = point_of(command_in_robot, "command_in_robot")?;
+        if arm.loaded.arm.surfaces() != self.cloud.surface_table() {
+            return Err(ParameterError::new_err(format!(
+                "this cloud was not sampled from {}: its surfaces are {}; pass the arm it was sampled from",
+                arm.loaded.arm.name(),
+                self.cloud.surface_table().code_table()
+            )));
+        }
         let retrieval =
             limen::retrieval::LocalRetrieval::new(&arm.loaded.arm, &self.cloud, radius_m)
                 .map_err(to_py)?;

@@ -108,6 +108,12 @@ def test_local_retrieval_holds_every_sample_near_the_clamped_point(youbot, cloud
         assert 0 < len(fetched) < len(cloud) / 2
 
 
+def test_local_retrieval_refuses_another_arms_cloud(cloud):
+    so101 = limen.Arm.from_file(ROOT / "arms" / "so101.toml")
+    with pytest.raises(limen.ParameterError, match="not sampled from"):
+        cloud.local(so101, [0.2, 0.0, 0.1], 0.01)
+
+
 @pytest.mark.parametrize("name", ["cloud.ply", "cloud.pcd", "cloud.csv"])
 def test_files_round_trip(cloud, tmp_path, name):
     path = tmp_path / name
