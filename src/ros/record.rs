@@ -118,7 +118,6 @@ pub struct SessionBag {
     /// frame.
     moving: Vec<(usize, String, String)>,
     chain: Chain,
-    tf: Vec<(usize, Isometry3<f64>)>,
 }
 
 impl std::fmt::Debug for SessionBag {
@@ -175,7 +174,6 @@ impl SessionBag {
             root: chain.root_link.clone(),
             moving,
             chain,
-            tf: Vec::new(),
         };
         bag.write(
             Topic::RobotDescription,
@@ -257,13 +255,10 @@ impl SessionBag {
     ) -> Result<()> {
         let stamp = Stamp {
             time_ns,
-            frame_id: &self.root.clone(),
+            frame_id: &self.root,
         };
-        self.write(
-            Topic::Cloud,
-            time_ns,
-            &messages::point_cloud2(&stamp, positions, labels),
-        )?;
+        let cloud = messages::point_cloud2(&stamp, positions, labels);
+        self.write(Topic::Cloud, time_ns, &cloud)?;
         let entries: Vec<String> = table
             .iter()
             .map(|(code, label)| format!("\"{code}\": \"{label}\""))
@@ -293,40 +288,14 @@ impl SessionBag {
         position: &[f64],
         velocity: &[f64],
     ) -> Result<()> {
-        let root = self.root.clone();
         let in_device = Stamp {
             time_ns,
             frame_id: DEVICE_FRAME,
         };
         let in_robot = Stamp {
             time_ns,
-            frame_id: &root,
+            frame_id: &self.root,
         };
-        self.write(
-            Topic::Stylus,
-            time_ns,
-            &messages::point_stamped(&in_device, &out.hip_in_device),
-        )?;
-        self.write(
-            Topic::StylusInRobot,
-            time_ns,
-            &messages::point_stamped(&in_robot, &out.hip_in_robot),
-        )?;
-        self.write(
-            Topic::Proxy,
-            time_ns,
-            &messages::point_stamped(&in_robot, &out.proxy_in_robot),
-        )?;
-        self.write(
-            Topic::Force,
-            time_ns,
-            &messages::wrench_stamped(&in_device, &out.force_in_device_n),
-        )?;
-        self.write(
-            Topic::JointStates,
-            time_ns,
-            &messages::joint_state(&in_robot, names, position, velocity),
-        )?;
         let state = LimitState {
             state: out.state.name(),
             active,
@@ -335,25 +304,47 @@ impl SessionBag {
             lag_m: out.lag_m,
             input_valid: out.input_valid,
         };
-        self.write(
-            Topic::Limits,
-            time_ns,
-            &messages::limit_state(&in_robot, &state),
-        )?;
+        let mut messages = vec![
+            (
+                Topic::Stylus,
+                messages::point_stamped(&in_device, &out.hip_in_device),
+            ),
+            (
+                Topic::StylusInRobot,
+                messages::point_stamped(&in_robot, &out.hip_in_robot),
+            ),
+            (
+                Topic::Proxy,
+                messages::point_stamped(&in_robot, &out.proxy_in_robot),
+            ),
+            (
+                Topic::Force,
+                messages::wrench_stamped(&in_device, &out.force_in_device_n),
+            ),
+            (
+                Topic::JointStates,
+                messages::joint_state(&in_robot, names, position, velocity),
+            ),
+            (Topic::Limits, messages::limit_state(&in_robot, &state)),
+        ];
         if out.tick % TF_EVERY_TICKS == 0 {
-            self.tf.clear();
-            for (m, (k, _, _)) in self.moving.iter().enumerate() {
-                let q = position.get(m).copied().unwrap_or(0.0);
-                self.tf.push((*k, self.chain.joints[*k].transform(q)));
-            }
+            // The moving joints are the joint command's, in chain order.
             let transforms: Vec<(&str, &str, Isometry3<f64>)> = self
                 .moving
                 .iter()
-                .zip(&self.tf)
-                .map(|((_, p, c), (_, t))| (p.as_str(), c.as_str(), *t))
+                .zip(position)
+                .map(|((k, parent, child), q)| {
+                    (
+                        parent.as_str(),
+                        child.as_str(),
+                        self.chain.joints[*k].transform(*q),
+                    )
+                })
                 .collect();
-            let data = messages::tf_message(time_ns, &transforms);
-            self.write(Topic::Tf, time_ns, &data)?;
+            messages.push((Topic::Tf, messages::tf_message(time_ns, &transforms)));
+        }
+        for (topic, data) in messages {
+            self.write(topic, time_ns, &data)?;
         }
         Ok(())
     }
