@@ -5,7 +5,7 @@
 //! every reply and robot command against the limits.
 
 mod common;
-use common::{device_state, start_server, Server};
+use common::{device_state, start_server, wait_reply, Server};
 
 use std::net::{SocketAddr, UdpSocket};
 use std::process::Command;
@@ -22,21 +22,10 @@ fn start(robot: SocketAddr) -> Server {
     start_server(&["--robot-out", &robot.to_string()])
 }
 
-/// Wait for the reply to `seq` (skipping watchdog replies); `None` on time-out.
+/// Wait for the reply to `seq` (skipping watchdog replies), checking every reply;
+/// `None` on time-out.
 fn reply_to(socket: &UdpSocket, seq: u32) -> Option<Reply> {
-    let mut buf = [0u8; 512];
-    let deadline = Instant::now() + Duration::from_millis(500);
-    while Instant::now() < deadline {
-        if let Ok((n, _)) = socket.recv_from(&mut buf) {
-            let r = decode_reply(&buf[..n], &limen::bridge::Authenticator::none())
-                .expect("every datagram limen sends decodes");
-            check_reply(&r);
-            if r.seq == seq && r.flags & FLAG_WATCHDOG == 0 {
-                return Some(r);
-            }
-        }
-    }
-    None
+    wait_reply(socket, seq, check_reply)
 }
 
 fn arm() -> LevelledArm {
@@ -536,22 +525,14 @@ fn a_seven_joint_arm_is_served_whole() {
             0.09 * (1.7 * t).cos() - 0.09,
         ];
         device.send_to(&state(seq, hip), server.addr).unwrap();
-        let mut buf = [0u8; 512];
-        let deadline = Instant::now() + Duration::from_millis(500);
-        while Instant::now() < deadline {
-            let Ok((n, _)) = device.recv_from(&mut buf) else {
-                continue;
-            };
-            let r = decode_reply(&buf[..n], &limen::bridge::Authenticator::none())
-                .expect("replies decode");
+        let reply = wait_reply(&device, seq, |r| {
             assert_eq!(r.joint_count, 7);
             assert!(r.q_rad[7] == 0.0, "the unused slot is zero");
             within(r.joints(), "reply");
-            if r.seq == seq && r.flags & FLAG_WATCHDOG == 0 {
-                replies += 1;
-                limited += usize::from(r.active != 0);
-                break;
-            }
+        });
+        if let Some(r) = reply {
+            replies += 1;
+            limited += usize::from(r.active != 0);
         }
         std::thread::sleep(Duration::from_micros(300));
     }
@@ -634,23 +615,15 @@ fn an_arm_positioned_by_all_joints_is_served() {
         device
             .send_to(&device_state(seq, hip, session), server.addr)
             .unwrap();
-        let mut buf = [0u8; 512];
-        let deadline = Instant::now() + Duration::from_millis(500);
-        while Instant::now() < deadline {
-            let Ok((n, _)) = device.recv_from(&mut buf) else {
-                continue;
-            };
-            let r = decode_reply(&buf[..n], &limen::bridge::Authenticator::none())
-                .expect("replies decode");
+        let reply = wait_reply(&device, seq, |r| {
             assert_eq!(r.joint_count, 7);
             within(r.joints(), "reply");
-            if r.seq == seq && r.flags & FLAG_WATCHDOG == 0 {
-                replies += 1;
-                // Past the reach: contact, and the force pushes the stylus back (+z).
-                if seq > 3900 && r.state == 1 && r.force_n[2] > 0.5 {
-                    pushed_back += 1;
-                }
-                break;
+        });
+        if let Some(r) = reply {
+            replies += 1;
+            // Past the reach: contact, and the force pushes the stylus back (+z).
+            if seq > 3900 && r.state == 1 && r.force_n[2] > 0.5 {
+                pushed_back += 1;
             }
         }
         std::thread::sleep(Duration::from_micros(300));

@@ -4,15 +4,14 @@
 //! written by the independent `rosbags` package in python/tests/test_ros_bags.py.
 
 mod common;
-use common::{device_state, scratch, start_server};
+use common::{device_state, scratch, start_server, wait_reply};
 
 use std::collections::BTreeMap;
 use std::net::UdpSocket;
 use std::path::Path;
 use std::process::Command;
-use std::time::{Duration, Instant};
+use std::time::Duration;
 
-use limen::bridge::protocol::{decode_reply, FLAG_WATCHDOG};
 use limen::ros::{messages, read_stylus, DeviceFrame};
 use nalgebra::Point3;
 use proptest::prelude::*;
@@ -263,17 +262,8 @@ fn serve_records_every_tick_of_a_live_session() {
         device
             .send_to(&device_state(seq, hip, server.session), server.addr)
             .unwrap();
-        let mut buf = [0u8; 512];
-        let deadline = Instant::now() + Duration::from_millis(500);
-        while Instant::now() < deadline {
-            let Ok((n, _)) = device.recv_from(&mut buf) else {
-                continue;
-            };
-            let r = decode_reply(&buf[..n], &limen::bridge::Authenticator::none()).unwrap();
-            if r.seq == seq && r.flags & FLAG_WATCHDOG == 0 {
-                answered.push((hip, r.force_n));
-                break;
-            }
+        if let Some(r) = wait_reply(&device, seq, |_| {}) {
+            answered.push((hip, r.force_n));
         }
         std::thread::sleep(Duration::from_micros(300));
     }

@@ -42,6 +42,30 @@ impl Drop for Server {
     }
 }
 
+/// Wait up to half a second on `socket` for the reply to state `seq` (skipping watchdog
+/// replies), calling `check` on every reply that arrives meanwhile; `None` on time-out.
+#[allow(dead_code)]
+pub fn wait_reply(
+    socket: &std::net::UdpSocket,
+    seq: u32,
+    mut check: impl FnMut(&limen::bridge::protocol::Reply),
+) -> Option<limen::bridge::protocol::Reply> {
+    use limen::bridge::protocol::{decode_reply, FLAG_WATCHDOG};
+    let mut buf = [0u8; 512];
+    let deadline = std::time::Instant::now() + std::time::Duration::from_millis(500);
+    while std::time::Instant::now() < deadline {
+        if let Ok((n, _)) = socket.recv_from(&mut buf) {
+            let r = decode_reply(&buf[..n], &limen::bridge::Authenticator::none())
+                .expect("every datagram limen sends decodes");
+            check(&r);
+            if r.seq == seq && r.flags & FLAG_WATCHDOG == 0 {
+                return Some(r);
+            }
+        }
+    }
+    None
+}
+
 /// Start `limen serve --bind 127.0.0.1:0 --renderer exact` with `extra` arguments, and
 /// read the address it prints.
 #[allow(dead_code)]
