@@ -8,7 +8,6 @@ mod common;
 use common::{device_state, start_server, wait_reply, Server};
 
 use std::net::{SocketAddr, UdpSocket};
-use std::process::Command;
 use std::sync::{Arc, Mutex};
 use std::time::{Duration, Instant};
 
@@ -357,11 +356,7 @@ fn a_hundred_thousand_mixed_packets_then_watchdog_then_shutdown() {
     check_followable(&arm, &commands_so_far);
 
     // Clean shutdown: SIGTERM; the last datagram to the device is zero force, the robot holds.
-    let status = Command::new("kill")
-        .args(["-TERM", &server.child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
+    server.terminate();
     let mut final_reply = None;
     let deadline = Instant::now() + Duration::from_secs(5);
     while Instant::now() < deadline {
@@ -541,12 +536,7 @@ fn a_seven_joint_arm_is_served_whole() {
         limited > 100,
         "the path met the limits ({limited} replies in contact)"
     );
-    let status = Command::new("kill")
-        .args(["-TERM", &server.child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    assert!(server.child.wait().unwrap().success());
+    server.stop();
     std::thread::sleep(Duration::from_millis(100));
     robot.done.store(true, std::sync::atomic::Ordering::Relaxed);
     robot.collector.join().unwrap();
@@ -641,12 +631,7 @@ fn an_arm_positioned_by_all_joints_is_served() {
             .unwrap();
         std::thread::sleep(Duration::from_micros(900));
     }
-    let status = Command::new("kill")
-        .args(["-TERM", &server.child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    assert!(server.child.wait().unwrap().success());
+    server.stop();
     std::thread::sleep(Duration::from_millis(100));
     robot.done.store(true, std::sync::atomic::Ordering::Relaxed);
     robot.collector.join().unwrap();

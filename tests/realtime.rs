@@ -44,12 +44,7 @@ fn serve_once(wrapper: &[&str]) -> (String, String) {
         }
     }
     assert!(answered, "the bridge did not answer");
-    assert!(std::process::Command::new("kill")
-        .args(["-TERM", &server.child.id().to_string()])
-        .status()
-        .unwrap()
-        .success());
-    assert!(server.child.wait().unwrap().success());
+    server.stop();
     let mut err = String::new();
     server.err.take().unwrap().read_to_string(&mut err).unwrap();
     (third, err)

@@ -9,7 +9,6 @@ use common::{device_state, scratch, start_server, wait_reply};
 use std::collections::BTreeMap;
 use std::net::UdpSocket;
 use std::path::Path;
-use std::process::Command;
 use std::time::Duration;
 
 use limen::ros::{messages, read_stylus, DeviceFrame};
@@ -272,12 +271,7 @@ fn serve_records_every_tick_of_a_live_session() {
         "{} of 1500 answered",
         answered.len()
     );
-    let status = Command::new("kill")
-        .args(["-TERM", &server.child.id().to_string()])
-        .status()
-        .unwrap();
-    assert!(status.success());
-    assert!(server.child.wait().unwrap().success());
+    server.stop();
     let after = std::time::SystemTime::now()
         .duration_since(std::time::UNIX_EPOCH)
         .unwrap()

@@ -36,6 +36,24 @@ pub struct Server {
     pub session: u64,
 }
 
+#[allow(dead_code)]
+impl Server {
+    /// Send it SIGTERM, as Ctrl-C or a service manager would.
+    pub fn terminate(&self) {
+        let status = std::process::Command::new("kill")
+            .args(["-TERM", &self.child.id().to_string()])
+            .status()
+            .unwrap();
+        assert!(status.success());
+    }
+
+    /// [`terminate`](Self::terminate) it and wait for it to exit cleanly.
+    pub fn stop(&mut self) {
+        self.terminate();
+        assert!(self.child.wait().unwrap().success());
+    }
+}
+
 impl Drop for Server {
     fn drop(&mut self) {
         let _ = self.child.kill();
