@@ -217,6 +217,92 @@ fn around_a_configuration_holds_every_sample_within_the_radius() {
 /// answer and the whole box), which the windows read whole (the paper's tree) hold too; at points round the boundary (and, on the youBot,
 /// round the A1 axis). On the UR5, whose shoulder pan turns +-360 degrees, every place
 /// in front of it is on two turns: the kd-tree returns both, the table only the query's.
+/// The table's index alone against brute force in double precision, where its
+/// single-precision first pass must leave the decision to the exact check: radii that put
+/// a point on the ball's surface or a hair inside or outside it, intervals with a point's
+/// base angle at an end, open and unbounded intervals; in a dense box (hundreds of points a
+/// gather, so that runs end at every lane of the eight-at-a-time pass), near the origin
+/// and a kilometre out, where single precision is coarsest. Every gather reads at most
+/// the index's bound.
+#[test]
+fn the_table_s_index_is_exact_at_the_radius_and_the_interval_s_ends() {
+    use limen::arm::Interval;
+    use limen::retrieval::VoxelIndex;
+    let arm = LevelledArm::youbot();
+    let cloud = sample_boundary(&arm, 0.01).unwrap();
+    let base = |k: usize| cloud.angles()[k][0];
+    let radius_m = 0.02;
+    // A box, the same a kilometre out, and a slab thinner than the ball (so that a run
+    // ends where the next column's begins).
+    for (seed, middle, half) in [
+        (5, [0.3, 0.0, 0.2], [0.05; 3]),
+        (6, [-700.0, 650.0, 480.0], [0.05; 3]),
+        (7, [0.0, 0.3, 0.1], [0.05, 0.05, 0.004]),
+    ] {
+        let mut rng = SplitMix64::new(seed);
+        let positions: Vec<[f64; 3]> = (0..cloud.len())
+            .map(|_| [0, 1, 2].map(|a| middle[a] + rng.range(-half[a], half[a])))
+            .collect();
+        let index = VoxelIndex::build(&cloud, &positions, radius_m);
+        assert_eq!(index.len(), cloud.len());
+        let d2 = |p: &[f64; 3], c: &Point3<f64>| {
+            (p[0] - c.x).powi(2) + (p[1] - c.y).powi(2) + (p[2] - c.z).powi(2)
+        };
+        let mut rng = SplitMix64::new(seed + 100);
+        let (mut kept, mut edges) = (0, 0);
+        for trial in 0..600 {
+            let c = [0, 1, 2].map(|a| middle[a] + rng.range(-1.2, 1.2) * half[a]);
+            let centre = Point3::new(c[0], c[1], c[2]);
+            let hair = [-1e-9, 0.0, 1e-9][trial % 3];
+            // A point within the index's radius puts the ball's surface a hair from it.
+            let near: Vec<usize> = (0..cloud.len())
+                .filter(|&i| d2(&positions[i], &centre) < 0.9 * radius_m * radius_m)
+                .collect();
+            let pick = |rng: &mut SplitMix64| near[(rng.unit() * near.len() as f64) as usize];
+            let on_edge = pick(&mut rng);
+            let r = d2(&positions[on_edge], &centre).sqrt() + hair;
+            let b = base(pick(&mut rng)) + hair;
+            let w = rng.range(0.0, 1.0);
+            let within = match trial % 5 {
+                0 => Interval::new(b, b + w),
+                1 => Interval::new(b - w, b),
+                2 => Interval::new(f64::NAN, f64::NAN),
+                3 => Interval::EVERYTHING,
+                _ => Interval::new(b - w, b + w),
+            };
+            let inside = |x: f64| {
+                (within.lo.is_nan() || x >= within.lo) && (within.hi.is_nan() || x <= within.hi)
+            };
+            let mut got = BTreeSet::new();
+            let read = index.gather(&within, &centre, r, |k| {
+                assert!(got.insert(index.cloud_index(k)), "a point found twice");
+            });
+            let want: BTreeSet<usize> = (0..cloud.len())
+                .filter(|&i| d2(&positions[i], &centre) <= r * r && inside(base(i)))
+                .collect();
+            assert_eq!(
+                got, want,
+                "seed {seed}, trial {trial}: at {centre}, radius {r}"
+            );
+            assert!(
+                read <= index.max_read(),
+                "read {read} > bound {}",
+                index.max_read()
+            );
+            kept += got.len();
+            if inside(base(on_edge)) && hair != 0.0 {
+                assert_eq!(got.contains(&on_edge), hair > 0.0, "the point on the edge");
+                edges += 1;
+            }
+        }
+        assert!(kept > 600 * 50, "seed {seed}: {kept} points in 600 gathers");
+        assert!(
+            edges > 150,
+            "seed {seed}: {edges} gathers with a point on the edge"
+        );
+    }
+}
+
 #[test]
 fn the_cubes_gather_the_points_of_the_query_s_joint_space_and_nothing_else() {
     let youbot = LevelledArm::youbot();

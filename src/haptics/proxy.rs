@@ -301,6 +301,20 @@ fn shortened_to_jump(
     (step * t.clamp(0.0, 1.0), true)
 }
 
+/// A point of the table as a gather copies it into the local buffers: offset position,
+/// outward normal, base angle of an A1 wall point (NaN for the others), index in the cloud
+/// and surface code, in one cache line, in the table's order, so that each point kept
+/// costs one line read.
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+struct Filed {
+    position: [f64; 3],
+    normal: [f64; 3],
+    turn: f64,
+    index: u32,
+    code: u8,
+}
+
 /// The point-cloud proxy renderer.
 pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     arm: &'a A,
@@ -309,12 +323,11 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     /// and for each its index in `cloud`.
     thinned: std::sync::Arc<(JointLimitCloud, Vec<u32>)>,
     tree: Option<SampleTree>,
-    /// The table's windows read by Cartesian cube ([`VoxelIndex`]), for the table
+    /// The table's windows read by Cartesian cell ([`VoxelIndex`]), for the table
     /// neighbourhood.
     voxels: Option<VoxelIndex>,
-    /// For every point of `voxels`, in its order: normal, surface code, base angle of a
-    /// wall point and index in the cloud.
-    voxel_payload: Vec<([f64; 3], u8, f64, u32)>,
+    /// For every point of `voxels`, in its order, what a gather copies of it.
+    voxel_payload: Vec<Filed>,
     /// The proxy's configuration at the end of the last update, and where it was.
     proxy_q: Option<(Point3<f64>, Actuated)>,
     kd: Option<GlobalKdTree>,
@@ -351,6 +364,8 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     scratch: Vec<f64>,
     /// Scratch: the indices of the points within r3 of a probe.
     within: Vec<u32>,
+    /// Scratch: the places in the table of the points a gather keeps.
+    places: Vec<u32>,
     walls: usize,
     seen: usize,
     /// The base angles for which `[walls, seen)` are the wall points that are obstacles:
@@ -391,9 +406,9 @@ impl<'a, A: ArmModel + ?Sized> std::fmt::Debug for CloudRenderer<'a, A> {
 
 impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     /// A renderer on `cloud` (sampled from `arm`). Computes the surface normals and the
-    /// offset cloud once, thins it and files it by cube (about 1.1 s on 2 cores for the
+    /// offset cloud once, thins it and files it by cell (about 1.1 s on 2 cores for the
     /// 2 mm youBot cloud of 471,000 samples: 0.25 s the normals and offsets, 0.4 s the
-    /// thinning, 0.4 s the cubes).
+    /// thinning, 0.4 s the cells).
     pub fn new(arm: &'a A, cloud: &'a JointLimitCloud, params: ProxyParams) -> Result<Self> {
         params.validate(cloud.spacing_m())?;
         let normals = outward_normals(arm, cloud);
@@ -420,8 +435,8 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let tree =
             (params.neighbourhood == Neighbourhood::Tree).then(|| SampleTree::build(&thinned));
         let kept_offset: Vec<[f64; 3]> = kept.iter().map(|&i| offset[i as usize]).collect();
-        // The table reads the cubes; the kd-tree's radius query returns points within the
-        // same cubes, so they bound its reads too. The tree has no bound.
+        // The table reads the cells round the query; the kd-tree's radius query returns
+        // points within the same cells, so they bound its reads too. The tree has no bound.
         let cubes = (params.neighbourhood != Neighbourhood::Tree)
             .then(|| VoxelIndex::build(&thinned, &kept_offset, gather_radius_m));
         let max_read = cubes.as_ref().map(VoxelIndex::max_read);
@@ -430,7 +445,13 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             (0..v.len())
                 .map(|k| {
                     let i = kept[v.cloud_index(k)] as usize;
-                    (normals[i], cloud.surfaces()[i].code(), turns[i], i as u32)
+                    Filed {
+                        position: v.position(k),
+                        normal: normals[i],
+                        turn: turns[i],
+                        index: i as u32,
+                        code: cloud.surfaces()[i].code(),
+                    }
                 })
                 .collect()
         });
@@ -478,6 +499,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             local_index: Vec::with_capacity(BUFFER),
             scratch: vec![0.0; BUFFER],
             within: vec![0; BUFFER],
+            places: vec![0; BUFFER],
             walls: 0,
             seen: 0,
             walls_hold: (f64::INFINITY, f64::NEG_INFINITY),
@@ -625,19 +647,26 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                             self.tree = Some(tree);
                         }
                     } else if let Some(voxels) = self.voxels.take() {
-                        // The cubes give each point's place in their own order, where the
+                        // The cells give each point's place in their own order, where the
                         // renderer keeps its payload too: the copy reads memory in order.
+                        // The places first, then the copy one column at a time (each a
+                        // tight loop, where a push per point of seven columns is not).
                         let within = self.arm.base_interval(&q, radius);
-                        let payload = std::mem::take(&mut self.voxel_payload);
-                        let mut full = false;
+                        let mut places = std::mem::take(&mut self.places);
+                        let room = places.len().min(BUFFER - self.local_x.len());
+                        let (mut kept, mut full) = (0, false);
                         let read = voxels.gather(&within, &centre, self.gather_radius_m, |k| {
-                            let (normal, code, turn, index) = payload[k];
-                            full |=
-                                !self.push_local(voxels.position(k), (normal, code, turn), index);
+                            if kept < room {
+                                places[kept] = k as u32;
+                                kept += 1;
+                            } else {
+                                full = true;
+                            }
                         });
                         overflow |= full;
                         self.count_visits(read);
-                        self.voxel_payload = payload;
+                        self.copy_filed(&places[..kept]);
+                        self.places = places;
                         self.voxels = Some(voxels);
                     }
                 }
@@ -690,8 +719,26 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         (step.norm(), capped)
     }
 
+    /// Add the table's points at `places` (in its own order) to the local points.
+    fn copy_filed(&mut self, places: &[u32]) {
+        let filed = |k: &u32| &self.voxel_payload[*k as usize];
+        self.local_x
+            .extend(places.iter().map(|k| filed(k).position[0]));
+        self.local_y
+            .extend(places.iter().map(|k| filed(k).position[1]));
+        self.local_z
+            .extend(places.iter().map(|k| filed(k).position[2]));
+        self.local_normal
+            .extend(places.iter().map(|k| filed(k).normal));
+        self.local_code.extend(places.iter().map(|k| filed(k).code));
+        self.local_turn.extend(places.iter().map(|k| filed(k).turn));
+        self.local_index
+            .extend(places.iter().map(|k| filed(k).index));
+    }
+
     /// Add a local point (offset position; normal, surface code and base angle of a wall
     /// point; index in the cloud), unless the buffer is full: then false.
+    #[inline]
     fn push_local(
         &mut self,
         y: [f64; 3],
@@ -1051,13 +1098,13 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
     /// The most points one tick can read ([`Renderer::points_visited`]), for the table and
     /// the kd-tree neighbourhoods (`None` for the tree, whose windows next to the A1 axis
     /// hold every value of the base joint). A tick gathers at most twice, each gather
-    /// reads at most M points (the most the cubes round any position hold, of the thinned
+    /// reads at most M points (the most the cells round any position hold, of the thinned
     /// offset cloud: [`VoxelIndex::max_read`]) and keeps at most M; each of its
     /// `max_iterations` iterations probes, sweeps, bounds the turn and re-sorts the wall
     /// points at most once (4 M), and the tick ends with a turn, a probe and two
     /// push-outs (7 M): `(2 * 2 + 4 * max_iterations + 7) M`. M depends on the spacing
     /// (through the thinning at `min_point_spacing_m`) and on the proxy's radii (the
-    /// cubes' side is the gather radius), not on where the proxy is.
+    /// cells' width is the gather radius), not on where the proxy is.
     fn visit_bound(&self) -> Option<usize> {
         let m = self.max_read?;
         Some((2 * GATHERS_PER_TICK + 4 * self.params.max_iterations + 7) * m)
