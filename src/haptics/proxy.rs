@@ -437,10 +437,10 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let kept_offset: Vec<[f64; 3]> = kept.iter().map(|&i| offset[i as usize]).collect();
         // The table reads the cells round the query; the kd-tree's radius query returns
         // points within the same cells, so they bound its reads too. The tree has no bound.
-        let cubes = (params.neighbourhood != Neighbourhood::Tree)
+        let cells = (params.neighbourhood != Neighbourhood::Tree)
             .then(|| VoxelIndex::build(&thinned, &kept_offset, gather_radius_m));
-        let max_read = cubes.as_ref().map(VoxelIndex::max_read);
-        let voxels = cubes.filter(|_| params.neighbourhood == Neighbourhood::Table);
+        let max_read = cells.as_ref().map(VoxelIndex::max_read);
+        let voxels = cells.filter(|_| params.neighbourhood == Neighbourhood::Table);
         let voxel_payload = voxels.as_ref().map_or_else(Vec::new, |v| {
             (0..v.len())
                 .map(|k| {

@@ -2,7 +2,7 @@
 //!
 //! [`LocalRetrieval`] computes the windows in constant time and reads them from the
 //! cloud's cell table; [`SampleTree`] is the paper's tree over the same windows;
-//! [`VoxelIndex`] reads the same windows through Cartesian cubes, so that a gather reads
+//! [`VoxelIndex`] reads the same windows through Cartesian cells, so that a gather reads
 //! a bounded number of points wherever it is; [`GlobalKdTree`] is the Cartesian baseline
 //! that does not know about joint space.
 

@@ -101,7 +101,7 @@ fn bits(lanes: [u8; LANES]) -> u32 {
 const PREFILTER_SLACK_M: f64 = 2e-4;
 const PREFILTER_SLACK_RAD: f64 = 1e-5;
 
-/// A map keyed by cube, hashed by [`CubeHasher`] (the thinning uses it too).
+/// A map keyed by cube or cell, hashed by [`CubeHasher`] (the thinning uses it too).
 pub(crate) type CubeMap<V> = HashMap<[i32; 3], V, BuildHasherDefault<CubeHasher>>;
 
 /// A count per cell.
