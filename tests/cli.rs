@@ -434,6 +434,20 @@ fn bench_prints_every_renderer_side_by_side() {
         assert!(out.contains(row), "missing {row}:\n{out}");
     }
     assert!(out.contains("p99.9 us"));
+    // Then one gather through each neighbourhood, against the kd-tree's.
+    let gathers = out
+        .split_once("one gather")
+        .map(|(_, rest)| rest)
+        .unwrap_or_else(|| panic!("no gathers:\n{out}"));
+    assert!(gathers.contains("kdtree / this"), "{out}");
+    for row in ["table", "tree", "kdtree"] {
+        assert!(
+            gathers
+                .lines()
+                .any(|l| l.split_whitespace().next() == Some(row)),
+            "no gather row {row}:\n{out}"
+        );
+    }
 }
 
 /// `limen demo --arm arms/panda-7dof.toml --compare arms/panda.toml`: the joint-space

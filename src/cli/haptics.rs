@@ -547,20 +547,22 @@ fn bench_gathers<A: ArmModel + ?Sized>(
     proxies: &[(Point3<f64>, f64)],
 ) -> Result<()> {
     use limen::haptics::CloudRenderer;
+    // The three in turn, round after round, so that the machine's drift falls on each.
+    const ROUNDS: usize = 5;
     // Every tenth: consecutive proxies are close, and a tick gathers once per r1 of travel.
     let at: Vec<(Point3<f64>, f64)> = proxies.iter().step_by(10).copied().collect();
     if at.is_empty() {
         return Ok(());
     }
     println!(
-        "\none gather, at {} proxy positions of the table's run (the points within the gather radius)",
+        "\none gather, at {} proxy positions of the table's run, {ROUNDS} rounds taken in turn (the points within the gather radius)",
         at.len()
     );
     println!(
         "{:<20} {:>10} {:>10} {:>10} {:>12} {:>16}",
         "neighbourhood", "mean us", "p99 us", "max us", "mean points", "kdtree / this"
     );
-    let mut rows = Vec::new();
+    let mut hoods = Vec::new();
     for hood in [
         Neighbourhood::Table,
         Neighbourhood::Tree,
@@ -574,31 +576,38 @@ fn bench_gathers<A: ArmModel + ?Sized>(
                 ..params.clone()
             },
         )?;
-        let mut found = Vec::with_capacity(1 << 15);
-        let (mut us, mut points) = (Vec::with_capacity(at.len()), 0usize);
         // The proxies' configurations, as the ticks had them.
         let at: Vec<_> = at
             .iter()
             .filter_map(|(p, base)| Some((*p, renderer.configuration_of(p, *base)?)))
             .collect();
+        let mut found = Vec::with_capacity(1 << 15);
         for (p, q) in at.iter().take(100) {
             renderer.gather_at(p, q, &mut found);
         }
-        for (p, q) in &at {
-            let t = Instant::now();
-            renderer.gather_at(p, q, &mut found);
-            us.push(t.elapsed().as_secs_f64() * 1e6);
-            points += found.len();
+        hoods.push((hood, renderer, at, found, Vec::new(), 0usize));
+    }
+    for _ in 0..ROUNDS {
+        for (_, renderer, at, found, us, points) in &mut hoods {
+            for (p, q) in at.iter() {
+                let t = Instant::now();
+                renderer.gather_at(p, q, found);
+                us.push(t.elapsed().as_secs_f64() * 1e6);
+                *points += found.len();
+            }
         }
-        let mean = us.iter().sum::<f64>() / us.len() as f64;
+    }
+    let mut rows = Vec::new();
+    for (hood, _, _, _, mut us, points) in hoods {
+        let mean = us.iter().sum::<f64>() / us.len().max(1) as f64;
         us.sort_by(f64::total_cmp);
         let p99 = quantile(&us, 0.99);
         rows.push((
             hood,
             mean,
             p99,
-            us[us.len() - 1],
-            points as f64 / at.len() as f64,
+            us.last().copied().unwrap_or(0.0),
+            points as f64 / us.len().max(1) as f64,
         ));
     }
     let kd = rows
