@@ -131,29 +131,29 @@ impl<'a> CdrReader<'a> {
         Ok(out)
     }
 
+    /// The next `N` bytes, aligned to `N`, in little-endian order whatever the message's.
+    fn word<const N: usize>(&mut self) -> Result<[u8; N], String> {
+        let mut b = [0u8; N];
+        b.copy_from_slice(self.take(N, N)?);
+        if !self.little {
+            b.reverse();
+        }
+        Ok(b)
+    }
+
     /// A `uint32`.
     pub fn u32(&mut self) -> Result<u32, String> {
-        let b: [u8; 4] = self.take(4, 4)?.try_into().expect("4 bytes");
-        Ok(if self.little {
-            u32::from_le_bytes(b)
-        } else {
-            u32::from_be_bytes(b)
-        })
+        Ok(u32::from_le_bytes(self.word()?))
     }
 
     /// An `int32`.
     pub fn i32(&mut self) -> Result<i32, String> {
-        Ok(self.u32()? as i32)
+        Ok(i32::from_le_bytes(self.word()?))
     }
 
     /// A `float64`.
     pub fn f64(&mut self) -> Result<f64, String> {
-        let b: [u8; 8] = self.take(8, 8)?.try_into().expect("8 bytes");
-        Ok(if self.little {
-            f64::from_le_bytes(b)
-        } else {
-            f64::from_be_bytes(b)
-        })
+        Ok(f64::from_le_bytes(self.word()?))
     }
 
     /// A `string`.
@@ -192,6 +192,19 @@ mod tests {
         );
         assert_eq!(r.f64().unwrap(), 1.5);
         assert!(r.f64().is_err(), "reading past the end is an error");
+    }
+
+    #[test]
+    fn a_big_endian_message_reads_the_same_values() {
+        // Header 00 00 (big-endian CDR): an int32, a uint32, then a float64 aligned to 8.
+        let mut bytes = vec![0, 0, 0, 0];
+        bytes.extend((-7i32).to_be_bytes());
+        bytes.extend(9u32.to_be_bytes());
+        bytes.extend((-1.25f64).to_be_bytes());
+        let mut r = CdrReader::new(&bytes).unwrap();
+        assert_eq!((r.i32().unwrap(), r.u32().unwrap()), (-7, 9));
+        assert_eq!(r.f64().unwrap(), -1.25);
+        assert!(r.u32().is_err(), "reading past the end is an error");
     }
 
     #[test]
