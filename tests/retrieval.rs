@@ -221,7 +221,7 @@ fn around_a_configuration_holds_every_sample_within_the_radius() {
 /// single-precision first pass must leave the decision to the exact check: radii that put
 /// a point on the ball's surface or a hair inside or outside it, intervals with a point's
 /// base angle at an end, open and unbounded intervals; in a dense box (hundreds of points a
-/// gather, so that runs end at every lane of the eight-at-a-time pass), near the origin
+/// gather, so that runs end at every lane of the four-at-a-time pass), near the origin
 /// and a kilometre out, where single precision is coarsest. Every gather reads at most
 /// the index's bound.
 #[test]
@@ -250,6 +250,7 @@ fn the_table_s_index_is_exact_at_the_radius_and_the_interval_s_ends() {
         };
         let mut rng = SplitMix64::new(seed + 100);
         let (mut kept, mut edges) = (0, 0);
+        let mut places = vec![0; cloud.len() + 8];
         for trial in 0..600 {
             let c = [0, 1, 2].map(|a| middle[a] + rng.range(-1.2, 1.2) * half[a]);
             let centre = Point3::new(c[0], c[1], c[2]);
@@ -274,9 +275,16 @@ fn the_table_s_index_is_exact_at_the_radius_and_the_interval_s_ends() {
                 (within.lo.is_nan() || x >= within.lo) && (within.hi.is_nan() || x <= within.hi)
             };
             let mut got = BTreeSet::new();
-            let read = index.gather(&within, &centre, r, |k| {
-                assert!(got.insert(index.cloud_index(k)), "a point found twice");
-            });
+            let mut places = vec![0; cloud.len() + 8];
+            let gathered = index.gather(&within, &centre, r, &mut places);
+            assert!(!gathered.overflowed);
+            for &k in &places[..gathered.kept] {
+                assert!(
+                    got.insert(index.cloud_index(k as usize)),
+                    "a point found twice"
+                );
+            }
+            let read = gathered.read;
             let want: BTreeSet<usize> = (0..cloud.len())
                 .filter(|&i| d2(&positions[i], &centre) <= r * r && inside(base(i)))
                 .collect();

@@ -16,6 +16,7 @@ mod exact;
 mod gate;
 mod joint_space;
 mod limiter;
+mod local_points;
 mod offset;
 mod planes;
 mod proxy;

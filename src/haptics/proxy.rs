@@ -43,6 +43,7 @@
 use nalgebra::{Point3, Vector3};
 
 use super::base::{base_angle_near, base_range, base_target, wrap, BaseAxis};
+use super::local_points::{Filed, LocalPoints, BUFFER};
 use super::offset::{base_angles, base_limit, offset_positions, outward_normals};
 use super::planes::{nearest_step, HalfSpace, MAX_HALF_SPACES};
 use super::renderer::{Contact, ProxyState, Renderer};
@@ -217,9 +218,6 @@ const STICK_AGAIN: f64 = 0.5;
 /// Most gathers in one tick ([`CloudRenderer::visit_bound`]).
 const GATHERS_PER_TICK: usize = 2;
 
-/// Most local points kept at once; more are ignored (counted in `overflows`).
-const BUFFER: usize = 1 << 15;
-
 /// What a probe finds round the proxy.
 #[derive(Copy, Clone, Debug)]
 struct Probe {
@@ -301,20 +299,6 @@ fn shortened_to_jump(
     (step * t.clamp(0.0, 1.0), true)
 }
 
-/// A point of the table as a gather copies it into the local buffers: offset position,
-/// outward normal, base angle of an A1 wall point (NaN for the others), index in the cloud
-/// and surface code, in one cache line, in the table's order, so that each point kept
-/// costs one line read.
-#[derive(Clone, Copy, Debug)]
-#[repr(C, align(64))]
-struct Filed {
-    position: [f64; 3],
-    normal: [f64; 3],
-    turn: f64,
-    index: u32,
-    code: u8,
-}
-
 /// The point-cloud proxy renderer.
 pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     arm: &'a A,
@@ -347,25 +331,16 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     /// The proxy's base angle theta1, followed continuously (on the proxy's own turn;
     /// beyond the range by as much as the proxy sags beyond A1min or A1max).
     theta1: f64,
-    /// Local points, as columns so that the distance loop vectorises: offset position,
-    /// outward normal, surface code, base angle of an A1 wall point; and a scratch column
-    /// of squared distances. In three runs: `[0, walls)` the points that are obstacles
-    /// whatever the base angle, `[walls, seen)` the A1 wall points that are obstacles for
-    /// the proxy's base angle ([`sees`](Self::sees)), `[seen, len)` those that are not;
-    /// so the loops over the obstacles run over `[0, seen)` and decide nothing per point.
-    local_x: Vec<f64>,
-    local_y: Vec<f64>,
-    local_z: Vec<f64>,
-    local_normal: Vec<[f64; 3]>,
-    local_code: Vec<u8>,
-    local_turn: Vec<f64>,
-    /// The local points' indices in the cloud.
-    local_index: Vec<u32>,
+    /// Local points ([`LocalPoints`]), in three runs: `[0, walls)` the points that are
+    /// obstacles whatever the base angle, `[walls, seen)` the A1 wall points that are
+    /// obstacles for the proxy's base angle ([`sees`](Self::sees)), `[seen, len)` those
+    /// that are not; so the loops over the obstacles run over `[0, seen)` and decide
+    /// nothing per point.
+    local: LocalPoints,
+    /// Scratch: squared distances of the local points.
     scratch: Vec<f64>,
     /// Scratch: the indices of the points within r3 of a probe.
     within: Vec<u32>,
-    /// Scratch: the places in the table of the points a gather keeps.
-    places: Vec<u32>,
     walls: usize,
     seen: usize,
     /// The base angles for which `[walls, seen)` are the wall points that are obstacles:
@@ -490,16 +465,9 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             params,
             proxy: start,
             theta1: home[0],
-            local_x: Vec::with_capacity(BUFFER),
-            local_y: Vec::with_capacity(BUFFER),
-            local_z: Vec::with_capacity(BUFFER),
-            local_normal: Vec::with_capacity(BUFFER),
-            local_code: Vec::with_capacity(BUFFER),
-            local_turn: Vec::with_capacity(BUFFER),
-            local_index: Vec::with_capacity(BUFFER),
+            local: LocalPoints::new(),
             scratch: vec![0.0; BUFFER],
             within: vec![0; BUFFER],
-            places: vec![0; BUFFER],
             walls: 0,
             seen: 0,
             walls_hold: (f64::INFINITY, f64::NEG_INFINITY),
@@ -563,7 +531,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         (self.proxy, self.theta1, self.proxy_q) = (proxy, theta1, known);
         self.gathered = false;
         out.clear();
-        out.extend(self.local_index.iter().map(|&i| i as usize));
+        out.extend(self.local.indices().map(|i| i as usize));
     }
 
     /// Times the local buffer was full and points were left out.
@@ -581,44 +549,40 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         &self.offset
     }
 
+    /// Gather the local points round the proxy: those within the gather radius, copied
+    /// into the local points as the neighbourhood finds them (the table's from its own
+    /// records, in its order), the A1 wall points then put after the others.
     fn gather(&mut self) {
-        self.local_x.clear();
-        self.local_y.clear();
-        self.local_z.clear();
-        self.local_normal.clear();
-        self.local_code.clear();
-        self.local_turn.clear();
-        self.local_index.clear();
         let centre = self.proxy;
         let r2 = self.gather_radius_m * self.gather_radius_m;
+        let mut local = std::mem::take(&mut self.local);
+        local.clear();
         let mut overflow = false;
-        let mut visited = 0usize;
-        // The tree's and the kd-tree's points, by index in the cloud (the table's come
-        // with their payload, below).
-        let mut keep = |this: &mut Self, i: usize| {
-            visited += 1;
-            let y = this.offset[i];
-            let d2 =
-                (y[0] - centre.x).powi(2) + (y[1] - centre.y).powi(2) + (y[2] - centre.z).powi(2);
-            if d2 <= r2 {
-                let payload = (
-                    this.normals[i],
-                    this.cloud.surfaces()[i].code(),
-                    this.turns[i],
-                );
-                overflow |= !this.push_local(y, payload, i as u32);
-            }
+        // The tree's and the kd-tree's points, by index in the cloud.
+        let (offset, normals, turns) = (&self.offset, &self.normals, &self.turns);
+        let surfaces = self.cloud.surfaces();
+        let mut keep = |i: u32| {
+            let i = i as usize;
+            overflow |= !local.push(&Filed {
+                position: offset[i],
+                normal: normals[i],
+                turn: turns[i],
+                index: i as u32,
+                code: surfaces[i].code(),
+            });
         };
+        let (thinned, kept) = (&self.thinned.0, &self.thinned.1);
         match self.params.neighbourhood {
             Neighbourhood::KdTree => {
                 // The baseline allocates its result; it is not the real-time path.
                 let found = self
                     .kd
                     .as_ref()
-                    .map(|kd| kd.within(&centre, self.gather_radius_m));
-                let thinned = std::sync::Arc::clone(&self.thinned);
-                for i in found.into_iter().flatten() {
-                    keep(self, thinned.1[i] as usize);
+                    .map(|kd| kd.within(&centre, self.gather_radius_m))
+                    .unwrap_or_default();
+                self.count_visits(found.len());
+                for i in found {
+                    keep(kept[i]);
                 }
             }
             mode => {
@@ -634,60 +598,52 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                 if let Some(q) = q {
                     // The offset points are up to r1 further out than the samples.
                     let radius = self.gather_radius_m + self.params.radius_m;
-                    // A second handle, so that the points are read while `keep` writes.
-                    let thinned = std::sync::Arc::clone(&self.thinned);
-                    let (thinned, kept) = (&thinned.0, &thinned.1);
                     if mode == Neighbourhood::Tree {
-                        let local = LocalRetrieval::new(self.arm, thinned, radius)
+                        let retrieval = LocalRetrieval::new(self.arm, thinned, radius)
                             .map(|r| r.around(&q, radius));
-                        if let (Ok(local), Some(tree)) = (local, self.tree.take()) {
-                            for i in tree.points(&local) {
-                                keep(self, kept[i] as usize);
+                        if let (Ok(retrieved), Some(tree)) = (retrieval, &self.tree) {
+                            let mut visited = 0;
+                            for i in tree.points(&retrieved) {
+                                visited += 1;
+                                let y = offset[kept[i] as usize];
+                                let d2 = (y[0] - centre.x).powi(2)
+                                    + (y[1] - centre.y).powi(2)
+                                    + (y[2] - centre.z).powi(2);
+                                if d2 <= r2 {
+                                    keep(kept[i]);
+                                }
                             }
-                            self.tree = Some(tree);
+                            self.count_visits(visited);
                         }
-                    } else if let Some(voxels) = self.voxels.take() {
+                    } else if let Some(voxels) = &self.voxels {
                         // The cells give each point's place in their own order, where the
-                        // renderer keeps its payload too: the copy reads memory in order.
-                        // The places first, then the copy one column at a time (each a
-                        // tight loop, where a push per point of seven columns is not).
+                        // renderer keeps its record too: the copy reads memory in order.
                         let within = self.arm.base_interval(&q, radius);
-                        let mut places = std::mem::take(&mut self.places);
-                        let room = places.len().min(BUFFER - self.local_x.len());
-                        let (mut kept, mut full) = (0, false);
-                        let read = voxels.gather(&within, &centre, self.gather_radius_m, |k| {
-                            if kept < room {
-                                places[kept] = k as u32;
-                                kept += 1;
-                            } else {
-                                full = true;
-                            }
-                        });
-                        overflow |= full;
+                        let payload = &self.voxel_payload;
+                        let read = voxels.gather_lanes(
+                            &within,
+                            &centre,
+                            self.gather_radius_m,
+                            |k, mut lanes| {
+                                while lanes != 0 {
+                                    let l = lanes.trailing_zeros() as usize;
+                                    lanes &= lanes - 1;
+                                    overflow |= !payload.get(k + l).is_some_and(|f| local.push(f));
+                                }
+                            },
+                        );
                         self.count_visits(read);
-                        self.copy_filed(&places[..kept]);
-                        self.places = places;
-                        self.voxels = Some(voxels);
                     }
                 }
             }
         }
-        self.count_visits(visited);
+        self.count_visits(local.len());
+        self.walls = local.put_fixed_first();
+        self.seen = local.len();
+        self.local = local;
         if overflow {
             self.overflows += 1;
         }
-        // The A1 wall points after the others.
-        let n = self.local_x.len();
-        self.count_visits(n);
-        let mut walls = 0;
-        for k in 0..n {
-            if self.local_turn[k].is_nan() {
-                self.swap_local(walls, k);
-                walls += 1;
-            }
-        }
-        self.walls = walls;
-        self.seen = n;
         self.walls_hold = (f64::INFINITY, f64::NEG_INFINITY);
         self.probed = None;
         self.gathered_at = centre;
@@ -719,60 +675,8 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         (step.norm(), capped)
     }
 
-    /// Add the table's points at `places` (in its own order) to the local points.
-    fn copy_filed(&mut self, places: &[u32]) {
-        let filed = |k: &u32| &self.voxel_payload[*k as usize];
-        self.local_x
-            .extend(places.iter().map(|k| filed(k).position[0]));
-        self.local_y
-            .extend(places.iter().map(|k| filed(k).position[1]));
-        self.local_z
-            .extend(places.iter().map(|k| filed(k).position[2]));
-        self.local_normal
-            .extend(places.iter().map(|k| filed(k).normal));
-        self.local_code.extend(places.iter().map(|k| filed(k).code));
-        self.local_turn.extend(places.iter().map(|k| filed(k).turn));
-        self.local_index
-            .extend(places.iter().map(|k| filed(k).index));
-    }
-
-    /// Add a local point (offset position; normal, surface code and base angle of a wall
-    /// point; index in the cloud), unless the buffer is full: then false.
-    #[inline]
-    fn push_local(
-        &mut self,
-        y: [f64; 3],
-        (normal, code, turn): ([f64; 3], u8, f64),
-        index: u32,
-    ) -> bool {
-        if self.local_x.len() >= BUFFER {
-            return false;
-        }
-        self.local_x.push(y[0]);
-        self.local_y.push(y[1]);
-        self.local_z.push(y[2]);
-        self.local_normal.push(normal);
-        self.local_code.push(code);
-        self.local_turn.push(turn);
-        self.local_index.push(index);
-        true
-    }
-
     fn count_visits(&self, n: usize) {
         self.visits.set(self.visits.get() + n);
-    }
-
-    /// Swap local points `i` and `j`.
-    fn swap_local(&mut self, i: usize, j: usize) {
-        if i != j {
-            self.local_x.swap(i, j);
-            self.local_y.swap(i, j);
-            self.local_z.swap(i, j);
-            self.local_normal.swap(i, j);
-            self.local_code.swap(i, j);
-            self.local_turn.swap(i, j);
-            self.local_index.swap(i, j);
-        }
     }
 
     /// The wall points that are obstacles for base angle `theta1` first, unless they
@@ -797,13 +701,13 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         const SLACK_RAD: f64 = 1e-9;
         let (mut below, mut above) = (PI, PI);
         let mut seen = self.walls;
-        self.count_visits(self.local_x.len() - self.walls);
-        for k in self.walls..self.local_x.len() {
-            let off = wrap(self.local_turn[k] - theta1);
+        self.count_visits(self.local.len() - self.walls);
+        for k in self.walls..self.local.len() {
+            let off = wrap(self.local.record[k].turn - theta1);
             below = below.min(PI - off);
             above = above.min(PI + off);
             if self.sees(k, theta1) {
-                self.swap_local(seen, k);
+                self.local.swap(seen, k);
                 seen += 1;
             }
         }
@@ -817,11 +721,11 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     /// proxy's turn it is beyond its own limit ([`base_angles`]). Decided when the points
     /// are sorted, not per use: the loops over the obstacles run over `[0, seen)`.
     fn sees(&self, k: usize, theta1: f64) -> bool {
-        let turn = self.local_turn[k];
+        let turn = self.local.record[k].turn;
         if turn.is_nan() {
             return true;
         }
-        self.base_limits[usize::from(self.local_code[k])]
+        self.base_limits[usize::from(self.local.record[k].code)]
             .is_none_or(|l| l.slack(theta1 + wrap(turn - theta1)) < 0.0)
     }
 
@@ -933,9 +837,9 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             for ((((b, disc), px), py), pz) in bs
                 .iter_mut()
                 .zip(discs.iter_mut())
-                .zip(&self.local_x[from..to])
-                .zip(&self.local_y[from..to])
-                .zip(&self.local_z[from..to])
+                .zip(&self.local.x[from..to])
+                .zip(&self.local.y[from..to])
+                .zip(&self.local.z[from..to])
             {
                 let (rx, ry, rz) = (x.x - px, x.y - py, x.z - pz);
                 *b = direction.x * rx + direction.y * ry + direction.z * rz;
@@ -991,9 +895,9 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let d2 = &mut self.scratch[..n];
         for (((d, a), b), c) in d2
             .iter_mut()
-            .zip(&self.local_x[..n])
-            .zip(&self.local_y[..n])
-            .zip(&self.local_z[..n])
+            .zip(&self.local.x[..n])
+            .zip(&self.local.y[..n])
+            .zip(&self.local.z[..n])
         {
             let (dx, dy, dz) = (x.x - a, x.y - b, x.z - c);
             *d = dx * dx + dy * dy + dz * dz;
@@ -1013,15 +917,15 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let mut nearest = [(f64::INFINITY, 0u32); Surface::MAX];
         for &k in &self.within[..within] {
             let k = k as usize;
-            let c = usize::from(self.local_code[k]) % Surface::MAX;
+            let c = usize::from(self.local.record[k].code) % Surface::MAX;
             let dist_sq = self.scratch[k];
             let fade = 1.0 - dist_sq / r3_sq;
             let w = fade * fade;
-            let out = Vector3::from(self.local_normal[k]);
+            let out = Vector3::from(self.local.record[k].normal);
             let towards = Vector3::new(
-                self.local_x[k] - x.x,
-                self.local_y[k] - x.y,
-                self.local_z[k] - x.z,
+                self.local.x[k] - x.x,
+                self.local.y[k] - x.y,
+                self.local.z[k] - x.z,
             );
             weight[c] += w;
             plane[c] += w * out.dot(&towards);
@@ -1045,14 +949,14 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             let k = k as usize;
             let d = dist_sq.sqrt();
             let from_point = Vector3::new(
-                x.x - self.local_x[k],
-                x.y - self.local_y[k],
-                x.z - self.local_z[k],
+                x.x - self.local.x[k],
+                x.y - self.local.y[k],
+                x.z - self.local.z[k],
             );
             // Inward: away from the point, or failing that against its normal.
             let sphere = from_point
                 .try_normalize(1e-12)
-                .unwrap_or_else(|| -Vector3::from(self.local_normal[k]));
+                .unwrap_or_else(|| -Vector3::from(self.local.record[k].normal));
             let h = plane[c] / weight[c];
             let agreement = normal[c].norm() / weight[c];
             // 0 where the normals within r3 spread by 37 degrees or more, 1 below 18.

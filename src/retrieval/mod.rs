@@ -14,4 +14,4 @@ pub(crate) mod voxels;
 pub use kdtree::GlobalKdTree;
 pub use local::{LocalCloud, LocalRetrieval, Window, MAX_WINDOWS};
 pub use tree::SampleTree;
-pub use voxels::VoxelIndex;
+pub use voxels::{Gathered, VoxelIndex};

@@ -20,6 +20,7 @@ use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
 use nalgebra::Point3;
+use wide::{f32x4, CmpGe, CmpLe};
 
 use crate::arm::Interval;
 use crate::sampling::JointLimitCloud;
@@ -58,9 +59,12 @@ pub(crate) fn cube_of(v: f64, cell_m: f64) -> i32 {
     (v / cell_m).floor().clamp(-1e9, 1e9) as i32
 }
 
-/// The cell coordinate of `v` in cells of `per_m` a metre (clamped as [`cube_of`]).
+/// The cell coordinate of `v` in cells of `per_m` a metre (clamped as [`cube_of`]; NaN
+/// to 0). Rounded down by hand: without SSE4.1, `f64::floor` is a call.
 fn cell_of(v: f64, per_m: f64) -> i32 {
-    (v * per_m).floor().clamp(-1e9, 1e9) as i32
+    let x = (v * per_m).clamp(-1e9, 1e9);
+    let t = x as i32;
+    t - i32::from(f64::from(t) > x)
 }
 
 /// Positions farther than this from the origin are not filed (the renderer parks points
@@ -83,23 +87,88 @@ const HEIGHTS: i32 = 4;
 const SPAN: [i32; 3] = [2 * COLUMNS + 1, 2 * COLUMNS + 1, 2 * HEIGHTS + 1];
 
 /// Points the first pass tests at once (the records are padded with that many unreachable
-/// points, so that a run's last test reads within the records).
-const LANES: usize = 8;
+/// points, so that a run's last test reads within the records): four single-precision
+/// lanes, one SSE register, the x86-64 baseline.
+const LANES: usize = 4;
 
-/// Lanes of 0 or 1 as the bits of a byte, lane l at bit l (each byte's bit moved into
-/// the top byte by one multiplication).
-fn bits(lanes: [u8; LANES]) -> u32 {
-    (u64::from_le_bytes(lanes).wrapping_mul(0x0102_0408_1020_4080) >> 56) as u32
+/// What one [`VoxelIndex::gather`] did.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub struct Gathered {
+    /// Points kept: the first this many places were written.
+    pub kept: usize,
+    /// Points read (at most [`VoxelIndex::max_read`]).
+    pub read: usize,
+    /// Whether points were left out for want of room.
+    pub overflowed: bool,
+}
+
+/// The first pass's bounds for one gather, in single precision, one per lane: the ball's
+/// centre, its squared radius and the base interval, widened (`out_`) and narrowed
+/// (`in_`) by the slack.
+struct FirstPass {
+    centre: [f32x4; 3],
+    out_r2: f32x4,
+    in_r2: f32x4,
+    out_base: (f32x4, f32x4),
+    in_base: (f32x4, f32x4),
+}
+
+impl FirstPass {
+    /// For four points, as bits (lane l at bit l): those within the widened bounds, and
+    /// those within the narrowed ones (certain). A handful of SSE instructions: the
+    /// compares' sign bits gathered by one `movmskps` each.
+    #[inline(always)]
+    fn test(
+        &self,
+        xs: &[f32; LANES],
+        ys: &[f32; LANES],
+        zs: &[f32; LANES],
+        bs: &[f32; LANES],
+    ) -> (u32, u32) {
+        let x = f32x4::new(*xs) - self.centre[0];
+        let y = f32x4::new(*ys) - self.centre[1];
+        let z = f32x4::new(*zs) - self.centre[2];
+        let b = f32x4::new(*bs);
+        let d2 = x * x + y * y + z * z;
+        let maybe = d2.cmp_le(self.out_r2) & b.cmp_ge(self.out_base.0) & b.cmp_le(self.out_base.1);
+        let sure = d2.cmp_le(self.in_r2) & b.cmp_ge(self.in_base.0) & b.cmp_le(self.in_base.1);
+        (maybe.move_mask() as u32, sure.move_mask() as u32)
+    }
 }
 
 /// Slack of the single-precision first pass: it lets through every point within the
 /// bounds plus the slack, and takes as certain only those within the bounds less the
 /// slack; the rest are checked in double precision. So the slack only has to cover f32
-/// rounding: a point and a centre each rounded by half a unit in the last place per axis
-/// put the distance off by at most 1.1e-4 m at 1 km ([`FAR_M`]), and an angle of a few
-/// turns by about 2e-6 rad.
-const PREFILTER_SLACK_M: f64 = 2e-4;
+/// rounding. For the distance it is this much per metre of the largest coordinate the
+/// gather can meet, `M = max |centre_i| + radius`: a point and the centre each rounded by
+/// half a unit in the last place per axis (at most `2^-24 M` each) put the distance off
+/// by at most `2 sqrt(3) 2^-24 M`, and the subtractions, products and sums in f32 and the
+/// rounded squared radius by about `3 2^-24 (radius + slack)` more; `2^-20 (M + radius)`
+/// is four times their sum. (About 1e-6 m for an arm a metre across, so that few points
+/// of a gather need the second check; 1e-3 m at 1 km, [`FAR_M`].)
+const PREFILTER_SLACK_PER_M: f64 = 1.0 / (1u32 << 20) as f64;
+/// The same for the base angle, radians: an angle of a few turns and the interval's ends
+/// rounded by about 2e-6 rad together.
 const PREFILTER_SLACK_RAD: f64 = 1e-5;
+
+/// For each set of lanes (as bits), the set lanes in order, then zeros; and how many.
+const SET_LANES: [([u8; LANES], u8); 1 << LANES] = {
+    let mut table = [([0u8; LANES], 0u8); 1 << LANES];
+    let mut bits = 0;
+    while bits < 1 << LANES {
+        let mut lane = 0;
+        while lane < LANES {
+            if bits & (1 << lane) != 0 {
+                let n = table[bits].1 as usize;
+                table[bits].0[n] = lane as u8;
+                table[bits].1 += 1;
+            }
+            lane += 1;
+        }
+        bits += 1;
+    }
+    table
+};
 
 /// A map keyed by cube or cell, hashed by [`CubeHasher`] (the thinning uses it too).
 pub(crate) type CubeMap<V> = HashMap<[i32; 3], V, BuildHasherDefault<CubeHasher>>;
@@ -137,7 +206,8 @@ struct Column {
 /// then by height, so that the heights of a column a gather reads are one run of points,
 /// found through a dense directory of columns and, per column, the first point of each
 /// height from its lowest to its highest (no search). A first pass tests single-precision
-/// coordinates eight at a time; the few it cannot decide are checked exactly.
+/// coordinates four at a time (SSE through `wide`); the few it cannot decide are checked
+/// exactly.
 #[derive(Clone, Debug)]
 pub struct VoxelIndex {
     /// The gather radius this index is for, metres: the columns' width.
@@ -314,19 +384,59 @@ impl VoxelIndex {
         self.index.is_empty()
     }
 
-    /// Call `found` with the place (in the index's own order: [`position`](Self::position),
+    /// Gather into `places` the place (in the index's own order: [`position`](Self::position),
     /// [`cloud_index`](Self::cloud_index)) of every point within `radius_m` of `centre`
-    /// whose base angle is in `base` (the base joint's interval of the preimage box round
-    /// the query's configuration, [`ArmModel::base_interval`](crate::arm::ArmModel::base_interval):
-    /// the points on the query's turn and side of the base, which is what tells apart the
-    /// places that overlap in space); returns how many points were read. A radius beyond
-    /// the index's is taken as the index's. Allocation-free.
+    /// whose base angle is in `base`, in the index's order, as
+    /// [`gather_lanes`](Self::gather_lanes) finds them; points beyond the room of
+    /// `places` are left out ([`Gathered::overflowed`]). Allocation-free.
     pub fn gather(
         &self,
         base: &Interval,
         centre: &Point3<f64>,
         radius_m: f64,
-        mut found: impl FnMut(usize),
+        places: &mut [u32],
+    ) -> Gathered {
+        let mut out = Gathered::default();
+        let mut kept = 0;
+        out.read = self.gather_lanes(base, centre, radius_m, |k, lanes| {
+            // Every lane written, the kept ones counted: no branch per point.
+            let (set, count) = SET_LANES[(lanes & 0xf) as usize];
+            if let Some(room) = places.get_mut(kept..kept + LANES) {
+                for (place, lane) in room.iter_mut().zip(set) {
+                    *place = (k + usize::from(lane)) as u32;
+                }
+                kept += usize::from(count);
+            } else {
+                for &lane in &set[..usize::from(count)] {
+                    if let Some(place) = places.get_mut(kept) {
+                        *place = (k + usize::from(lane)) as u32;
+                        kept += 1;
+                    } else {
+                        out.overflowed = true;
+                    }
+                }
+            }
+        });
+        out.kept = kept;
+        out
+    }
+
+    /// Find every point within `radius_m` of `centre` whose base angle is in `base` (the
+    /// base joint's interval of the preimage box round the query's configuration,
+    /// [`ArmModel::base_interval`](crate::arm::ArmModel::base_interval): the points on the
+    /// query's turn and side of the base, which is what tells apart the places that
+    /// overlap in space), four places at a time in the index's own order:
+    /// `found(k, lanes)` for the points at `k..k + 4` of which those at the set bits of
+    /// `lanes` (bit l: the point at `k + l`) are kept, called only when one is. Returns
+    /// how many points were read (at most [`max_read`](Self::max_read)). A radius beyond
+    /// the index's is taken as the index's. Allocation-free.
+    #[inline]
+    pub fn gather_lanes(
+        &self,
+        base: &Interval,
+        centre: &Point3<f64>,
+        radius_m: f64,
+        mut found: impl FnMut(usize, u32),
     ) -> usize {
         if !(centre.coords.iter().all(|v| v.is_finite()) && radius_m >= 0.0) {
             return 0;
@@ -361,17 +471,22 @@ impl VoxelIndex {
         );
         // The first pass, in single precision: out beyond the bounds plus the slack, in
         // within the bounds less the slack, checked exactly between the two.
-        let f = [c[0] as f32, c[1] as f32, c[2] as f32];
-        let out_r2 = ((r + PREFILTER_SLACK_M) * (r + PREFILTER_SLACK_M)) as f32;
-        let in_r2 = ((r - PREFILTER_SLACK_M).max(0.0).powi(2)) as f32;
-        let (out_lo, out_hi) = (
-            (b_lo - PREFILTER_SLACK_RAD) as f32,
-            (b_hi + PREFILTER_SLACK_RAD) as f32,
-        );
-        let (in_lo, in_hi) = (
-            (b_lo + PREFILTER_SLACK_RAD) as f32,
-            (b_hi - PREFILTER_SLACK_RAD) as f32,
-        );
+        let lanes = |v: f64| f32x4::splat(v as f32);
+        let slack_m =
+            PREFILTER_SLACK_PER_M * (c[0].abs().max(c[1].abs()).max(c[2].abs()) + 2.0 * r);
+        let pass = FirstPass {
+            centre: c.map(lanes),
+            out_r2: lanes((r + slack_m) * (r + slack_m)),
+            in_r2: lanes((r - slack_m).max(0.0).powi(2)),
+            out_base: (
+                lanes(b_lo - PREFILTER_SLACK_RAD),
+                lanes(b_hi + PREFILTER_SLACK_RAD),
+            ),
+            in_base: (
+                lanes(b_lo + PREFILTER_SLACK_RAD),
+                lanes(b_hi - PREFILTER_SLACK_RAD),
+            ),
+        };
         let mut read = 0;
         for ix in x0..=x1 {
             for iy in y0..=y1 {
@@ -392,41 +507,28 @@ impl VoxelIndex {
                 read += end - start;
                 let mut k = start;
                 while k < end {
-                    let lanes = |v: &[f32]| -> [f32; LANES] {
-                        let mut out = [0.0; LANES];
-                        out.copy_from_slice(&v[k..k + LANES]);
-                        out
+                    let (Some(xs), Some(ys), Some(zs), Some(bs)) = (
+                        self.xs[k..].first_chunk::<LANES>(),
+                        self.ys[k..].first_chunk::<LANES>(),
+                        self.zs[k..].first_chunk::<LANES>(),
+                        self.bases[k..].first_chunk::<LANES>(),
+                    ) else {
+                        break;
                     };
-                    let (xs, ys, zs, bs) = (
-                        lanes(&self.xs),
-                        lanes(&self.ys),
-                        lanes(&self.zs),
-                        lanes(&self.bases),
-                    );
-                    let mut d2 = [0f32; LANES];
-                    for l in 0..LANES {
-                        let (x, y, z) = (xs[l] - f[0], ys[l] - f[1], zs[l] - f[2]);
-                        d2[l] = x * x + y * y + z * z;
-                    }
-                    let (mut maybe, mut sure) = ([0u8; LANES], [0u8; LANES]);
-                    for l in 0..LANES {
-                        maybe[l] =
-                            u8::from((d2[l] <= out_r2) & (bs[l] >= out_lo) & (bs[l] <= out_hi));
-                        sure[l] = u8::from((d2[l] <= in_r2) & (bs[l] >= in_lo) & (bs[l] <= in_hi));
-                    }
-                    let (mut maybe, sure) = (bits(maybe), bits(sure));
+                    let (maybe, sure) = pass.test(xs, ys, zs, bs);
                     // Lanes past the run's end belong to the next run.
-                    if end - k < LANES {
-                        maybe &= (1u32 << (end - k)) - 1;
-                    }
-                    while maybe != 0 {
-                        let l = maybe.trailing_zeros() as usize;
-                        maybe &= maybe - 1;
-                        if (sure >> l) & 1 == 1
-                            || self.exactly_within(k + l, centre, r2, (b_lo, b_hi))
-                        {
-                            found(k + l);
+                    let live = u32::MAX >> (32 - (end - k).min(LANES));
+                    let (maybe, mut sure) = (maybe & live, sure & live);
+                    let mut doubt = maybe & !sure;
+                    while doubt != 0 {
+                        let l = doubt.trailing_zeros();
+                        doubt &= doubt - 1;
+                        if self.exactly_within(k + l as usize, centre, r2, (b_lo, b_hi)) {
+                            sure |= 1 << l;
                         }
+                    }
+                    if sure != 0 {
+                        found(k, sure);
                     }
                     k += LANES;
                 }
