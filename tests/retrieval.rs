@@ -275,7 +275,6 @@ fn the_table_s_index_is_exact_at_the_radius_and_the_interval_s_ends() {
                 (within.lo.is_nan() || x >= within.lo) && (within.hi.is_nan() || x <= within.hi)
             };
             let mut got = BTreeSet::new();
-            let mut places = vec![0; cloud.len() + 8];
             let gathered = index.gather(&within, &centre, r, &mut places);
             assert!(!gathered.overflowed);
             for &k in &places[..gathered.kept] {
@@ -285,6 +284,14 @@ fn the_table_s_index_is_exact_at_the_radius_and_the_interval_s_ends() {
                 );
             }
             let read = gathered.read;
+            // With room for fewer: the first of the same places, and the rest left out.
+            if gathered.kept > 1 {
+                let all = places[..gathered.kept].to_vec();
+                let room = (gathered.kept / 2 + trial % 3).min(gathered.kept - 1);
+                let short = index.gather(&within, &centre, r, &mut places[..room]);
+                assert_eq!((short.kept, short.overflowed), (room, true));
+                assert_eq!(&places[..room], &all[..room]);
+            }
             let want: BTreeSet<usize> = (0..cloud.len())
                 .filter(|&i| d2(&positions[i], &centre) <= r * r && inside(base(i)))
                 .collect();
