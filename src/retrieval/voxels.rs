@@ -505,36 +505,73 @@ impl VoxelIndex {
                     self.starts[first + to] as usize,
                 );
                 read += end - start;
-                let mut k = start;
-                while k < end {
-                    let (Some(xs), Some(ys), Some(zs), Some(bs)) = (
-                        self.xs[k..].first_chunk::<LANES>(),
-                        self.ys[k..].first_chunk::<LANES>(),
-                        self.zs[k..].first_chunk::<LANES>(),
-                        self.bases[k..].first_chunk::<LANES>(),
-                    ) else {
-                        break;
+                let n = end - start;
+                if n == 0 {
+                    continue;
+                }
+                // Whole chunks of four, the last reaching into the next run (or the
+                // padding): its lanes past the run's end are masked off.
+                let chunks = n.div_ceil(LANES);
+                let span = start..start + chunks * LANES;
+                let (Some(xs), Some(ys), Some(zs), Some(bs)) = (
+                    self.xs.get(span.clone()),
+                    self.ys.get(span.clone()),
+                    self.zs.get(span.clone()),
+                    self.bases.get(span),
+                ) else {
+                    continue;
+                };
+                let last = chunks - 1;
+                let tail = u32::MAX >> (32 - (n - last * LANES));
+                let lanes = xs
+                    .chunks_exact(LANES)
+                    .zip(ys.chunks_exact(LANES))
+                    .zip(zs.chunks_exact(LANES))
+                    .zip(bs.chunks_exact(LANES));
+                for (i, (((x, y), z), b)) in lanes.enumerate() {
+                    let (Ok(x), Ok(y), Ok(z), Ok(b)) =
+                        (x.try_into(), y.try_into(), z.try_into(), b.try_into())
+                    else {
+                        continue;
                     };
-                    let (maybe, sure) = pass.test(xs, ys, zs, bs);
-                    // Lanes past the run's end belong to the next run.
-                    let live = u32::MAX >> (32 - (end - k).min(LANES));
+                    let (maybe, sure) = pass.test(x, y, z, b);
+                    let live = if i == last { tail } else { u32::MAX };
                     let (maybe, mut sure) = (maybe & live, sure & live);
-                    let mut doubt = maybe & !sure;
-                    while doubt != 0 {
-                        let l = doubt.trailing_zeros();
-                        doubt &= doubt - 1;
-                        if self.exactly_within(k + l as usize, centre, r2, (b_lo, b_hi)) {
-                            sure |= 1 << l;
-                        }
+                    let k = start + i * LANES;
+                    if maybe != sure {
+                        sure = self.settle(k, maybe & !sure, sure, centre, r2, (b_lo, b_hi));
                     }
                     if sure != 0 {
                         found(k, sure);
                     }
-                    k += LANES;
                 }
             }
         }
         read
+    }
+
+    /// `sure` with the lanes of `doubt` (the points from `k`) added that are within
+    /// `sqrt(r2)` of `centre` with their base angle in `base`, in double precision: the
+    /// first pass's undecided few, out of the loop.
+    #[cold]
+    #[inline(never)]
+    fn settle(
+        &self,
+        k: usize,
+        mut doubt: u32,
+        mut sure: u32,
+        centre: &Point3<f64>,
+        r2: f64,
+        base: (f64, f64),
+    ) -> u32 {
+        while doubt != 0 {
+            let l = doubt.trailing_zeros();
+            doubt &= doubt - 1;
+            if self.exactly_within(k + l as usize, centre, r2, base) {
+                sure |= 1 << l;
+            }
+        }
+        sure
     }
 
     /// Whether the point at `k` is within `sqrt(r2)` of `centre` with its base angle in
