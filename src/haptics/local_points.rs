@@ -92,22 +92,32 @@ impl LocalPoints {
 
     /// Put first the points that are obstacles whatever the base angle (turn NaN), then
     /// the A1 wall points; returns how many the first are. Nothing to do where no wall
-    /// point was gathered, as away from the A1 walls.
+    /// point was gathered, as away from the A1 walls; else a wall point from the front
+    /// swapped with a fixed one from the back, as few swaps as there are misplaced.
     pub(super) fn put_fixed_first(&mut self) -> usize {
+        let fixed = self.len - self.walls;
         if self.walls == 0 {
-            return self.len;
+            return fixed;
         }
-        let mut fixed = 0;
-        for k in 0..self.len {
-            if self.record[k].turn.is_nan() {
-                self.swap(fixed, k);
-                fixed += 1;
+        let is_wall = |r: &Filed| !r.turn.is_nan();
+        let (mut front, mut back) = (0, self.len);
+        loop {
+            while front < back && !is_wall(&self.record[front]) {
+                front += 1;
             }
+            while front < back && is_wall(&self.record[back - 1]) {
+                back -= 1;
+            }
+            if front + 1 >= back {
+                break;
+            }
+            self.swap(front, back - 1);
         }
         fixed
     }
 
     /// Swap local points `i` and `j`.
+    #[inline]
     pub(super) fn swap(&mut self, i: usize, j: usize) {
         if i != j {
             self.x.swap(i, j);
@@ -158,6 +168,37 @@ mod tests {
             let mut seen: Vec<u32> = local.indices().collect();
             seen.sort_unstable();
             assert_eq!(seen, (100..120).collect::<Vec<u32>>(), "every record once");
+        }
+    }
+
+    #[test]
+    fn any_mix_of_walls_is_partitioned_with_nothing_lost() {
+        let mut local = LocalPoints::new();
+        // Lengths 0 to 40, walls drawn from a multiply-shift hash of (trial, j).
+        for trial in 0..400u64 {
+            let n = (trial % 41) as usize;
+            let walls = |j: usize| {
+                let h = (trial * 1000 + j as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                (h >> 61) < (trial % 9)
+            };
+            local.clear();
+            for j in 0..n {
+                assert!(local.push(&record(j, walls(j))));
+            }
+            let fixed = local.put_fixed_first();
+            assert_eq!(
+                fixed,
+                (0..n).filter(|&j| !walls(j)).count(),
+                "trial {trial}"
+            );
+            for k in 0..n {
+                let j = (local.record[k].index - 100) as usize;
+                assert_eq!(k < fixed, !walls(j), "trial {trial}, point {k}");
+                assert_eq!(local.x[k], j as f64, "trial {trial}: a column out of step");
+            }
+            let mut seen: Vec<u32> = local.indices().collect();
+            seen.sort_unstable();
+            assert_eq!(seen, (100..100 + n as u32).collect::<Vec<u32>>());
         }
     }
 

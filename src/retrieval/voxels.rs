@@ -61,6 +61,7 @@ pub(crate) fn cube_of(v: f64, cell_m: f64) -> i32 {
 
 /// The cell coordinate of `v` in cells of `per_m` a metre (clamped as [`cube_of`]; NaN
 /// to 0). Rounded down by hand: without SSE4.1, `f64::floor` is a call.
+#[inline]
 fn cell_of(v: f64, per_m: f64) -> i32 {
     let x = (v * per_m).clamp(-1e9, 1e9);
     let t = x as i32;
