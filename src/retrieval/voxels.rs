@@ -152,25 +152,6 @@ const PREFILTER_SLACK_PER_M: f64 = 1.0 / (1u32 << 20) as f64;
 /// rounded by about 2e-6 rad together.
 const PREFILTER_SLACK_RAD: f64 = 1e-5;
 
-/// For each set of lanes (as bits), the set lanes in order, then zeros; and how many.
-const SET_LANES: [([u8; LANES], u8); 1 << LANES] = {
-    let mut table = [([0u8; LANES], 0u8); 1 << LANES];
-    let mut bits = 0;
-    while bits < 1 << LANES {
-        let mut lane = 0;
-        while lane < LANES {
-            if bits & (1 << lane) != 0 {
-                let n = table[bits].1 as usize;
-                table[bits].0[n] = lane as u8;
-                table[bits].1 += 1;
-            }
-            lane += 1;
-        }
-        bits += 1;
-    }
-    table
-};
-
 /// A map keyed by cube or cell, hashed by [`CubeHasher`] (the thinning uses it too).
 pub(crate) type CubeMap<V> = HashMap<[i32; 3], V, BuildHasherDefault<CubeHasher>>;
 
@@ -399,22 +380,15 @@ impl VoxelIndex {
     ) -> Gathered {
         let mut out = Gathered::default();
         let mut kept = 0;
-        out.read = self.gather_lanes(base, centre, radius_m, |k, lanes| {
-            // Every lane written, the kept ones counted: no branch per point.
-            let (set, count) = SET_LANES[(lanes & 0xf) as usize];
-            if let Some(room) = places.get_mut(kept..kept + LANES) {
-                for (place, lane) in room.iter_mut().zip(set) {
-                    *place = (k + usize::from(lane)) as u32;
-                }
-                kept += usize::from(count);
-            } else {
-                for &lane in &set[..usize::from(count)] {
-                    if let Some(place) = places.get_mut(kept) {
-                        *place = (k + usize::from(lane)) as u32;
-                        kept += 1;
-                    } else {
-                        out.overflowed = true;
-                    }
+        out.read = self.gather_lanes(base, centre, radius_m, |k, mut lanes| {
+            while lanes != 0 {
+                let l = lanes.trailing_zeros() as usize;
+                lanes &= lanes - 1;
+                if let Some(place) = places.get_mut(kept) {
+                    *place = (k + l) as u32;
+                    kept += 1;
+                } else {
+                    out.overflowed = true;
                 }
             }
         });
