@@ -620,18 +620,10 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                         // renderer keeps its record too: the copy reads memory in order.
                         let within = self.arm.base_interval(&q, radius);
                         let payload = &self.voxel_payload;
-                        let read = voxels.gather_lanes(
-                            &within,
-                            &centre,
-                            self.gather_radius_m,
-                            |k, mut lanes| {
-                                while lanes != 0 {
-                                    let l = lanes.trailing_zeros() as usize;
-                                    lanes &= lanes - 1;
-                                    overflow |= !payload.get(k + l).is_some_and(|f| local.push(f));
-                                }
-                            },
-                        );
+                        let read =
+                            voxels.gather_each(&within, &centre, self.gather_radius_m, |k| {
+                                overflow |= !payload.get(k).is_some_and(|f| local.push(f));
+                            });
                         self.count_visits(read);
                     }
                 }

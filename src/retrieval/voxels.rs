@@ -369,7 +369,7 @@ impl VoxelIndex {
     /// Gather into `places` the place (in the index's own order: [`position`](Self::position),
     /// [`cloud_index`](Self::cloud_index)) of every point within `radius_m` of `centre`
     /// whose base angle is in `base`, in the index's order, as
-    /// [`gather_lanes`](Self::gather_lanes) finds them; points beyond the room of
+    /// [`gather_each`](Self::gather_each) finds them; points beyond the room of
     /// `places` are left out ([`Gathered::overflowed`]). Allocation-free.
     pub fn gather(
         &self,
@@ -380,16 +380,12 @@ impl VoxelIndex {
     ) -> Gathered {
         let mut out = Gathered::default();
         let mut kept = 0;
-        out.read = self.gather_lanes(base, centre, radius_m, |k, mut lanes| {
-            while lanes != 0 {
-                let l = lanes.trailing_zeros() as usize;
-                lanes &= lanes - 1;
-                if let Some(place) = places.get_mut(kept) {
-                    *place = (k + l) as u32;
-                    kept += 1;
-                } else {
-                    out.overflowed = true;
-                }
+        out.read = self.gather_each(base, centre, radius_m, |k| {
+            if let Some(place) = places.get_mut(kept) {
+                *place = k as u32;
+                kept += 1;
+            } else {
+                out.overflowed = true;
             }
         });
         out.kept = kept;
@@ -400,18 +396,17 @@ impl VoxelIndex {
     /// base joint's interval of the preimage box round the query's configuration,
     /// [`ArmModel::base_interval`](crate::arm::ArmModel::base_interval): the points on the
     /// query's turn and side of the base, which is what tells apart the places that
-    /// overlap in space), four places at a time in the index's own order:
-    /// `found(k, lanes)` for the points at `k..k + 4` of which those at the set bits of
-    /// `lanes` (bit l: the point at `k + l`) are kept, called only when one is. Returns
+    /// overlap in space): `found(k)` with the place of each, in the index's own order
+    /// ([`position`](Self::position), [`cloud_index`](Self::cloud_index)). Returns
     /// how many points were read (at most [`max_read`](Self::max_read)). A radius beyond
     /// the index's is taken as the index's. Allocation-free.
     #[inline]
-    pub fn gather_lanes(
+    pub fn gather_each(
         &self,
         base: &Interval,
         centre: &Point3<f64>,
         radius_m: f64,
-        mut found: impl FnMut(usize, u32),
+        mut found: impl FnMut(usize),
     ) -> usize {
         if !(centre.coords.iter().all(|v| v.is_finite()) && radius_m >= 0.0) {
             return 0;
@@ -516,8 +511,9 @@ impl VoxelIndex {
                     if maybe != sure {
                         sure = self.settle(k, maybe & !sure, sure, centre, r2, (b_lo, b_hi));
                     }
-                    if sure != 0 {
-                        found(k, sure);
+                    while sure != 0 {
+                        found(k + sure.trailing_zeros() as usize);
+                        sure &= sure - 1;
                     }
                 }
             }
