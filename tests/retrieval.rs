@@ -233,16 +233,23 @@ fn the_table_s_index_is_exact_at_the_radius_and_the_interval_s_ends() {
     let base = |k: usize| cloud.angles()[k][0];
     let radius_m = 0.02;
     // A box, the same a kilometre out, and a slab thinner than the ball (so that a run
-    // ends where the next column's begins).
-    for (seed, middle, half) in [
-        (5, [0.3, 0.0, 0.2], [0.05; 3]),
-        (6, [-700.0, 650.0, 480.0], [0.05; 3]),
-        (7, [0.0, 0.3, 0.1], [0.05, 0.05, 0.004]),
+    // ends where the next column's begins), with base angles at random; and the cloud's
+    // own samples, whose columns each hold a narrow range of base angles (so that an
+    // interval decides for a whole column: all in, or all out), with narrow intervals.
+    for (seed, middle, half, own) in [
+        (5, [0.3, 0.0, 0.2], [0.05; 3], false),
+        (6, [-700.0, 650.0, 480.0], [0.05; 3], false),
+        (7, [0.0, 0.3, 0.1], [0.05, 0.05, 0.004], false),
+        (8, [0.0; 3], [0.0; 3], true),
     ] {
         let mut rng = SplitMix64::new(seed);
-        let positions: Vec<[f64; 3]> = (0..cloud.len())
-            .map(|_| [0, 1, 2].map(|a| middle[a] + rng.range(-half[a], half[a])))
-            .collect();
+        let positions: Vec<[f64; 3]> = if own {
+            cloud.positions().to_vec()
+        } else {
+            (0..cloud.len())
+                .map(|_| [0, 1, 2].map(|a| middle[a] + rng.range(-half[a], half[a])))
+                .collect()
+        };
         let index = VoxelIndex::build(&cloud, &positions, radius_m);
         assert_eq!(index.len(), cloud.len());
         let d2 = |p: &[f64; 3], c: &Point3<f64>| {
@@ -252,7 +259,12 @@ fn the_table_s_index_is_exact_at_the_radius_and_the_interval_s_ends() {
         let (mut kept, mut edges) = (0, 0);
         let mut places = vec![0; cloud.len() + 8];
         for trial in 0..600 {
-            let c = [0, 1, 2].map(|a| middle[a] + rng.range(-1.2, 1.2) * half[a]);
+            let c = if own {
+                let p = positions[(rng.unit() * positions.len() as f64) as usize];
+                p.map(|v| v + rng.range(-0.4, 0.4) * radius_m)
+            } else {
+                [0, 1, 2].map(|a| middle[a] + rng.range(-1.2, 1.2) * half[a])
+            };
             let centre = Point3::new(c[0], c[1], c[2]);
             let hair = [-1e-9, 0.0, 1e-9][trial % 3];
             // A point within the index's radius puts the ball's surface a hair from it.
@@ -263,7 +275,7 @@ fn the_table_s_index_is_exact_at_the_radius_and_the_interval_s_ends() {
             let on_edge = pick(&mut rng);
             let r = d2(&positions[on_edge], &centre).sqrt() + hair;
             let b = base(pick(&mut rng)) + hair;
-            let w = rng.range(0.0, 1.0);
+            let w = rng.range(0.0, if own { 0.1 } else { 1.0 });
             let within = match trial % 5 {
                 0 => Interval::new(b, b + w),
                 1 => Interval::new(b - w, b),
@@ -310,7 +322,12 @@ fn the_table_s_index_is_exact_at_the_radius_and_the_interval_s_ends() {
                 edges += 1;
             }
         }
-        assert!(kept > 600 * 50, "seed {seed}: {kept} points in 600 gathers");
+        // (The samples are a centimetre apart: a few within each ball.)
+        let least = if own { 5 } else { 50 };
+        assert!(
+            kept > 600 * least,
+            "seed {seed}: {kept} points in 600 gathers"
+        );
         assert!(
             edges > 150,
             "seed {seed}: {edges} gathers with a point on the edge"

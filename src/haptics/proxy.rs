@@ -312,6 +312,8 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     voxels: Option<VoxelIndex>,
     /// For every point of `voxels`, in its order, what a gather copies of it.
     voxel_payload: Vec<Filed>,
+    /// The table's places of one gather.
+    places: Vec<u32>,
     /// The proxy's configuration at the end of the last update, and where it was.
     proxy_q: Option<(Point3<f64>, Actuated)>,
     kd: Option<GlobalKdTree>,
@@ -454,6 +456,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             tree,
             voxels,
             voxel_payload,
+            places: vec![0; BUFFER],
             proxy_q: None,
             kd,
             offset,
@@ -620,11 +623,13 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                         // renderer keeps its record too: the copy reads memory in order.
                         let within = self.arm.base_interval(&q, radius);
                         let payload = &self.voxel_payload;
-                        let read =
-                            voxels.gather_each(&within, &centre, self.gather_radius_m, |k| {
-                                overflow |= !payload.get(k).is_some_and(|f| local.push(f));
-                            });
-                        self.count_visits(read);
+                        let got =
+                            voxels.gather(&within, &centre, self.gather_radius_m, &mut self.places);
+                        overflow |= got.overflowed;
+                        for &k in &self.places[..got.kept] {
+                            overflow |= !payload.get(k as usize).is_some_and(|f| local.push(f));
+                        }
+                        self.count_visits(got.read);
                     }
                 }
             }

@@ -92,6 +92,28 @@ const SPAN: [i32; 3] = [2 * COLUMNS + 1, 2 * COLUMNS + 1, 2 * HEIGHTS + 1];
 /// lanes, one SSE register, the x86-64 baseline.
 const LANES: usize = 4;
 
+/// The lanes set in each four-bit mask, first to last, padded with zeros.
+const COMPACT: [[u32; LANES]; 16] = {
+    let mut table = [[0; LANES]; 16];
+    let mut mask = 0;
+    while mask < 16 {
+        let (mut lane, mut n) = (0, 0);
+        while lane < LANES {
+            if mask & (1 << lane) != 0 {
+                table[mask][n] = lane as u32;
+                n += 1;
+            }
+            lane += 1;
+        }
+        mask += 1;
+    }
+    table
+};
+
+/// The number of lanes set in each four-bit mask (a table: `popcnt` is not in the
+/// x86-64 baseline).
+const KEPT: [u8; 16] = [0, 1, 1, 2, 1, 2, 2, 3, 1, 2, 2, 3, 2, 3, 3, 4];
+
 /// What one [`VoxelIndex::gather`] did.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct Gathered {
@@ -115,26 +137,52 @@ struct FirstPass {
 }
 
 impl FirstPass {
+    /// The bounds for a ball of radius `r` round `c` and base angles in `base`.
+    fn new(c: &[f64; 3], r: f64, base: (f64, f64)) -> FirstPass {
+        let lanes = |v: f64| f32x4::splat(v as f32);
+        let slack_m =
+            PREFILTER_SLACK_PER_M * (c[0].abs().max(c[1].abs()).max(c[2].abs()) + 2.0 * r);
+        FirstPass {
+            centre: c.map(lanes),
+            out_r2: lanes((r + slack_m) * (r + slack_m)),
+            in_r2: lanes((r - slack_m).max(0.0).powi(2)),
+            out_base: (
+                lanes(base.0 - PREFILTER_SLACK_RAD),
+                lanes(base.1 + PREFILTER_SLACK_RAD),
+            ),
+            in_base: (
+                lanes(base.0 + PREFILTER_SLACK_RAD),
+                lanes(base.1 - PREFILTER_SLACK_RAD),
+            ),
+        }
+    }
+
     /// For four points, as bits (lane l at bit l): those within the widened bounds, and
-    /// those within the narrowed ones (certain). A handful of SSE instructions: the
-    /// compares' sign bits gathered by one `movmskps` each.
+    /// those within the narrowed ones (certain); their base angles only when `BASE`. A
+    /// handful of SSE instructions: the compares' sign bits gathered by one `movmskps`
+    /// each.
     #[inline(always)]
-    fn test(
-        &self,
-        xs: &[f32; LANES],
-        ys: &[f32; LANES],
-        zs: &[f32; LANES],
-        bs: &[f32; LANES],
-    ) -> (u32, u32) {
-        let x = f32x4::new(*xs) - self.centre[0];
-        let y = f32x4::new(*ys) - self.centre[1];
-        let z = f32x4::new(*zs) - self.centre[2];
-        let b = f32x4::new(*bs);
+    fn test<const BASE: bool>(&self, xs: &[f32], ys: &[f32], zs: &[f32], bs: &[f32]) -> (u32, u32) {
+        let four = |v: &[f32]| f32x4::new(v.try_into().unwrap_or([f32::NAN; LANES]));
+        let x = four(xs) - self.centre[0];
+        let y = four(ys) - self.centre[1];
+        let z = four(zs) - self.centre[2];
         let d2 = x * x + y * y + z * z;
-        let maybe = d2.cmp_le(self.out_r2) & b.cmp_ge(self.out_base.0) & b.cmp_le(self.out_base.1);
-        let sure = d2.cmp_le(self.in_r2) & b.cmp_ge(self.in_base.0) & b.cmp_le(self.in_base.1);
+        let (mut maybe, mut sure) = (d2.cmp_le(self.out_r2), d2.cmp_le(self.in_r2));
+        if BASE {
+            let b = four(bs);
+            maybe = maybe & b.cmp_ge(self.out_base.0) & b.cmp_le(self.out_base.1);
+            sure = sure & b.cmp_ge(self.in_base.0) & b.cmp_le(self.in_base.1);
+        }
         (maybe.move_mask() as u32, sure.move_mask() as u32)
     }
+}
+
+/// A gather's ball in double precision: its centre, squared radius and base interval.
+struct Ball<'a> {
+    centre: &'a Point3<f64>,
+    r2: f64,
+    base: (f64, f64),
 }
 
 /// Slack of the single-precision first pass: it lets through every point within the
@@ -182,13 +230,18 @@ struct Column {
     first: u32,
     lowest: i32,
     heights: u32,
+    /// The lowest and highest base angle of its points, radians.
+    base: (f64, f64),
 }
 
 /// Every point of a cloud filed by cell, with its base angle: sorted by column (x, y),
 /// then by height, so that the heights of a column a gather reads are one run of points,
 /// found through a dense directory of columns and, per column, the first point of each
-/// height from its lowest to its highest (no search). A first pass tests single-precision
-/// coordinates four at a time (SSE through `wide`); the few it cannot decide are checked
+/// height from its lowest to its highest (no search), and the range of its base angles:
+/// where that range is all inside the gather's interval (most columns away from the A1
+/// axis), only distances are tested, and where it is all outside, the column is not read.
+/// A first pass tests single-precision coordinates four at a time (SSE through `wide`)
+/// and writes the kept places without a branch; the few it cannot decide are checked
 /// exactly.
 #[derive(Clone, Debug)]
 pub struct VoxelIndex {
@@ -310,10 +363,16 @@ impl VoxelIndex {
                 out.starts.push(k as u32);
             }
             if let Some(slot) = out.column_of(column[0], column[1]) {
+                let angles = entries[at..end]
+                    .iter()
+                    .map(|(_, k)| cloud.angles()[*k as usize][0]);
                 out.columns[slot] = Column {
                     first,
                     lowest,
                     heights: (highest - lowest + 1) as u32,
+                    base: angles.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), b| {
+                        (lo.min(b), hi.max(b))
+                    }),
                 };
             }
             at = end;
@@ -368,9 +427,12 @@ impl VoxelIndex {
 
     /// Gather into `places` the place (in the index's own order: [`position`](Self::position),
     /// [`cloud_index`](Self::cloud_index)) of every point within `radius_m` of `centre`
-    /// whose base angle is in `base`, in the index's order, as
-    /// [`gather_each`](Self::gather_each) finds them; points beyond the room of
-    /// `places` are left out ([`Gathered::overflowed`]). Allocation-free.
+    /// whose base angle is in `base` (the base joint's interval of the preimage box round
+    /// the query's configuration, [`ArmModel::base_interval`](crate::arm::ArmModel::base_interval):
+    /// the points on the query's turn and side of the base, which is what tells apart the
+    /// places that overlap in space), in the index's order; points beyond the room of
+    /// `places` are left out ([`Gathered::overflowed`]). A radius beyond the index's is
+    /// taken as the index's. Allocation-free.
     pub fn gather(
         &self,
         base: &Interval,
@@ -379,42 +441,13 @@ impl VoxelIndex {
         places: &mut [u32],
     ) -> Gathered {
         let mut out = Gathered::default();
-        let mut kept = 0;
-        out.read = self.gather_each(base, centre, radius_m, |k| {
-            if let Some(place) = places.get_mut(kept) {
-                *place = k as u32;
-                kept += 1;
-            } else {
-                out.overflowed = true;
-            }
-        });
-        out.kept = kept;
-        out
-    }
-
-    /// Find every point within `radius_m` of `centre` whose base angle is in `base` (the
-    /// base joint's interval of the preimage box round the query's configuration,
-    /// [`ArmModel::base_interval`](crate::arm::ArmModel::base_interval): the points on the
-    /// query's turn and side of the base, which is what tells apart the places that
-    /// overlap in space): `found(k)` with the place of each, in the index's own order
-    /// ([`position`](Self::position), [`cloud_index`](Self::cloud_index)). Returns
-    /// how many points were read (at most [`max_read`](Self::max_read)). A radius beyond
-    /// the index's is taken as the index's. Allocation-free.
-    #[inline]
-    pub fn gather_each(
-        &self,
-        base: &Interval,
-        centre: &Point3<f64>,
-        radius_m: f64,
-        mut found: impl FnMut(usize),
-    ) -> usize {
         if !(centre.coords.iter().all(|v| v.is_finite()) && radius_m >= 0.0) {
-            return 0;
+            return out;
         }
         let r = radius_m.min(self.radius_m);
         let r2 = r * r;
         // A NaN bound (the interval could not be computed) excludes nothing.
-        let (b_lo, b_hi) = (
+        let bounds = (
             if base.lo.is_nan() {
                 f64::NEG_INFINITY
             } else {
@@ -439,123 +472,163 @@ impl VoxelIndex {
             i64::from(cell_of(c[2] - r, self.per_height_m)),
             i64::from(cell_of(c[2] + r, self.per_height_m)),
         );
-        // The first pass, in single precision: out beyond the bounds plus the slack, in
-        // within the bounds less the slack, checked exactly between the two.
-        let lanes = |v: f64| f32x4::splat(v as f32);
-        let slack_m =
-            PREFILTER_SLACK_PER_M * (c[0].abs().max(c[1].abs()).max(c[2].abs()) + 2.0 * r);
-        let pass = FirstPass {
-            centre: c.map(lanes),
-            out_r2: lanes((r + slack_m) * (r + slack_m)),
-            in_r2: lanes((r - slack_m).max(0.0).powi(2)),
-            out_base: (
-                lanes(b_lo - PREFILTER_SLACK_RAD),
-                lanes(b_hi + PREFILTER_SLACK_RAD),
-            ),
-            in_base: (
-                lanes(b_lo + PREFILTER_SLACK_RAD),
-                lanes(b_hi - PREFILTER_SLACK_RAD),
-            ),
+        let pass = FirstPass::new(&c, r, bounds);
+        let ball = Ball {
+            centre,
+            r2,
+            base: bounds,
         };
-        let mut read = 0;
         for ix in x0..=x1 {
             for iy in y0..=y1 {
                 let Some(slot) = self.column_of(ix, iy) else {
                     continue;
                 };
                 let column = self.columns[slot];
+                // The column's base angles decide for all its points, when they are all
+                // on one side of an end of the interval.
+                let (lo, hi) = column.base;
+                if hi < bounds.0 || lo > bounds.1 {
+                    continue;
+                }
                 // The column's heights from z0 to z1: one run of points.
                 let heights = i64::from(column.heights);
                 let lowest = i64::from(column.lowest);
                 let from = (z0 - lowest).clamp(0, heights) as usize;
                 let to = (z1 + 1 - lowest).clamp(0, heights) as usize;
                 let first = column.first as usize;
-                let (start, end) = (
-                    self.starts[first + from] as usize,
-                    self.starts[first + to] as usize,
-                );
-                read += end - start;
-                let n = end - start;
-                if n == 0 {
-                    continue;
-                }
-                // Whole chunks of four, the last reaching into the next run (or the
-                // padding): its lanes past the run's end are masked off.
-                let chunks = n.div_ceil(LANES);
-                let span = start..start + chunks * LANES;
-                let (Some(xs), Some(ys), Some(zs), Some(bs)) = (
-                    self.xs.get(span.clone()),
-                    self.ys.get(span.clone()),
-                    self.zs.get(span.clone()),
-                    self.bases.get(span),
-                ) else {
+                let (Some(&start), Some(&end)) =
+                    (self.starts.get(first + from), self.starts.get(first + to))
+                else {
                     continue;
                 };
-                let last = chunks - 1;
-                let tail = u32::MAX >> (32 - (n - last * LANES));
-                let lanes = xs
-                    .chunks_exact(LANES)
-                    .zip(ys.chunks_exact(LANES))
-                    .zip(zs.chunks_exact(LANES))
-                    .zip(bs.chunks_exact(LANES));
-                for (i, (((x, y), z), b)) in lanes.enumerate() {
-                    let (Ok(x), Ok(y), Ok(z), Ok(b)) =
-                        (x.try_into(), y.try_into(), z.try_into(), b.try_into())
-                    else {
-                        continue;
-                    };
-                    let (maybe, sure) = pass.test(x, y, z, b);
-                    let live = if i == last { tail } else { u32::MAX };
-                    let (maybe, mut sure) = (maybe & live, sure & live);
-                    let k = start + i * LANES;
-                    if maybe != sure {
-                        sure = self.settle(k, maybe & !sure, sure, centre, r2, (b_lo, b_hi));
-                    }
-                    while sure != 0 {
-                        found(k + sure.trailing_zeros() as usize);
-                        sure &= sure - 1;
+                let run = start as usize..end as usize;
+                out.read += run.len();
+                let kept = if lo >= bounds.0 && hi <= bounds.1 {
+                    self.scan::<false>(&pass, &ball, run.clone(), &mut places[out.kept..])
+                } else {
+                    self.scan::<true>(&pass, &ball, run.clone(), &mut places[out.kept..])
+                };
+                match kept {
+                    Some(kept) => out.kept += kept,
+                    None => {
+                        let (kept, overflowed) =
+                            self.scan_exactly(&ball, run, &mut places[out.kept..]);
+                        out.kept += kept;
+                        out.overflowed |= overflowed;
                     }
                 }
             }
         }
-        read
+        out
     }
 
-    /// `sure` with the lanes of `doubt` (the points from `k`) added that are within
-    /// `sqrt(r2)` of `centre` with their base angle in `base`, in double precision: the
-    /// first pass's undecided few, out of the loop.
+    /// The kept places of one run of points into `places`, by the first pass (the base
+    /// angles tested when `BASE`), with the undecided settled exactly: how many, or
+    /// `None` where `places` has no room for four places a chunk of four.
+    #[inline(always)]
+    fn scan<const BASE: bool>(
+        &self,
+        pass: &FirstPass,
+        ball: &Ball,
+        run: std::ops::Range<usize>,
+        places: &mut [u32],
+    ) -> Option<usize> {
+        let n = run.len();
+        if n == 0 {
+            return Some(0);
+        }
+        // Whole chunks of four, the last reaching into the next run (or the padding):
+        // its lanes past the run's end are masked off.
+        let chunks = n.div_ceil(LANES);
+        let span = run.start..run.start + chunks * LANES;
+        let room = places.get_mut(..chunks * LANES)?;
+        let (xs, ys, zs, bs) = (
+            self.xs.get(span.clone())?,
+            self.ys.get(span.clone())?,
+            self.zs.get(span.clone())?,
+            self.bases.get(span)?,
+        );
+        let tail = u32::MAX >> (32 - (n - (chunks - 1) * LANES));
+        let mut kept = 0;
+        let mut step = |i: usize, live: u32| {
+            let at = i * LANES..(i + 1) * LANES;
+            let (Some(x), Some(y), Some(z), Some(b)) = (
+                xs.get(at.clone()),
+                ys.get(at.clone()),
+                zs.get(at.clone()),
+                bs.get(at.clone()),
+            ) else {
+                return;
+            };
+            let (maybe, sure) = pass.test::<BASE>(x, y, z, b);
+            let (maybe, mut sure) = (maybe & live, sure & live);
+            let k = run.start + i * LANES;
+            if maybe != sure {
+                sure = self.settle(k, maybe & !sure, sure, ball);
+            }
+            // Branch-free: the kept lanes' places written over the next four, as many
+            // of them counted as were kept.
+            if let Some(to) = room.get_mut(kept..kept + LANES) {
+                let k = k as u32;
+                let lanes = COMPACT[(sure & 0xf) as usize];
+                to.copy_from_slice(&lanes.map(|l| k + l));
+                kept += usize::from(KEPT[(sure & 0xf) as usize]);
+            }
+        };
+        for i in 0..chunks - 1 {
+            step(i, u32::MAX);
+        }
+        step(chunks - 1, tail);
+        Some(kept)
+    }
+
+    /// The places of one run of points within the ball, each tested exactly, into what
+    /// room `places` has: how many, and whether any were left out.
     #[cold]
     #[inline(never)]
-    fn settle(
+    fn scan_exactly(
         &self,
-        k: usize,
-        mut doubt: u32,
-        mut sure: u32,
-        centre: &Point3<f64>,
-        r2: f64,
-        base: (f64, f64),
-    ) -> u32 {
+        ball: &Ball,
+        run: std::ops::Range<usize>,
+        places: &mut [u32],
+    ) -> (usize, bool) {
+        let (mut kept, mut overflowed) = (0, false);
+        for k in run {
+            if self.exactly_within(k, ball) {
+                match places.get_mut(kept) {
+                    Some(place) => {
+                        *place = k as u32;
+                        kept += 1;
+                    }
+                    None => overflowed = true,
+                }
+            }
+        }
+        (kept, overflowed)
+    }
+
+    /// `sure` with the lanes of `doubt` (the points from `k`) added that are in `ball`,
+    /// in double precision: the first pass's undecided few, out of the loop.
+    #[cold]
+    #[inline(never)]
+    fn settle(&self, k: usize, mut doubt: u32, mut sure: u32, ball: &Ball) -> u32 {
         while doubt != 0 {
             let l = doubt.trailing_zeros();
             doubt &= doubt - 1;
-            if self.exactly_within(k + l as usize, centre, r2, base) {
+            if self.exactly_within(k + l as usize, ball) {
                 sure |= 1 << l;
             }
         }
         sure
     }
 
-    /// Whether the point at `k` is within `sqrt(r2)` of `centre` with its base angle in
-    /// `[lo, hi]`, in double precision.
-    fn exactly_within(
-        &self,
-        k: usize,
-        centre: &Point3<f64>,
-        r2: f64,
-        (lo, hi): (f64, f64),
-    ) -> bool {
-        let (q, b) = self.exact[k];
-        let d2 = (q[0] - centre.x).powi(2) + (q[1] - centre.y).powi(2) + (q[2] - centre.z).powi(2);
-        d2 <= r2 && b >= lo && b <= hi
+    /// Whether the point at `k` is in `ball`, in double precision.
+    fn exactly_within(&self, k: usize, ball: &Ball) -> bool {
+        let Some(&(q, b)) = self.exact.get(k) else {
+            return false;
+        };
+        let c = ball.centre;
+        let d2 = (q[0] - c.x).powi(2) + (q[1] - c.y).powi(2) + (q[2] - c.z).powi(2);
+        d2 <= ball.r2 && b >= ball.base.0 && b <= ball.base.1
     }
 }
