@@ -335,6 +335,86 @@ fn the_table_s_index_is_exact_at_the_radius_and_the_interval_s_ends() {
     }
 }
 
+/// The base interval the table's gathers take, computed from the query's point
+/// (`ArmModel::base_interval`), against brute force: the base angle of every point of
+/// the ball round the point (by the inverse kinematics) is in it, on the query's turn;
+/// and it is the preimage box's, computed from the configuration. On the youBot and on
+/// the UR5 (whose shoulder is offset sideways from the pan axis), at random
+/// configurations and radii up to the gather's.
+#[test]
+fn the_base_interval_holds_the_base_angle_of_every_point_of_the_ball() {
+    let ur5 = limen::arm::LoadedArm::from_file(
+        &std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("arms/ur5.toml"),
+    )
+    .unwrap()
+    .arm;
+    check_base_interval(&LevelledArm::youbot(), 21);
+    check_base_interval(&ur5, 22);
+}
+
+fn check_base_interval<A: ArmModel>(arm: &A, seed: u64) {
+    use std::f64::consts::TAU;
+    let mut rng = SplitMix64::new(seed);
+    let (mut bounded, mut points) = (0, 0);
+    for _ in 0..400 {
+        let p = commands_of(arm, &mut rng);
+        let Ok(ik) = arm.inverse(&p) else { continue };
+        let q = ik.angles.actuated();
+        let at = arm.forward(&q);
+        let r = rng.range(0.001, 0.05);
+        let within = arm.base_interval(&q, &at, r);
+        let from_box = arm.preimage_box(&q, r)[0];
+        for (a, b) in [(within.lo, from_box.lo), (within.hi, from_box.hi)] {
+            assert!(
+                a == b || (a - b).abs() < 1e-12,
+                "{}: at {at}, radius {r}: {within:?} from the point, {from_box:?} from the box",
+                arm.name()
+            );
+        }
+        if !(within.lo.is_finite() && within.hi.is_finite()) {
+            continue;
+        }
+        bounded += 1;
+        for _ in 0..50 {
+            // A point of the ball, many of them near its surface.
+            let d = [0, 1, 2].map(|_| rng.range(-1.0, 1.0));
+            let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
+            if !(n > 1e-6 && n <= 1.0) {
+                continue;
+            }
+            let s = r * (0.5 + 0.5 * rng.unit()).min(1.0) / n;
+            let x = Point3::new(at.x + s * d[0], at.y + s * d[1], at.z + s * d[2]);
+            let Ok(other) = arm.inverse(&x) else { continue };
+            // The other point's configuration on the query's turn.
+            let b = other.angles.theta_rad[0];
+            let b = b + ((q[0] - b) / TAU).round() * TAU;
+            assert!(
+                within.contains(b),
+                "{}: at {at}, radius {r}: {x} has base angle {b}, outside {within:?}",
+                arm.name()
+            );
+            points += 1;
+        }
+    }
+    assert!(
+        bounded > 200 && points > 5000,
+        "{}: {bounded} bounded intervals, {points} points",
+        arm.name()
+    );
+}
+
+/// A command point anywhere round the arm's reach: of a configuration up to a radian
+/// from its home on each joint, and up to half a turn on the base.
+fn commands_of<A: ArmModel>(arm: &A, rng: &mut SplitMix64) -> Point3<f64> {
+    let home = arm.home();
+    let q = [
+        home[0] + rng.range(-3.0, 3.0),
+        home[1] + rng.range(-1.0, 1.0),
+        home[2] + rng.range(-1.0, 1.0),
+    ];
+    arm.forward(&q)
+}
+
 #[test]
 fn the_cubes_gather_the_points_of_the_query_s_joint_space_and_nothing_else() {
     let youbot = LevelledArm::youbot();

@@ -423,7 +423,12 @@ impl ArmModel for LevelledArm {
         self.core.preimage_box(q, radius_m)
     }
 
-    fn base_interval(&self, q: &Actuated, radius_m: f64) -> crate::arm::Interval {
-        self.core.base_interval(q, radius_m)
+    fn base_interval(
+        &self,
+        q: &Actuated,
+        point: &Point3<f64>,
+        radius_m: f64,
+    ) -> crate::arm::Interval {
+        self.core.base_interval_at(q[0], point, radius_m)
     }
 }

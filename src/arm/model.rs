@@ -177,8 +177,10 @@ pub trait ArmModel: Sync {
 
     /// The base joint's interval of [`preimage_box`](ArmModel::preimage_box), which is
     /// what tells apart the places that overlap in space on different turns of the base
-    /// or on its far side: an arm may compute it alone, faster.
-    fn base_interval(&self, q: &Actuated, radius_m: f64) -> Interval {
+    /// or on its far side. `point` is `forward(q)`, which the caller has at hand: an arm
+    /// may compute the interval from it alone, faster (the default ignores it).
+    fn base_interval(&self, q: &Actuated, point: &Point3<f64>, radius_m: f64) -> Interval {
+        let _ = point;
         self.preimage_box(q, radius_m)[0]
     }
 

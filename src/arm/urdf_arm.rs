@@ -1364,16 +1364,20 @@ impl ArmModel for UrdfArm {
             );
             Interval::new(lo.min(hi), lo.max(hi))
         });
-        out[0] = self.base_interval(q, radius_m);
+        out[0] = about_base(q, e.core.base_half_width(&theta, radius_m));
         out
     }
 
-    fn base_interval(&self, q: &Actuated, radius_m: f64) -> Interval {
+    fn base_interval(&self, q: &Actuated, point: &Point3<f64>, radius_m: f64) -> Interval {
         let Some(e) = self.exact() else {
             return Interval::EVERYTHING;
         };
-        e.core
-            .base_half_width(&e.theta(q), radius_m)
-            .map_or(Interval::EVERYTHING, |h| Interval::new(q[0] - h, q[0] + h))
+        about_base(q, e.core.base_half_width_at(&e.local(point), radius_m))
     }
+}
+
+/// The base angles within `half` of `q`'s (joint space has no wrap here: a range may be
+/// wider than a turn); every angle where the ball holds the axis (`half` None).
+fn about_base(q: &Actuated, half: Option<f64>) -> Interval {
+    half.map_or(Interval::EVERYTHING, |h| Interval::new(q[0] - h, q[0] + h))
 }

@@ -61,6 +61,42 @@ pub struct PlanarSolution {
     pub shoulder_distance_m: f64,
 }
 
+/// Half the base angle that the configurations of a ball of `radius_m` span, for a ball
+/// at `axis_distance_m` from the yaw axis of an arm whose pitch plane is `lateral_m` to
+/// the side of it (with a margin); None when the ball reaches the axis, or the cylinder
+/// of that radius round it where the base angle turns fastest. A point at distance `s`
+/// from the axis and azimuth `a` has base angle `a - asin(lateral / s)`: over the ball,
+/// `a` is within `asin(r / d)` of the centre's, and `s` in `[d - r, d + r]`, where
+/// `asin(lateral / s)` moves most towards `d - r` (it falls and is convex in `s`).
+fn half_width(axis_distance_m: f64, lateral_m: f64, radius_m: f64) -> Option<f64> {
+    let (d, r, lateral) = (axis_distance_m, radius_m.max(0.0), lateral_m.abs());
+    let inner = d - r;
+    (inner > lateral).then(|| {
+        let azimuth = (r / d).asin();
+        let offset = if lateral > 0.0 {
+            (lateral / inner).asin() - (lateral / d).asin()
+        } else {
+            0.0
+        };
+        azimuth + offset + 1e-9
+    })
+}
+
+/// The base angles within `half` of `theta1`; every angle where the ball holds the axis
+/// (`half` None) or where the interval crosses theta1 = +-pi (it would need two index
+/// ranges).
+fn about(theta1: f64, half: Option<f64>) -> Interval {
+    let Some(half) = half else {
+        return Interval::EVERYTHING;
+    };
+    let (lo, hi) = (theta1 - half, theta1 + half);
+    if lo > -std::f64::consts::PI && hi < std::f64::consts::PI {
+        Interval::new(lo, hi)
+    } else {
+        Interval::EVERYTHING
+    }
+}
+
 impl YawPitchPitch {
     /// Full reach from the first pitch axis, L1 + L2, metres.
     pub fn reach_m(&self) -> f64 {
@@ -95,9 +131,15 @@ impl YawPitchPitch {
     /// Half the base angle that a ball of `radius_m` about the point spans, seen from the
     /// yaw axis (with a margin); None when the ball holds the axis.
     pub fn base_half_width(&self, theta: &Actuated, radius_m: f64) -> Option<f64> {
-        let radius = self.axis_distance_m(theta);
-        let r = radius_m.max(0.0);
-        (radius > r).then(|| (r / radius).asin() + 1e-9)
+        half_width(self.axis_distance_m(theta), self.lateral_m, radius_m)
+    }
+
+    /// [`base_half_width`](Self::base_half_width) for the configuration whose point is
+    /// `point`: the same, from the point's own distance from the yaw axis, without the
+    /// forward kinematics.
+    pub fn base_half_width_at(&self, point: &Point3<f64>, radius_m: f64) -> Option<f64> {
+        let (dx, dy) = (point.x - self.axis_x_m, point.y - self.axis_y_m);
+        half_width((dx * dx + dy * dy).sqrt(), self.lateral_m, radius_m)
     }
 
     /// The point's position.
@@ -253,16 +295,14 @@ impl YawPitchPitch {
 
     /// The base angle's interval of [`preimage_box`](Self::preimage_box).
     pub fn base_interval(&self, theta: &Actuated, radius_m: f64) -> Interval {
-        let Some(half) = self.base_half_width(theta, radius_m.max(0.0)) else {
-            return Interval::EVERYTHING;
-        };
-        let (lo, hi) = (theta[0] - half, theta[0] + half);
-        // An interval that crosses theta1 = +-pi would need two index ranges; take all.
-        if lo > -std::f64::consts::PI && hi < std::f64::consts::PI {
-            Interval::new(lo, hi)
-        } else {
-            Interval::EVERYTHING
-        }
+        about(theta[0], self.base_half_width(theta, radius_m))
+    }
+
+    /// [`base_interval`](Self::base_interval) for the configuration of base angle `theta1`
+    /// whose point is `point`, from the point's distance from the yaw axis
+    /// ([`base_half_width_at`](Self::base_half_width_at)).
+    pub fn base_interval_at(&self, theta1: f64, point: &Point3<f64>, radius_m: f64) -> Interval {
+        about(theta1, self.base_half_width_at(point, radius_m))
     }
 
     /// A box of model angles that holds every branch configuration whose point is within

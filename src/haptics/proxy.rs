@@ -621,7 +621,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                     } else if let Some(voxels) = &self.voxels {
                         // The cells give each point's place in their own order, where the
                         // renderer keeps its record too: the copy reads memory in order.
-                        let within = self.arm.base_interval(&q, radius);
+                        let within = self.arm.base_interval(&q, &centre, radius);
                         let payload = &self.voxel_payload;
                         let got =
                             voxels.gather(&within, &centre, self.gather_radius_m, &mut self.places);
