@@ -585,21 +585,36 @@ fn bench_gathers<A: ArmModel + ?Sized>(
         for (p, q) in at.iter().take(100) {
             renderer.gather_at(p, q, &mut found);
         }
-        hoods.push((hood, renderer, at, found, Vec::new(), 0usize));
+        hoods.push((hood, renderer, at, found, Vec::new(), 0usize, 0.0));
     }
+    // The clock's own cost, taken off each timed gather: reading it twice costs about as
+    // much as a fast gather on some machines.
+    let clock_us = {
+        let mut empty: Vec<f64> = (0..1000)
+            .map(|_| Instant::now().elapsed().as_secs_f64() * 1e6)
+            .collect();
+        empty.sort_by(f64::total_cmp);
+        quantile(&empty, 0.5)
+    };
     for _ in 0..ROUNDS {
-        for (_, renderer, at, found, us, points) in &mut hoods {
+        for (_, renderer, at, found, us, points, batch_us) in &mut hoods {
+            // The mean from the whole round untimed; the tail from each gather timed.
+            let t = Instant::now();
+            for (p, q) in at.iter() {
+                renderer.gather_at(p, q, found);
+            }
+            *batch_us += t.elapsed().as_secs_f64() * 1e6;
             for (p, q) in at.iter() {
                 let t = Instant::now();
                 renderer.gather_at(p, q, found);
-                us.push(t.elapsed().as_secs_f64() * 1e6);
+                us.push((t.elapsed().as_secs_f64() * 1e6 - clock_us).max(0.0));
                 *points += found.len();
             }
         }
     }
     let mut rows = Vec::new();
-    for (hood, _, _, _, mut us, points) in hoods {
-        let mean = us.iter().sum::<f64>() / us.len().max(1) as f64;
+    for (hood, _, _, _, mut us, points, batch_us) in hoods {
+        let mean = batch_us / us.len().max(1) as f64;
         us.sort_by(f64::total_cmp);
         let p99 = quantile(&us, 0.99);
         rows.push((
@@ -626,7 +641,7 @@ fn bench_gathers<A: ArmModel + ?Sized>(
             kd.1 / p99
         );
     }
-    println!("(kdtree / this: how many times faster than the kd-tree, on the mean / at p99; the kd-tree's points include other surfaces' where they overlap)");
+    println!("(kdtree / this: how many times faster than the kd-tree, on the mean / at p99; the mean is of whole rounds untimed, the p99 and max of each gather timed, less the clock's own {:.3} us; the kd-tree's points include other surfaces' where they overlap)", clock_us);
     Ok(())
 }
 
