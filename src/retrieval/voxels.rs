@@ -370,8 +370,14 @@ impl VoxelIndex {
                     first,
                     lowest,
                     heights: (highest - lowest + 1) as u32,
+                    // (A NaN angle, which sampling never gives, leaves the range NaN:
+                    // then the column is neither skipped nor spared the base test.)
                     base: angles.fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), b| {
-                        (lo.min(b), hi.max(b))
+                        if b.is_nan() || lo.is_nan() {
+                            (f64::NAN, f64::NAN)
+                        } else {
+                            (lo.min(b), hi.max(b))
+                        }
                     }),
                 };
             }
