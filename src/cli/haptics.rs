@@ -486,7 +486,9 @@ pub fn run_bench(args: BenchArgs) -> Result<()> {
         std::hint::black_box(limen::arm::ArmModel::inverse(arm, &p).is_ok());
         0
     }));
-    let (mut proxies, mut table_bound) = (Vec::new(), None);
+    // Room for every proxy up front: a push that grew the vector inside a timed tick
+    // would put the copy (up to a few hundred microseconds) into the table's worst tick.
+    let (mut proxies, mut table_bound) = (Vec::with_capacity(n), None);
     for choice in RendererChoice::ALL {
         let renderer = choice.build(arm, Some(&cloud), &args.haptic.proxy_params())?;
         let mut t = Teleoperator::new(arm, renderer, config.clone())?;
