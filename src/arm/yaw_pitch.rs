@@ -128,8 +128,9 @@ impl YawPitchPitch {
         self.rho(theta).hypot(self.lateral_m)
     }
 
-    /// Half the base angle that a ball of `radius_m` about the point spans, seen from the
-    /// yaw axis (with a margin); None when the ball holds the axis.
+    /// Half the base angle that the configurations of a ball of `radius_m` about the point
+    /// span (with a margin; a shoulder offset sideways widens it); None when the ball
+    /// reaches the yaw axis, or the cylinder of the offset's radius round it.
     pub fn base_half_width(&self, theta: &Actuated, radius_m: f64) -> Option<f64> {
         half_width(self.axis_distance_m(theta), self.lateral_m, radius_m)
     }

@@ -312,7 +312,7 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     voxels: Option<VoxelIndex>,
     /// For every point of `voxels`, in its order, what a gather copies of it.
     voxel_payload: Vec<Filed>,
-    /// The table's places of one gather.
+    /// The table's places of one gather (empty for the other neighbourhoods).
     places: Vec<u32>,
     /// The proxy's configuration at the end of the last update, and where it was.
     proxy_q: Option<(Point3<f64>, Actuated)>,
@@ -449,6 +449,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             name: "arm",
             problem: "turning its base joint does not turn the arm about an axis".into(),
         })?;
+        let places = vec![0; if voxels.is_some() { BUFFER } else { 0 }];
         Ok(CloudRenderer {
             arm,
             cloud,
@@ -456,7 +457,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             tree,
             voxels,
             voxel_payload,
-            places: vec![0; BUFFER],
+            places,
             proxy_q: None,
             kd,
             offset,
