@@ -357,7 +357,7 @@ fn check_base_interval<A: ArmModel>(arm: &A, seed: u64) {
     let mut rng = SplitMix64::new(seed);
     let (mut bounded, mut points) = (0, 0);
     for _ in 0..400 {
-        let p = commands_of(arm, &mut rng);
+        let p = point_near_home(arm, &mut rng);
         let Ok(ik) = arm.inverse(&p) else { continue };
         let q = ik.angles.actuated();
         let at = arm.forward(&q);
@@ -376,13 +376,14 @@ fn check_base_interval<A: ArmModel>(arm: &A, seed: u64) {
         }
         bounded += 1;
         for _ in 0..50 {
-            // A point of the ball, many of them near its surface.
+            // A point of the ball's outer half, in a uniform direction: where an interval
+            // too narrow shows first.
             let d = [0, 1, 2].map(|_| rng.range(-1.0, 1.0));
             let n = (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt();
             if !(n > 1e-6 && n <= 1.0) {
                 continue;
             }
-            let s = r * (0.5 + 0.5 * rng.unit()).min(1.0) / n;
+            let s = r * (0.5 + 0.5 * rng.unit()) / n;
             let x = Point3::new(at.x + s * d[0], at.y + s * d[1], at.z + s * d[2]);
             let Ok(other) = arm.inverse(&x) else { continue };
             // The other point's configuration on the query's turn.
@@ -403,9 +404,9 @@ fn check_base_interval<A: ArmModel>(arm: &A, seed: u64) {
     );
 }
 
-/// A command point anywhere round the arm's reach: of a configuration up to a radian
-/// from its home on each joint, and up to half a turn on the base.
-fn commands_of<A: ArmModel>(arm: &A, rng: &mut SplitMix64) -> Point3<f64> {
+/// A point anywhere round the arm's reach: of a configuration up to a radian from its
+/// home on each joint, and up to half a turn on the base.
+fn point_near_home<A: ArmModel>(arm: &A, rng: &mut SplitMix64) -> Point3<f64> {
     let home = arm.home();
     let q = [
         home[0] + rng.range(-3.0, 3.0),

@@ -554,8 +554,9 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     }
 
     /// Gather the local points round the proxy: those within the gather radius, copied
-    /// into the local points as the neighbourhood finds them (the table's from its own
-    /// records, in its order), the A1 wall points then put after the others.
+    /// into the local points in the order the neighbourhood finds them (the table's from
+    /// its own records, by the places it wrote), the A1 wall points then put after the
+    /// others.
     fn gather(&mut self) {
         let centre = self.proxy;
         let r2 = self.gather_radius_m * self.gather_radius_m;
