@@ -102,13 +102,11 @@ fn gather(c: &mut Criterion) {
             .iter()
             .filter_map(|(p, base)| Some((*p, r.configuration_of(p, *base)?)))
             .collect();
-        let mut found = Vec::with_capacity(1 << 15);
         let mut k = 0usize;
         g.bench_function(nb.name(), |b| {
             b.iter(|| {
                 k = (k + 1) % at.len();
-                r.gather_at(&at[k].0, &at[k].1, &mut found);
-                black_box(found.len())
+                black_box(r.gather_at(&at[k].0, &at[k].1))
             })
         });
     }

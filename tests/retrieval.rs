@@ -464,18 +464,19 @@ fn gather_against_brute_force<A: ArmModel>(arm: &A, spacing: f64, round_axis: bo
             ));
         }
     }
-    let (mut a, mut b, mut c) = (Vec::new(), Vec::new(), Vec::new());
     let (mut nonempty, mut kd_more) = (0, 0);
     for (p, base) in &at {
         let Some(q) = table.configuration_of(p, *base) else {
             continue;
         };
-        table.gather_at(p, &q, &mut a);
-        tree.gather_at(p, &q, &mut b);
-        kd.gather_at(p, &q, &mut c);
-        let sa: BTreeSet<usize> = a.iter().copied().collect();
-        let sb: BTreeSet<usize> = b.iter().copied().collect();
-        let sc: BTreeSet<usize> = c.iter().copied().collect();
+        // Each gather's count is its list's length.
+        let gathered = |r: &mut CloudRenderer<_>| {
+            let n = r.gather_at(p, &q);
+            let found: Vec<usize> = r.local_indices().collect();
+            assert_eq!(n, found.len());
+            found.into_iter().collect::<BTreeSet<usize>>()
+        };
+        let (sa, sb, sc) = (gathered(&mut table), gathered(&mut tree), gathered(&mut kd));
         // Brute force: the kd-tree's points (every point within the radius) whose
         // configuration is in the box.
         let brute: BTreeSet<usize> = {

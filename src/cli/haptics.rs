@@ -583,11 +583,10 @@ fn bench_gathers<A: ArmModel + ?Sized>(
             .iter()
             .filter_map(|(p, base)| Some((*p, renderer.configuration_of(p, *base)?)))
             .collect();
-        let mut found = Vec::with_capacity(1 << 15);
         for (p, q) in at.iter().take(100) {
-            renderer.gather_at(p, q, &mut found);
+            renderer.gather_at(p, q);
         }
-        hoods.push((hood, renderer, at, found, Vec::new(), 0usize, 0.0));
+        hoods.push((hood, renderer, at, Vec::new(), 0usize, 0.0));
     }
     // The clock's own cost, taken off each timed gather: reading it twice costs about as
     // much as a fast gather on some machines.
@@ -599,23 +598,23 @@ fn bench_gathers<A: ArmModel + ?Sized>(
         quantile(&empty, 0.5)
     };
     for _ in 0..ROUNDS {
-        for (_, renderer, at, found, us, points, batch_us) in &mut hoods {
+        for (_, renderer, at, us, points, batch_us) in &mut hoods {
             // The mean from the whole round untimed; the tail from each gather timed.
             let t = Instant::now();
             for (p, q) in at.iter() {
-                renderer.gather_at(p, q, found);
+                std::hint::black_box(renderer.gather_at(p, q));
             }
             *batch_us += t.elapsed().as_secs_f64() * 1e6;
             for (p, q) in at.iter() {
                 let t = Instant::now();
-                renderer.gather_at(p, q, found);
+                let found = std::hint::black_box(renderer.gather_at(p, q));
                 us.push((t.elapsed().as_secs_f64() * 1e6 - clock_us).max(0.0));
-                *points += found.len();
+                *points += found;
             }
         }
     }
     let mut rows = Vec::new();
-    for (hood, _, _, _, mut us, points, batch_us) in hoods {
+    for (hood, _, _, mut us, points, batch_us) in hoods {
         let mean = batch_us / us.len().max(1) as f64;
         us.sort_by(f64::total_cmp);
         let p99 = quantile(&us, 0.99);

@@ -20,20 +20,26 @@ pub(super) struct Filed {
     pub(super) code: u8,
 }
 
-/// The local points, `[0, len)` of each column: offset position in three columns (for
-/// the distance loops), and each point's whole record beside them (for the few points a
-/// loop looks at further). [`put_fixed_first`](Self::put_fixed_first) puts first the
-/// points that are obstacles whatever the base angle, then the A1 wall points.
+/// The local points: offset position in three columns (for the distance loops), and each
+/// point's whole record beside them (for the few points a loop looks at further); first
+/// the points that are obstacles whatever the base angle (turn NaN, "fixed"), then the A1
+/// wall points. They are in place as they are added, without a partition: the buffers
+/// are twice [`BUFFER`] long, the fixed points fill down from the middle and the wall
+/// points up from it, so that the points are `[middle - fixed, middle + walls)`, in that
+/// order, and a point's place is chosen without a branch.
 #[derive(Clone, Debug, Default)]
 pub(super) struct LocalPoints {
-    pub(super) x: Vec<f64>,
-    pub(super) y: Vec<f64>,
-    pub(super) z: Vec<f64>,
-    pub(super) record: Vec<Filed>,
-    len: usize,
-    /// How many of them are A1 wall points.
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    record: Vec<Filed>,
+    /// How many fixed points, and how many A1 wall points.
+    fixed: usize,
     walls: usize,
 }
+
+/// Where the fixed points end and the wall points begin, in the buffers.
+const MIDDLE: usize = BUFFER;
 
 impl LocalPoints {
     /// Room for [`BUFFER`] points (allocated once, here).
@@ -46,80 +52,118 @@ impl LocalPoints {
             code: 0,
         };
         LocalPoints {
-            x: vec![0.0; BUFFER],
-            y: vec![0.0; BUFFER],
-            z: vec![0.0; BUFFER],
-            record: vec![none; BUFFER],
-            len: 0,
+            x: vec![0.0; 2 * BUFFER],
+            y: vec![0.0; 2 * BUFFER],
+            z: vec![0.0; 2 * BUFFER],
+            record: vec![none; 2 * BUFFER],
+            fixed: 0,
             walls: 0,
         }
     }
 
     /// Number of local points.
     pub(super) fn len(&self) -> usize {
-        self.len
+        self.fixed + self.walls
+    }
+
+    /// How many of them are fixed points: `[0, fixed)` are, the rest are A1 wall points.
+    pub(super) fn fixed(&self) -> usize {
+        self.fixed
+    }
+
+    /// The buffers' range of the points.
+    fn span(&self) -> std::ops::Range<usize> {
+        MIDDLE - self.fixed..MIDDLE + self.walls
+    }
+
+    /// The points' x, y and z, metres, and their records, each `[0, len)`.
+    pub(super) fn xs(&self) -> &[f64] {
+        self.x.get(self.span()).unwrap_or_default()
+    }
+
+    pub(super) fn ys(&self) -> &[f64] {
+        self.y.get(self.span()).unwrap_or_default()
+    }
+
+    pub(super) fn zs(&self) -> &[f64] {
+        self.z.get(self.span()).unwrap_or_default()
+    }
+
+    pub(super) fn records(&self) -> &[Filed] {
+        self.record.get(self.span()).unwrap_or_default()
     }
 
     /// The local points' indices in the cloud.
-    pub(super) fn indices(&self) -> impl Iterator<Item = u32> + '_ {
-        self.record[..self.len].iter().map(|r| r.index)
+    pub(super) fn indices(&self) -> impl ExactSizeIterator<Item = u32> + '_ {
+        self.records().iter().map(|r| r.index)
     }
 
     /// No local points.
     pub(super) fn clear(&mut self) {
-        self.len = 0;
+        self.fixed = 0;
         self.walls = 0;
     }
 
     /// Add a point, unless the buffer is full: then false.
-    #[inline(always)]
     pub(super) fn push(&mut self, point: &Filed) -> bool {
-        let at = self.len;
-        let (Some(x), Some(y), Some(z), Some(record)) = (
-            self.x.get_mut(at),
-            self.y.get_mut(at),
-            self.z.get_mut(at),
-            self.record.get_mut(at),
-        ) else {
-            return false;
-        };
-        (*x, *y, *z) = (point.position[0], point.position[1], point.position[2]);
-        *record = *point;
-        self.len = at + 1;
-        self.walls += usize::from(!point.turn.is_nan());
-        true
+        self.extend(std::iter::once(point)) == 1
     }
 
-    /// Put first the points that are obstacles whatever the base angle (turn NaN), then
-    /// the A1 wall points; returns how many the first are. Nothing to do where no wall
-    /// point was gathered, as away from the A1 walls; else a wall point from the front
-    /// swapped with a fixed one from the back, as few swaps as there are misplaced.
-    pub(super) fn put_fixed_first(&mut self) -> usize {
-        let fixed = self.len - self.walls;
-        if self.walls == 0 {
-            return fixed;
-        }
-        let is_wall = |r: &Filed| !r.turn.is_nan();
-        let (mut front, mut back) = (0, self.len);
-        loop {
-            while front < back && !is_wall(&self.record[front]) {
-                front += 1;
-            }
-            while front < back && is_wall(&self.record[back - 1]) {
-                back -= 1;
-            }
-            if front + 1 >= back {
+    /// Add `points`, as many as there is room for, each written straight to its place
+    /// (chosen without a branch: below the fixed points or above the wall points): how
+    /// many were added.
+    #[inline]
+    pub(super) fn extend<P: std::borrow::Borrow<Filed>>(
+        &mut self,
+        points: impl Iterator<Item = P>,
+    ) -> usize {
+        let (mut fixed, mut walls) = (self.fixed, self.walls);
+        // The columns as slices of one length, held in registers through the loop.
+        let n = self.record.len();
+        let (Some(xs), Some(ys), Some(zs), records) = (
+            self.x.get_mut(..n),
+            self.y.get_mut(..n),
+            self.z.get_mut(..n),
+            &mut self.record[..],
+        ) else {
+            return 0;
+        };
+        for point in points {
+            if fixed + walls >= BUFFER {
                 break;
             }
-            self.swap(front, back - 1);
+            let point = point.borrow();
+            let wall = !point.turn.is_nan();
+            // (MIDDLE - 1 - fixed does not wrap: fixed + walls < BUFFER = MIDDLE.)
+            let place = if wall {
+                MIDDLE + walls
+            } else {
+                MIDDLE - 1 - fixed
+            };
+            let (Some(x), Some(y), Some(z), Some(record)) = (
+                xs.get_mut(place),
+                ys.get_mut(place),
+                zs.get_mut(place),
+                records.get_mut(place),
+            ) else {
+                break;
+            };
+            (*x, *y, *z) = (point.position[0], point.position[1], point.position[2]);
+            *record = *point;
+            walls += usize::from(wall);
+            fixed += usize::from(!wall);
         }
-        fixed
+        let added = fixed + walls - self.len();
+        (self.fixed, self.walls) = (fixed, walls);
+        added
     }
 
-    /// Swap local points `i` and `j`.
+    /// Swap local points `i` and `j` (both `< len`; else nothing happens).
     #[inline]
     pub(super) fn swap(&mut self, i: usize, j: usize) {
-        if i != j {
+        let start = MIDDLE - self.fixed;
+        let (i, j) = (start + i, start + j);
+        if i != j && i.max(j) < MIDDLE + self.walls {
             self.x.swap(i, j);
             self.y.swap(i, j);
             self.z.swap(i, j);
@@ -150,15 +194,15 @@ mod tests {
             for j in 0..20 {
                 assert!(local.push(&record(j, walls(j))));
             }
-            let fixed = local.put_fixed_first();
+            let fixed = local.fixed();
             assert_eq!(local.len(), 20);
             // Against a count by hand.
             assert_eq!(fixed, (0..20).filter(|&j| !walls(j)).count());
             for k in 0..local.len() {
-                let got = local.record[k];
+                let got = local.records()[k];
                 let j = (got.index - 100) as usize;
                 let want = record(j, walls(j));
-                assert_eq!([local.x[k], local.y[k], local.z[k]], want.position);
+                assert_eq!([local.xs()[k], local.ys()[k], local.zs()[k]], want.position);
                 assert_eq!(got.position, want.position);
                 assert_eq!(got.normal, want.normal);
                 assert_eq!(got.code, want.code);
@@ -172,44 +216,99 @@ mod tests {
     }
 
     #[test]
-    fn any_mix_of_walls_is_partitioned_with_nothing_lost() {
+    fn any_mix_of_walls_added_at_once_is_in_place_in_order() {
         let mut local = LocalPoints::new();
-        // Lengths 0 to 40, walls drawn from a multiply-shift hash of (trial, j).
+        // The model: the fixed points and the wall points, each in the order added.
+        let (mut fixed, mut walls): (Vec<usize>, Vec<usize>) = (Vec::new(), Vec::new());
+        // Lengths 0 to 40, walls drawn from a multiply-shift hash of (trial, j), added
+        // onto what is there (cleared every fifth trial), one at a time or all at once.
         for trial in 0..400u64 {
+            if trial % 5 == 0 {
+                local.clear();
+                (fixed, walls) = (Vec::new(), Vec::new());
+            }
             let n = (trial % 41) as usize;
-            let walls = |j: usize| {
-                let h = (trial * 1000 + j as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+            let first = 1000 * trial as usize;
+            let is_wall = |j: usize| {
+                let h = (j as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
                 (h >> 61) < (trial % 9)
             };
-            local.clear();
-            for j in 0..n {
-                assert!(local.push(&record(j, walls(j))));
+            let points: Vec<Filed> = (first..first + n).map(|j| record(j, is_wall(j))).collect();
+            if trial % 2 == 0 {
+                assert_eq!(local.extend(points.iter()), n);
+            } else {
+                for p in &points {
+                    assert!(local.push(p));
+                }
             }
-            let fixed = local.put_fixed_first();
-            assert_eq!(
-                fixed,
-                (0..n).filter(|&j| !walls(j)).count(),
-                "trial {trial}"
-            );
-            for k in 0..n {
-                let j = (local.record[k].index - 100) as usize;
-                assert_eq!(k < fixed, !walls(j), "trial {trial}, point {k}");
-                assert_eq!(local.x[k], j as f64, "trial {trial}: a column out of step");
+            for j in first..first + n {
+                if is_wall(j) {
+                    walls.push(j);
+                } else {
+                    fixed.push(j);
+                }
             }
-            let mut seen: Vec<u32> = local.indices().collect();
-            seen.sort_unstable();
-            assert_eq!(seen, (100..100 + n as u32).collect::<Vec<u32>>());
+            // The fixed points last added first (they fill down), then the walls in order.
+            let want: Vec<usize> = fixed.iter().rev().chain(&walls).copied().collect();
+            let got: Vec<usize> = local.indices().map(|i| i as usize - 100).collect();
+            assert_eq!(got, want, "trial {trial}");
+            assert_eq!(local.fixed(), fixed.len(), "trial {trial}");
+            for (k, &j) in want.iter().enumerate() {
+                assert_eq!(
+                    local.xs()[k],
+                    j as f64,
+                    "trial {trial}: a column out of step"
+                );
+                assert_eq!(local.zs()[k], 3.0 * j as f64);
+                assert_eq!(local.records()[k].turn.is_nan(), k < fixed.len());
+            }
         }
     }
 
     #[test]
-    fn a_full_buffer_refuses_more() {
+    fn a_swap_moves_whole_points_and_nothing_else() {
         let mut local = LocalPoints::new();
-        for j in 0..BUFFER {
-            assert!(local.push(&record(j, false)));
+        for j in 0..10 {
+            assert!(local.push(&record(j, j >= 4)));
         }
-        assert!(!local.push(&record(0, false)));
+        let before: Vec<u32> = local.indices().collect();
+        local.swap(5, 8);
+        local.swap(2, 10); // beyond the points: nothing
+        let mut want = before.clone();
+        want.swap(5, 8);
+        assert_eq!(local.indices().collect::<Vec<u32>>(), want);
+        assert_eq!(local.xs()[5], f64::from(want[5] - 100));
+        assert_eq!(local.ys()[8], 2.0 * f64::from(want[8] - 100));
+    }
+
+    #[test]
+    fn a_full_buffer_takes_what_fits_and_says_so() {
+        let mut local = LocalPoints::new();
+        for j in 0..BUFFER - 10 {
+            assert!(local.push(&record(j, j % 3 == 0)));
+        }
+        let walls_before = local.len() - local.fixed();
+        let points: Vec<Filed> = (0..40).map(|j| record(j, j % 2 == 0)).collect();
+        assert_eq!(local.extend(points.iter()), 10);
         assert_eq!(local.len(), BUFFER);
+        assert_eq!(
+            local.len() - local.fixed(),
+            walls_before + 5,
+            "five walls of the ten"
+        );
+        assert!(!local.push(&record(0, false)));
+        assert!(!local.push(&record(0, true)));
+        assert_eq!(local.len(), BUFFER);
+        // All walls, or none: the buffer holds BUFFER either way.
+        for wall in [true, false] {
+            local.clear();
+            assert_eq!(local.extend((0..BUFFER).map(|j| record(j, wall))), BUFFER);
+            assert!(!local.push(&record(0, wall)));
+            assert_eq!(
+                (local.len(), local.fixed()),
+                (BUFFER, if wall { 0 } else { BUFFER })
+            );
+        }
         local.clear();
         assert_eq!(local.len(), 0);
     }

@@ -515,18 +515,13 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     }
 
     /// Gather the local points round `proxy_in_robot` as a tick does when its proxy has
-    /// moved far enough, and return the cloud indices of those kept (into `out`, cleared
-    /// first; `out` is the caller's, so that a benchmark measures the gather, not an
-    /// allocation). The next update gathers afresh round its own proxy. `proxy_q` is the
-    /// proxy's configuration (actuated joints, on its turn of the base joint), as a tick
-    /// has it from the last: the gather takes the points of the proxy's own part of
-    /// joint space round it.
-    pub fn gather_at(
-        &mut self,
-        proxy_in_robot: &Point3<f64>,
-        proxy_q: &Actuated,
-        out: &mut Vec<usize>,
-    ) {
+    /// moved far enough, and return how many were kept ([`local_indices`](Self::local_indices)
+    /// gives them; nothing is copied out, so that a benchmark measures the gather alone).
+    /// The next update gathers afresh round its own proxy. `proxy_q` is the proxy's
+    /// configuration (actuated joints, on its turn of the base joint), as a tick has it
+    /// from the last: the gather takes the points of the proxy's own part of joint space
+    /// round it.
+    pub fn gather_at(&mut self, proxy_in_robot: &Point3<f64>, proxy_q: &Actuated) -> usize {
         let (proxy, theta1, known) = (self.proxy, self.theta1, self.proxy_q);
         self.proxy = *proxy_in_robot;
         self.theta1 = proxy_q[0];
@@ -534,8 +529,13 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         self.gather();
         (self.proxy, self.theta1, self.proxy_q) = (proxy, theta1, known);
         self.gathered = false;
-        out.clear();
-        out.extend(self.local.indices().map(|i| i as usize));
+        self.local.len()
+    }
+
+    /// The cloud indices of the local points: those the last gather kept (a tick's or
+    /// [`gather_at`](Self::gather_at)'s), in the renderer's order.
+    pub fn local_indices(&self) -> impl ExactSizeIterator<Item = usize> + '_ {
+        self.local.indices().map(|i| i as usize)
     }
 
     /// Times the local buffer was full and points were left out.
@@ -553,10 +553,9 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         &self.offset
     }
 
-    /// Gather the local points round the proxy: those within the gather radius, copied
-    /// into the local points in the order the neighbourhood finds them (the table's from
-    /// its own records, by the places it wrote), the A1 wall points then put after the
-    /// others.
+    /// Gather the local points round the proxy: those within the gather radius, each
+    /// copied once into the local points as the neighbourhood finds it (the table's from
+    /// its own records, by the places it wrote), the A1 wall points after the others.
     fn gather(&mut self) {
         let centre = self.proxy;
         let r2 = self.gather_radius_m * self.gather_radius_m;
@@ -566,28 +565,27 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         // The tree's and the kd-tree's points, by index in the cloud.
         let (offset, normals, turns) = (&self.offset, &self.normals, &self.turns);
         let surfaces = self.cloud.surfaces();
-        let mut keep = |i: u32| {
+        let record = |i: u32| {
             let i = i as usize;
-            overflow |= !local.push(&Filed {
+            Filed {
                 position: offset[i],
                 normal: normals[i],
                 turn: turns[i],
                 index: i as u32,
                 code: surfaces[i].code(),
-            });
+            }
         };
         let (thinned, kept) = (&self.thinned.0, &self.thinned.1);
         match self.params.neighbourhood {
             Neighbourhood::KdTree => {
-                // The baseline allocates its result; it is not the real-time path.
-                let found = self
-                    .kd
-                    .as_ref()
-                    .map(|kd| kd.within(&centre, self.gather_radius_m))
-                    .unwrap_or_default();
-                self.count_visits(found.len());
-                for i in found {
-                    keep(kept[i]);
+                // The baseline allocates its result (kiddo's); it is not the real-time
+                // path.
+                if let Some(kd) = &self.kd {
+                    let found = kd.within_iter(&centre, self.gather_radius_m);
+                    let n = found.len();
+                    self.count_visits(n);
+                    let points = found.filter_map(|i| kept.get(i)).map(|&i| record(i));
+                    overflow |= local.extend(points) != n;
                 }
             }
             mode => {
@@ -615,7 +613,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                                     + (y[1] - centre.y).powi(2)
                                     + (y[2] - centre.z).powi(2);
                                 if d2 <= r2 {
-                                    keep(kept[i]);
+                                    overflow |= !local.push(&record(kept[i]));
                                 }
                             }
                             self.count_visits(visited);
@@ -624,20 +622,20 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                         // The cells give each point's place in their own order, where the
                         // renderer keeps its record too: the copy reads memory in order.
                         let within = self.arm.base_interval(&q, &centre, radius);
-                        let payload = &self.voxel_payload;
+                        let payload: &[Filed] = &self.voxel_payload;
                         let got =
                             voxels.gather(&within, &centre, self.gather_radius_m, &mut self.places);
                         overflow |= got.overflowed;
-                        for &k in &self.places[..got.kept] {
-                            overflow |= !payload.get(k as usize).is_some_and(|f| local.push(f));
-                        }
+                        let places = &self.places[..got.kept];
+                        let points = places.iter().filter_map(|&k| payload.get(k as usize));
+                        overflow |= local.extend(points) != places.len();
                         self.count_visits(got.read);
                     }
                 }
             }
         }
         self.count_visits(local.len());
-        self.walls = local.put_fixed_first();
+        self.walls = local.fixed();
         self.seen = local.len();
         self.local = local;
         if overflow {
@@ -702,7 +700,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let mut seen = self.walls;
         self.count_visits(self.local.len() - self.walls);
         for k in self.walls..self.local.len() {
-            let off = wrap(self.local.record[k].turn - theta1);
+            let off = wrap(self.local.records()[k].turn - theta1);
             below = below.min(PI - off);
             above = above.min(PI + off);
             if self.sees(k, theta1) {
@@ -720,11 +718,11 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     /// proxy's turn it is beyond its own limit ([`base_angles`]). Decided when the points
     /// are sorted, not per use: the loops over the obstacles run over `[0, seen)`.
     fn sees(&self, k: usize, theta1: f64) -> bool {
-        let turn = self.local.record[k].turn;
+        let turn = self.local.records()[k].turn;
         if turn.is_nan() {
             return true;
         }
-        self.base_limits[usize::from(self.local.record[k].code)]
+        self.base_limits[usize::from(self.local.records()[k].code)]
             .is_none_or(|l| l.slack(theta1 + wrap(turn - theta1)) < 0.0)
     }
 
@@ -836,9 +834,9 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             for ((((b, disc), px), py), pz) in bs
                 .iter_mut()
                 .zip(discs.iter_mut())
-                .zip(&self.local.x[from..to])
-                .zip(&self.local.y[from..to])
-                .zip(&self.local.z[from..to])
+                .zip(&self.local.xs()[from..to])
+                .zip(&self.local.ys()[from..to])
+                .zip(&self.local.zs()[from..to])
             {
                 let (rx, ry, rz) = (x.x - px, x.y - py, x.z - pz);
                 *b = direction.x * rx + direction.y * ry + direction.z * rz;
@@ -894,9 +892,9 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let d2 = &mut self.scratch[..n];
         for (((d, a), b), c) in d2
             .iter_mut()
-            .zip(&self.local.x[..n])
-            .zip(&self.local.y[..n])
-            .zip(&self.local.z[..n])
+            .zip(&self.local.xs()[..n])
+            .zip(&self.local.ys()[..n])
+            .zip(&self.local.zs()[..n])
         {
             let (dx, dy, dz) = (x.x - a, x.y - b, x.z - c);
             *d = dx * dx + dy * dy + dz * dz;
@@ -916,15 +914,15 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let mut nearest = [(f64::INFINITY, 0u32); Surface::MAX];
         for &k in &self.within[..within] {
             let k = k as usize;
-            let c = usize::from(self.local.record[k].code) % Surface::MAX;
+            let c = usize::from(self.local.records()[k].code) % Surface::MAX;
             let dist_sq = self.scratch[k];
             let fade = 1.0 - dist_sq / r3_sq;
             let w = fade * fade;
-            let out = Vector3::from(self.local.record[k].normal);
+            let out = Vector3::from(self.local.records()[k].normal);
             let towards = Vector3::new(
-                self.local.x[k] - x.x,
-                self.local.y[k] - x.y,
-                self.local.z[k] - x.z,
+                self.local.xs()[k] - x.x,
+                self.local.ys()[k] - x.y,
+                self.local.zs()[k] - x.z,
             );
             weight[c] += w;
             plane[c] += w * out.dot(&towards);
@@ -948,14 +946,14 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             let k = k as usize;
             let d = dist_sq.sqrt();
             let from_point = Vector3::new(
-                x.x - self.local.x[k],
-                x.y - self.local.y[k],
-                x.z - self.local.z[k],
+                x.x - self.local.xs()[k],
+                x.y - self.local.ys()[k],
+                x.z - self.local.zs()[k],
             );
             // Inward: away from the point, or failing that against its normal.
             let sphere = from_point
                 .try_normalize(1e-12)
-                .unwrap_or_else(|| -Vector3::from(self.local.record[k].normal));
+                .unwrap_or_else(|| -Vector3::from(self.local.records()[k].normal));
             let h = plane[c] / weight[c];
             let agreement = normal[c].norm() / weight[c];
             // 0 where the normals within r3 spread by 37 degrees or more, 1 below 18.

@@ -43,6 +43,15 @@ impl GlobalKdTree {
 
     /// Indices of every sample within `radius_m` of `p` (allocates: it is the baseline).
     pub fn within(&self, p: &Point3<f64>, radius_m: f64) -> Vec<usize> {
+        self.within_iter(p, radius_m).collect()
+    }
+
+    /// The same, read from the tree's own result (one allocation, kiddo's).
+    pub fn within_iter(
+        &self,
+        p: &Point3<f64>,
+        radius_m: f64,
+    ) -> impl ExactSizeIterator<Item = usize> {
         self.tree
             .query(&[p.x, p.y, p.z])
             .within::<SquaredEuclidean<f64>>(radius_m * radius_m)
@@ -50,6 +59,5 @@ impl GlobalKdTree {
             .execute()
             .into_iter()
             .map(|n| n.item as usize)
-            .collect()
     }
 }
