@@ -76,19 +76,22 @@ impl LocalPoints {
         MIDDLE - self.fixed..MIDDLE + self.walls
     }
 
-    /// The points' x, y and z, metres, and their records, each `[0, len)`.
+    /// The points' x, metres, `[0, len)` (and so on for y, z and the records).
     pub(super) fn xs(&self) -> &[f64] {
         self.x.get(self.span()).unwrap_or_default()
     }
 
+    /// The points' y, metres.
     pub(super) fn ys(&self) -> &[f64] {
         self.y.get(self.span()).unwrap_or_default()
     }
 
+    /// The points' z, metres.
     pub(super) fn zs(&self) -> &[f64] {
         self.z.get(self.span()).unwrap_or_default()
     }
 
+    /// The points' records.
     pub(super) fn records(&self) -> &[Filed] {
         self.record.get(self.span()).unwrap_or_default()
     }
