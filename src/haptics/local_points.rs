@@ -26,17 +26,21 @@ pub(super) struct Filed {
 /// wall points. They are in place as they are added, without a partition: the buffers
 /// are twice [`BUFFER`] long, the fixed points fill down from the middle and the wall
 /// points up from it, so that the points are `[middle - fixed, middle + walls)`, in that
-/// order, and a point's place is chosen without a branch.
+/// order, and a point's place is chosen without a branch. The three columns are one
+/// buffer (x, then y, then z) and every length a power of two, so that the copy loop
+/// needs one pointer for them and no bounds check.
 #[derive(Clone, Debug, Default)]
 pub(super) struct LocalPoints {
-    x: Vec<f64>,
-    y: Vec<f64>,
-    z: Vec<f64>,
+    /// x in `[0, LEN)`, y in `[LEN, 2 LEN)`, z in `[2 LEN, 3 LEN)`.
+    xyz: Vec<f64>,
     record: Vec<Filed>,
     /// How many fixed points, and how many A1 wall points.
     fixed: usize,
     walls: usize,
 }
+
+/// The length of each column: [`BUFFER`] points either side of the middle.
+const LEN: usize = 2 * BUFFER;
 
 /// Where the fixed points end and the wall points begin, in the buffers.
 const MIDDLE: usize = BUFFER;
@@ -52,10 +56,8 @@ impl LocalPoints {
             code: 0,
         };
         LocalPoints {
-            x: vec![0.0; 2 * BUFFER],
-            y: vec![0.0; 2 * BUFFER],
-            z: vec![0.0; 2 * BUFFER],
-            record: vec![none; 2 * BUFFER],
+            xyz: vec![0.0; 3 * LEN],
+            record: vec![none; LEN],
             fixed: 0,
             walls: 0,
         }
@@ -71,29 +73,29 @@ impl LocalPoints {
         self.fixed
     }
 
-    /// The buffers' range of the points.
-    fn span(&self) -> std::ops::Range<usize> {
-        MIDDLE - self.fixed..MIDDLE + self.walls
+    /// The buffers' range of the points, in column `axis` (0 for the records).
+    fn span(&self, axis: usize) -> std::ops::Range<usize> {
+        axis * LEN + MIDDLE - self.fixed..axis * LEN + MIDDLE + self.walls
     }
 
     /// The points' x, metres, `[0, len)` (and so on for y, z and the records).
     pub(super) fn xs(&self) -> &[f64] {
-        self.x.get(self.span()).unwrap_or_default()
+        self.xyz.get(self.span(0)).unwrap_or_default()
     }
 
     /// The points' y, metres.
     pub(super) fn ys(&self) -> &[f64] {
-        self.y.get(self.span()).unwrap_or_default()
+        self.xyz.get(self.span(1)).unwrap_or_default()
     }
 
     /// The points' z, metres.
     pub(super) fn zs(&self) -> &[f64] {
-        self.z.get(self.span()).unwrap_or_default()
+        self.xyz.get(self.span(2)).unwrap_or_default()
     }
 
     /// The points' records.
     pub(super) fn records(&self) -> &[Filed] {
-        self.record.get(self.span()).unwrap_or_default()
+        self.record.get(self.span(0)).unwrap_or_default()
     }
 
     /// The local points' indices in the cloud.
@@ -120,44 +122,32 @@ impl LocalPoints {
         &mut self,
         points: impl Iterator<Item = P>,
     ) -> usize {
-        let (mut fixed, mut walls) = (self.fixed, self.walls);
-        // The columns as slices of one length, held in registers through the loop.
-        let n = self.record.len();
-        let (Some(xs), Some(ys), Some(zs), records) = (
-            self.x.get_mut(..n),
-            self.y.get_mut(..n),
-            self.z.get_mut(..n),
-            &mut self.record[..],
+        let (Ok(xyz), Ok(records)) = (
+            <&mut [f64; 3 * LEN]>::try_from(self.xyz.as_mut_slice()),
+            <&mut [Filed; LEN]>::try_from(self.record.as_mut_slice()),
         ) else {
             return 0;
         };
+        // The next wall point's place, and one past the next fixed point's.
+        let (mut up, mut down) = (MIDDLE + self.walls, MIDDLE - self.fixed);
         for point in points {
-            if fixed + walls >= BUFFER {
+            if up - down >= BUFFER {
                 break;
             }
             let point = point.borrow();
-            let wall = !point.turn.is_nan();
-            // (MIDDLE - 1 - fixed does not wrap: fixed + walls < BUFFER = MIDDLE.)
-            let place = if wall {
-                MIDDLE + walls
-            } else {
-                MIDDLE - 1 - fixed
-            };
-            let (Some(x), Some(y), Some(z), Some(record)) = (
-                xs.get_mut(place),
-                ys.get_mut(place),
-                zs.get_mut(place),
-                records.get_mut(place),
-            ) else {
-                break;
-            };
-            (*x, *y, *z) = (point.position[0], point.position[1], point.position[2]);
-            *record = *point;
-            walls += usize::from(wall);
-            fixed += usize::from(!wall);
+            let wall = usize::from(!point.turn.is_nan());
+            // (In the buffers: down > 0 while there is room. The mask only shows the
+            // compiler that the place is within them.)
+            let place = if wall == 1 { up } else { down.wrapping_sub(1) } & (LEN - 1);
+            xyz[place] = point.position[0];
+            xyz[LEN + place] = point.position[1];
+            xyz[2 * LEN + place] = point.position[2];
+            records[place] = *point;
+            up += wall;
+            down -= 1 - wall;
         }
-        let added = fixed + walls - self.len();
-        (self.fixed, self.walls) = (fixed, walls);
+        let added = up - down - self.len();
+        (self.fixed, self.walls) = (MIDDLE - down, up - MIDDLE);
         added
     }
 
@@ -166,10 +156,10 @@ impl LocalPoints {
     pub(super) fn swap(&mut self, i: usize, j: usize) {
         let start = MIDDLE - self.fixed;
         let (i, j) = (start + i, start + j);
-        if i != j && i.max(j) < MIDDLE + self.walls {
-            self.x.swap(i, j);
-            self.y.swap(i, j);
-            self.z.swap(i, j);
+        if i != j && i.max(j) < MIDDLE + self.walls && self.xyz.len() == 3 * LEN {
+            for axis in 0..3 {
+                self.xyz.swap(axis * LEN + i, axis * LEN + j);
+            }
             self.record.swap(i, j);
         }
     }
