@@ -116,8 +116,10 @@ impl LocalPoints {
 
     /// Add `points`, as many as there is room for, each written straight to its place
     /// (chosen without a branch: below the fixed points or above the wall points): how
-    /// many were added.
-    #[inline]
+    /// many were added. Not inlined: in its own function the loop keeps its pointers in
+    /// registers (2% faster than inlined into the gather, in nine of eleven alternated
+    /// runs).
+    #[inline(never)]
     pub(super) fn extend<P: std::borrow::Borrow<Filed>>(
         &mut self,
         points: impl Iterator<Item = P>,
