@@ -718,11 +718,12 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     /// proxy's turn it is beyond its own limit ([`base_angles`]). Decided when the points
     /// are sorted, not per use: the loops over the obstacles run over `[0, seen)`.
     fn sees(&self, k: usize, theta1: f64) -> bool {
-        let turn = self.local.records()[k].turn;
+        let point = &self.local.records()[k];
+        let turn = point.turn;
         if turn.is_nan() {
             return true;
         }
-        self.base_limits[usize::from(self.local.records()[k].code)]
+        self.base_limits[usize::from(point.code)]
             .is_none_or(|l| l.slack(theta1 + wrap(turn - theta1)) < 0.0)
     }
 
@@ -912,18 +913,21 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let mut plane = [0.0; Surface::MAX];
         let mut normal = [Vector3::zeros(); Surface::MAX];
         let mut nearest = [(f64::INFINITY, 0u32); Surface::MAX];
+        // The local points' columns, taken once for both loops below.
+        let (xs, ys, zs, records) = (
+            self.local.xs(),
+            self.local.ys(),
+            self.local.zs(),
+            self.local.records(),
+        );
         for &k in &self.within[..within] {
             let k = k as usize;
-            let c = usize::from(self.local.records()[k].code) % Surface::MAX;
+            let c = usize::from(records[k].code) % Surface::MAX;
             let dist_sq = self.scratch[k];
             let fade = 1.0 - dist_sq / r3_sq;
             let w = fade * fade;
-            let out = Vector3::from(self.local.records()[k].normal);
-            let towards = Vector3::new(
-                self.local.xs()[k] - x.x,
-                self.local.ys()[k] - x.y,
-                self.local.zs()[k] - x.z,
-            );
+            let out = Vector3::from(records[k].normal);
+            let towards = Vector3::new(xs[k] - x.x, ys[k] - x.y, zs[k] - x.z);
             weight[c] += w;
             plane[c] += w * out.dot(&towards);
             normal[c] += out * w;
@@ -945,15 +949,11 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             }
             let k = k as usize;
             let d = dist_sq.sqrt();
-            let from_point = Vector3::new(
-                x.x - self.local.xs()[k],
-                x.y - self.local.ys()[k],
-                x.z - self.local.zs()[k],
-            );
+            let from_point = Vector3::new(x.x - xs[k], x.y - ys[k], x.z - zs[k]);
             // Inward: away from the point, or failing that against its normal.
             let sphere = from_point
                 .try_normalize(1e-12)
-                .unwrap_or_else(|| -Vector3::from(self.local.records()[k].normal));
+                .unwrap_or_else(|| -Vector3::from(records[k].normal));
             let h = plane[c] / weight[c];
             let agreement = normal[c].norm() / weight[c];
             // 0 where the normals within r3 spread by 37 degrees or more, 1 below 18.
