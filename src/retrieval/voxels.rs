@@ -87,10 +87,33 @@ const HEIGHTS: i32 = 4;
 /// The most columns and heights a side one gather reads, x, y and z.
 const SPAN: [i32; 3] = [2 * COLUMNS + 1, 2 * COLUMNS + 1, 2 * HEIGHTS + 1];
 
-/// Points the first pass tests at once (the records are padded with that many unreachable
-/// points, so that a run's last test reads within the records): four single-precision
-/// lanes, one SSE register, the x86-64 baseline.
+/// Points the first pass tests at once, one [`Block`]: four single-precision lanes, one
+/// SSE register, the x86-64 baseline.
 const LANES: usize = 4;
+
+/// Four points as the first pass reads them: x, y, z and base angle in single precision,
+/// each four lanes, in one cache line (one aligned load per field, one line for four
+/// points, where four columns had four lines in flight for each run).
+#[derive(Clone, Copy, Debug)]
+#[repr(C, align(64))]
+struct Block {
+    x: f32x4,
+    y: f32x4,
+    z: f32x4,
+    base: f32x4,
+}
+
+impl Block {
+    /// Four points no query reaches (the last block's lanes past the points).
+    fn none() -> Block {
+        Block {
+            x: f32x4::splat(f32::INFINITY),
+            y: f32x4::splat(f32::INFINITY),
+            z: f32x4::splat(f32::INFINITY),
+            base: f32x4::splat(f32::NAN),
+        }
+    }
+}
 
 /// The lanes set in each four-bit mask, first to last, padded with zeros.
 const COMPACT: [[u32; LANES]; 16] = {
@@ -162,15 +185,14 @@ impl FirstPass {
     /// handful of SSE instructions: the compares' sign bits gathered by one `movmskps`
     /// each.
     #[inline(always)]
-    fn test<const BASE: bool>(&self, xs: &[f32], ys: &[f32], zs: &[f32], bs: &[f32]) -> (u32, u32) {
-        let four = |v: &[f32]| f32x4::new(v.try_into().unwrap_or([f32::NAN; LANES]));
-        let x = four(xs) - self.centre[0];
-        let y = four(ys) - self.centre[1];
-        let z = four(zs) - self.centre[2];
+    fn test<const BASE: bool>(&self, block: &Block) -> (u32, u32) {
+        let x = block.x - self.centre[0];
+        let y = block.y - self.centre[1];
+        let z = block.z - self.centre[2];
         let d2 = x * x + y * y + z * z;
         let (mut maybe, mut sure) = (d2.cmp_le(self.out_r2), d2.cmp_le(self.in_r2));
         if BASE {
-            let b = four(bs);
+            let b = block.base;
             maybe = maybe & b.cmp_ge(self.out_base.0) & b.cmp_le(self.out_base.1);
             sure = sure & b.cmp_ge(self.in_base.0) & b.cmp_le(self.in_base.1);
         }
@@ -259,12 +281,10 @@ pub struct VoxelIndex {
     starts: Vec<u32>,
     /// The most points one gather reads ([`max_read`](Self::max_read)).
     max_read: usize,
-    /// By cell: x, y, z and base angle in single precision, one column each, for the
-    /// first pass, padded with [`LANES`] points no query reaches.
-    xs: Vec<f32>,
-    ys: Vec<f32>,
-    zs: Vec<f32>,
-    bases: Vec<f32>,
+    /// By cell, four points a block: x, y, z and base angle in single precision, for the
+    /// first pass (point k in block k / 4, lane k % 4; the last block's lanes past the
+    /// points reach no query).
+    blocks: Vec<Block>,
     /// The same in double precision, and the point's index in the cloud.
     exact: Vec<([f64; 3], f64)>,
     index: Vec<u32>,
@@ -325,30 +345,29 @@ impl VoxelIndex {
             columns: vec![Column::default(); size[0] * size[1]],
             starts: Vec::new(),
             max_read: 0,
-            xs: Vec::with_capacity(n + LANES),
-            ys: Vec::with_capacity(n + LANES),
-            zs: Vec::with_capacity(n + LANES),
-            bases: Vec::with_capacity(n + LANES),
+            blocks: vec![Block::none(); n.div_ceil(LANES)],
             exact: Vec::with_capacity(n),
             index: Vec::with_capacity(n),
         };
         let mut counts: Cells = HashMap::default();
-        for (cell, k) in &entries {
+        for (place, (cell, k)) in entries.iter().enumerate() {
             let p = positions[*k as usize];
             let base = cloud.angles()[*k as usize][0];
-            out.xs.push(p[0] as f32);
-            out.ys.push(p[1] as f32);
-            out.zs.push(p[2] as f32);
-            out.bases.push(base as f32);
+            if let Some(block) = out.blocks.get_mut(place / LANES) {
+                let lane = place % LANES;
+                let set = |v: &mut f32x4, x: f64| {
+                    let mut lanes = v.to_array();
+                    lanes[lane] = x as f32;
+                    *v = f32x4::new(lanes);
+                };
+                set(&mut block.x, p[0]);
+                set(&mut block.y, p[1]);
+                set(&mut block.z, p[2]);
+                set(&mut block.base, base);
+            }
             out.exact.push((p, base));
             out.index.push(*k);
             *counts.entry(*cell).or_default() += 1;
-        }
-        for _ in 0..LANES {
-            out.xs.push(f32::INFINITY);
-            out.ys.push(f32::INFINITY);
-            out.zs.push(f32::INFINITY);
-            out.bases.push(f32::NAN);
         }
         // Each column's run of first points, height by height.
         let mut at = 0;
@@ -554,34 +573,23 @@ impl VoxelIndex {
         run: std::ops::Range<usize>,
         places: &mut [u32],
     ) -> Option<usize> {
-        let n = run.len();
-        if n == 0 {
+        if run.is_empty() {
             return Some(0);
         }
-        // Whole chunks of four, the last reaching into the next run (or the padding):
-        // its lanes past the run's end are masked off.
-        let chunks = n.div_ceil(LANES);
-        let span = run.start..run.start + chunks * LANES;
-        let room = places.get_mut(..chunks * LANES)?;
-        let (xs, ys, zs, bs) = (
-            self.xs.get(span.clone())?,
-            self.ys.get(span.clone())?,
-            self.zs.get(span.clone())?,
-            self.bases.get(span)?,
-        );
-        let tail = u32::MAX >> (32 - (n - (chunks - 1) * LANES));
-        let last = chunks - 1;
+        // The blocks the run spans: lanes before its start in the first, and past its end
+        // in the last, are masked off.
+        let (first, last) = (run.start / LANES, (run.end - 1) / LANES);
+        let blocks = self.blocks.get(first..=last)?;
+        let room = places.get_mut(..blocks.len() * LANES)?;
+        let head = (0xf << (run.start % LANES)) & 0xf;
+        let tail = 0xf >> (LANES - 1 - (run.end - 1) % LANES);
+        let end = blocks.len() - 1;
         let (mut kept, mut doubt) = (0, 0);
-        let fours = xs
-            .chunks_exact(LANES)
-            .zip(ys.chunks_exact(LANES))
-            .zip(zs.chunks_exact(LANES))
-            .zip(bs.chunks_exact(LANES));
-        for (i, (((x, y), z), b)) in fours.enumerate() {
-            let live = if i == last { tail } else { u32::MAX };
-            let (maybe, sure) = pass.test::<BASE>(x, y, z, b);
+        for (i, block) in blocks.iter().enumerate() {
+            let live = if i == 0 { head } else { 0xf } & if i == end { tail } else { 0xf };
+            let (maybe, sure) = pass.test::<BASE>(block);
             let (maybe, sure) = (maybe & live, sure & live);
-            let k = run.start + i * LANES;
+            let k = (first + i) * LANES;
             doubt |= maybe ^ sure;
             // Branch-free: the kept lanes' places written over the next four, as many
             // of them counted as were kept.
