@@ -43,7 +43,7 @@
 use nalgebra::{Point3, Vector3};
 
 use super::base::{base_angle_near, base_range, base_target, wrap, BaseAxis};
-use super::local_points::{Filed, LocalPoints, BUFFER};
+use super::local_points::{Filed, LocalPoints, Record, BUFFER};
 use super::offset::{base_angles, base_limit, offset_positions, outward_normals};
 use super::planes::{nearest_step, HalfSpace, MAX_HALF_SPACES};
 use super::renderer::{Contact, ProxyState, Renderer};
@@ -423,11 +423,13 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                 .map(|k| {
                     let i = kept[v.cloud_index(k)] as usize;
                     Filed {
+                        record: Record::new(
+                            turns[i],
+                            normals[i],
+                            i as u32,
+                            cloud.surfaces()[i].code(),
+                        ),
                         position: v.position(k),
-                        normal: normals[i],
-                        turn: turns[i],
-                        index: i as u32,
-                        code: cloud.surfaces()[i].code(),
                     }
                 })
                 .collect()
@@ -568,11 +570,8 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let record = |i: u32| {
             let i = i as usize;
             Filed {
+                record: Record::new(turns[i], normals[i], i as u32, surfaces[i].code()),
                 position: offset[i],
-                normal: normals[i],
-                turn: turns[i],
-                index: i as u32,
-                code: surfaces[i].code(),
             }
         };
         let (thinned, kept) = (&self.thinned.0, &self.thinned.1);
@@ -926,7 +925,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             let dist_sq = self.scratch[k];
             let fade = 1.0 - dist_sq / r3_sq;
             let w = fade * fade;
-            let out = Vector3::from(records[k].normal);
+            let out = records[k].normal();
             let towards = Vector3::new(xs[k] - x.x, ys[k] - x.y, zs[k] - x.z);
             weight[c] += w;
             plane[c] += w * out.dot(&towards);
@@ -953,7 +952,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             // Inward: away from the point, or failing that against its normal.
             let sphere = from_point
                 .try_normalize(1e-12)
-                .unwrap_or_else(|| -Vector3::from(records[k].normal));
+                .unwrap_or_else(|| -records[k].normal());
             let h = plane[c] / weight[c];
             let agreement = normal[c].norm() / weight[c];
             // 0 where the normals within r3 spread by 37 degrees or more, 1 below 18.
