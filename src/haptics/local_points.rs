@@ -141,41 +141,21 @@ impl LocalPoints {
 
     /// Add `points`, as many as there is room for, each written straight to its place
     /// (chosen without a branch: below the fixed points or above the wall points): how
-    /// many were added. Not inlined: in its own function the loop keeps its pointers in
-    /// registers (2% faster than inlined into the gather, in nine of eleven alternated
-    /// runs).
-    #[inline(never)]
+    /// many were added.
     pub(super) fn extend<P: std::borrow::Borrow<Filed>>(
         &mut self,
         points: impl Iterator<Item = P>,
     ) -> usize {
+        let (before, up, down) = (self.len(), MIDDLE + self.walls, MIDDLE - self.fixed);
         let (Ok(xyz), Ok(records)) = (
             <&mut [f64; 3 * LEN]>::try_from(self.xyz.as_mut_slice()),
             <&mut [Record; LEN]>::try_from(self.record.as_mut_slice()),
         ) else {
             return 0;
         };
-        // The next wall point's place, and one past the next fixed point's.
-        let (mut up, mut down) = (MIDDLE + self.walls, MIDDLE - self.fixed);
-        for point in points {
-            if up - down >= BUFFER {
-                break;
-            }
-            let point = point.borrow();
-            let wall = usize::from(!point.record.turn.is_nan());
-            // (In the buffers: down > 0 while there is room. The mask only shows the
-            // compiler that the place is within them.)
-            let place = if wall == 1 { up } else { down.wrapping_sub(1) } & (LEN - 1);
-            xyz[place] = point.position[0];
-            xyz[LEN + place] = point.position[1];
-            xyz[2 * LEN + place] = point.position[2];
-            records[place] = point.record;
-            up += wall;
-            down -= 1 - wall;
-        }
-        let added = up - down - self.len();
+        let (up, down) = fill(xyz, records, points, up, down);
         (self.fixed, self.walls) = (MIDDLE - down, up - MIDDLE);
-        added
+        self.len() - before
     }
 
     /// Swap local points `i` and `j` (both `< len`; else nothing happens).
@@ -190,6 +170,39 @@ impl LocalPoints {
             self.record.swap(i, j);
         }
     }
+}
+
+/// [`LocalPoints::extend`]'s loop: `points` into the columns and records, the wall points
+/// at `up` and upwards, the fixed points below `down` and downwards, until there are
+/// [`BUFFER`] between the two; the two ends afterwards. Not inlined, and with nothing else
+/// live, so that the loop keeps all it needs in registers (inlined into the gather, or
+/// with the points' count live beside it, it kept two on the stack).
+#[inline(never)]
+fn fill<P: std::borrow::Borrow<Filed>>(
+    xyz: &mut [f64; 3 * LEN],
+    records: &mut [Record; LEN],
+    points: impl Iterator<Item = P>,
+    mut up: usize,
+    mut down: usize,
+) -> (usize, usize) {
+    for point in points {
+        if up - down >= BUFFER {
+            break;
+        }
+        let point = point.borrow();
+        let ([x, y, z], record) = (point.position, point.record);
+        let wall = usize::from(!record.turn.is_nan());
+        // (In the buffers: down > 0 while there is room. The mask only shows the compiler
+        // that the place is within them.)
+        let place = if wall == 1 { up } else { down.wrapping_sub(1) } & (LEN - 1);
+        xyz[place] = x;
+        xyz[LEN + place] = y;
+        xyz[2 * LEN + place] = z;
+        records[place] = record;
+        up += wall;
+        down -= 1 - wall;
+    }
+    (up, down)
 }
 
 #[cfg(test)]
