@@ -448,6 +448,12 @@ fn bench_prints_every_renderer_side_by_side() {
             "no gather row {row}:\n{out}"
         );
     }
+    // The kd-tree against itself, round by round and at p99: exactly once as fast.
+    let kd = gathers
+        .lines()
+        .find(|l| l.split_whitespace().next() == Some("kdtree"))
+        .unwrap_or_default();
+    assert!(kd.trim_end().ends_with("1.00 / 1.00"), "{kd}");
 }
 
 /// `limen demo --arm arms/panda-7dof.toml --compare arms/panda.toml`: the joint-space

@@ -549,8 +549,9 @@ fn bench_gathers<A: ArmModel + ?Sized>(
     proxies: &[(Point3<f64>, f64)],
 ) -> Result<()> {
     use limen::haptics::CloudRenderer;
-    // The three in turn, round after round, so that the machine's drift falls on each.
-    const ROUNDS: usize = 5;
+    // The three in turn, round after round, so that the machine's drift falls on each; the
+    // table next to the kd-tree, so that the two in one round are a pair taken together.
+    const ROUNDS: usize = 15;
     // Every tenth: consecutive proxies are close, and a tick gathers once per r1 of travel.
     let at: Vec<(Point3<f64>, f64)> = proxies.iter().step_by(10).copied().collect();
     if at.is_empty() {
@@ -567,8 +568,8 @@ fn bench_gathers<A: ArmModel + ?Sized>(
     let mut hoods = Vec::new();
     for hood in [
         Neighbourhood::Table,
-        Neighbourhood::Tree,
         Neighbourhood::KdTree,
+        Neighbourhood::Tree,
     ] {
         let mut renderer = CloudRenderer::new(
             arm,
@@ -586,7 +587,7 @@ fn bench_gathers<A: ArmModel + ?Sized>(
         for (p, q) in at.iter().take(100) {
             renderer.gather_at(p, q);
         }
-        hoods.push((hood, renderer, at, Vec::new(), 0usize, 0.0));
+        hoods.push((hood, renderer, at, Vec::new(), 0usize, Vec::new()));
     }
     // The clock's own cost, taken off each timed gather: reading it twice costs about as
     // much as a fast gather on some machines.
@@ -598,13 +599,17 @@ fn bench_gathers<A: ArmModel + ?Sized>(
         quantile(&empty, 0.5)
     };
     for _ in 0..ROUNDS {
-        for (_, renderer, at, us, points, batch_us) in &mut hoods {
-            // The mean from the whole round untimed; the tail from each gather timed.
+        for (_, renderer, at, us, points, round_us) in &mut hoods {
+            // A pass to bring back its own data (the other two's ran last), the round's
+            // mean from a whole pass untimed, the tail from each gather timed.
+            for (p, q) in at.iter() {
+                std::hint::black_box(renderer.gather_at(p, q));
+            }
             let t = Instant::now();
             for (p, q) in at.iter() {
                 std::hint::black_box(renderer.gather_at(p, q));
             }
-            *batch_us += t.elapsed().as_secs_f64() * 1e6;
+            round_us.push(t.elapsed().as_secs_f64() * 1e6 / at.len().max(1) as f64);
             for (p, q) in at.iter() {
                 let t = Instant::now();
                 let found = std::hint::black_box(renderer.gather_at(p, q));
@@ -613,24 +618,36 @@ fn bench_gathers<A: ArmModel + ?Sized>(
             }
         }
     }
+    let median = |mut v: Vec<f64>| {
+        v.sort_by(f64::total_cmp);
+        quantile(&v, 0.5)
+    };
+    let kd_rounds = hoods
+        .iter()
+        .find(|h| h.0 == Neighbourhood::KdTree)
+        .map(|h| h.5.clone())
+        .unwrap_or_default();
     let mut rows = Vec::new();
-    for (hood, _, _, mut us, points, batch_us) in hoods {
-        let mean = batch_us / us.len().max(1) as f64;
+    for (hood, _, _, mut us, points, round_us) in hoods {
+        // Paired: the kd-tree's mean over this one's, round by round.
+        let faster = kd_rounds.iter().zip(&round_us).map(|(kd, this)| kd / this);
+        let faster = median(faster.collect());
         us.sort_by(f64::total_cmp);
         let p99 = quantile(&us, 0.99);
         rows.push((
             hood,
-            mean,
+            median(round_us),
             p99,
             us.last().copied().unwrap_or(0.0),
             points as f64 / us.len().max(1) as f64,
+            faster,
         ));
     }
-    let kd = rows
+    let kd_p99 = rows
         .iter()
         .find(|r| r.0 == Neighbourhood::KdTree)
-        .map_or((1.0, 1.0), |r| (r.1, r.2));
-    for (hood, mean, p99, max, points) in &rows {
+        .map_or(1.0, |r| r.2);
+    for (hood, mean, p99, max, points, faster) in &rows {
         println!(
             "{:<20} {:>10.2} {:>10.2} {:>10.1} {:>12.1} {:>7.2} / {:<7.2}",
             hood.name(),
@@ -638,11 +655,11 @@ fn bench_gathers<A: ArmModel + ?Sized>(
             p99,
             max,
             points,
-            kd.0 / mean,
-            kd.1 / p99
+            faster,
+            kd_p99 / p99
         );
     }
-    println!("(kdtree / this: how many times faster than the kd-tree, on the mean / at p99; the mean is of whole rounds untimed, the p99 and max of each gather timed, less the clock's own {:.3} us; the kd-tree's points include other surfaces' where they overlap)", clock_us);
+    println!("(mean: the median over the rounds of each round's mean, whole rounds untimed; p99 and max: of each gather timed, less the clock's own {:.3} us; kdtree / this: how many times faster than the kd-tree, the median over the rounds of the two means' ratio / at p99; the kd-tree's points include other surfaces' where they overlap)", clock_us);
     Ok(())
 }
 
