@@ -302,7 +302,6 @@ fn shortened_to_jump(
 /// The point-cloud proxy renderer.
 pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     arm: &'a A,
-    cloud: &'a JointLimitCloud,
     /// The samples the proxy runs against ([`thin_by_spacing`]), with their own table,
     /// and for each its index in `cloud`.
     thinned: std::sync::Arc<(JointLimitCloud, Vec<u32>)>,
@@ -310,8 +309,10 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     /// The table's windows read by Cartesian cell ([`VoxelIndex`]), for the table
     /// neighbourhood.
     voxels: Option<VoxelIndex>,
-    /// For every point of `voxels`, in its order, what a gather copies of it.
-    voxel_payload: Vec<Filed>,
+    /// What a gather copies of every point it can keep, in the order its neighbourhood
+    /// files them: the table's own order (`voxels`), else the thinned cloud's (the tree's
+    /// and the kd-tree's indices), so that each kept point is one line read.
+    records: Vec<Filed>,
     /// The table's places of one gather (empty for the other neighbourhoods).
     places: Vec<u32>,
     /// The proxy's configuration at the end of the last update, and where it was.
@@ -319,9 +320,6 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     kd: Option<GlobalKdTree>,
     offset: Vec<[f64; 3]>,
     normals: Vec<[f64; 3]>,
-    /// Base angle of every offset point of the A1 walls, NaN for the others
-    /// ([`base_angles`]).
-    turns: Vec<f64>,
     /// The base joint's limits, by surface code ([`base_limit`]).
     base_limits: [Option<Limit>; Surface::MAX],
     /// The base joint's range, radians.
@@ -418,22 +416,18 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
             .then(|| VoxelIndex::build(&thinned, &kept_offset, gather_radius_m));
         let max_read = cells.as_ref().map(VoxelIndex::max_read);
         let voxels = cells.filter(|_| params.neighbourhood == Neighbourhood::Table);
-        let voxel_payload = voxels.as_ref().map_or_else(Vec::new, |v| {
-            (0..v.len())
-                .map(|k| {
-                    let i = kept[v.cloud_index(k)] as usize;
-                    Filed {
-                        record: Record::new(
-                            turns[i],
-                            normals[i],
-                            i as u32,
-                            cloud.surfaces()[i].code(),
-                        ),
-                        position: v.position(k),
-                    }
-                })
-                .collect()
-        });
+        // The record of the thinned cloud's point t.
+        let filed = |t: usize| {
+            let i = kept[t] as usize;
+            Filed {
+                record: Record::new(turns[i], normals[i], i as u32, cloud.surfaces()[i].code()),
+                position: offset[i],
+            }
+        };
+        let records: Vec<Filed> = match &voxels {
+            Some(v) => (0..v.len()).map(|k| filed(v.cloud_index(k))).collect(),
+            None => (0..kept.len()).map(filed).collect(),
+        };
         let kd = match params.neighbourhood {
             Neighbourhood::KdTree => {
                 Some(GlobalKdTree::build_from(&kept_offset).ok_or_else(|| {
@@ -454,17 +448,15 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let places = vec![0; if voxels.is_some() { BUFFER } else { 0 }];
         Ok(CloudRenderer {
             arm,
-            cloud,
             thinned: std::sync::Arc::new((thinned, kept)),
             tree,
             voxels,
-            voxel_payload,
+            records,
             places,
             proxy_q: None,
             kd,
             offset,
             normals,
-            turns,
             base_limits,
             base_range,
             axis,
@@ -564,17 +556,8 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let mut local = std::mem::take(&mut self.local);
         local.clear();
         let mut overflow = false;
-        // The tree's and the kd-tree's points, by index in the cloud.
-        let (offset, normals, turns) = (&self.offset, &self.normals, &self.turns);
-        let surfaces = self.cloud.surfaces();
-        let record = |i: u32| {
-            let i = i as usize;
-            Filed {
-                record: Record::new(turns[i], normals[i], i as u32, surfaces[i].code()),
-                position: offset[i],
-            }
-        };
-        let (thinned, kept) = (&self.thinned.0, &self.thinned.1);
+        let records: &[Filed] = &self.records;
+        let thinned = &self.thinned.0;
         match self.params.neighbourhood {
             Neighbourhood::KdTree => {
                 // The baseline allocates its result (kiddo's); it is not the real-time
@@ -583,7 +566,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                     let found = kd.within_iter(&centre, self.gather_radius_m);
                     let n = found.len();
                     self.count_visits(n);
-                    let points = found.filter_map(|i| kept.get(i)).map(|&i| record(i));
+                    let points = found.filter_map(|i| records.get(i));
                     overflow |= local.extend(points) != n;
                 }
             }
@@ -607,12 +590,15 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                             let mut visited = 0;
                             for i in tree.points(&retrieved) {
                                 visited += 1;
-                                let y = offset[kept[i] as usize];
+                                let Some(point) = records.get(i) else {
+                                    continue;
+                                };
+                                let y = point.position;
                                 let d2 = (y[0] - centre.x).powi(2)
                                     + (y[1] - centre.y).powi(2)
                                     + (y[2] - centre.z).powi(2);
                                 if d2 <= r2 {
-                                    overflow |= !local.push(&record(kept[i]));
+                                    overflow |= !local.push(point);
                                 }
                             }
                             self.count_visits(visited);
@@ -621,12 +607,11 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                         // The cells give each point's place in their own order, where the
                         // renderer keeps its record too: the copy reads memory in order.
                         let within = self.arm.base_interval(&q, &centre, radius);
-                        let payload: &[Filed] = &self.voxel_payload;
                         let got =
                             voxels.gather(&within, &centre, self.gather_radius_m, &mut self.places);
                         overflow |= got.overflowed;
                         let places = &self.places[..got.kept];
-                        let points = places.iter().filter_map(|&k| payload.get(k as usize));
+                        let points = places.iter().filter_map(|&k| records.get(k as usize));
                         overflow |= local.extend(points) != places.len();
                         self.count_visits(got.read);
                     }
