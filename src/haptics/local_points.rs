@@ -7,8 +7,9 @@
 pub(super) const BUFFER: usize = 1 << 15;
 
 /// One local point as a gather copies it in: its offset position (into the columns) and
-/// the rest of its record. The table keeps one per point in its own order, in one cache
-/// line, so that each point it keeps costs one line read.
+/// the rest of its record. The renderer keeps one per point, in the order its
+/// neighbourhood files them, in one cache line, so that each point a gather keeps costs
+/// one line read.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(64))]
 pub(super) struct Filed {
@@ -52,7 +53,7 @@ impl Record {
 }
 
 /// The local points: offset position in three columns (for the distance loops), and each
-/// point's whole record beside them (for the few points a loop looks at further); first
+/// point's record beside them (for the few points a loop looks at further); first
 /// the points that are obstacles whatever the base angle (turn NaN, "fixed"), then the A1
 /// wall points. They are in place as they are added, without a partition: the buffers
 /// are twice [`BUFFER`] long, the fixed points fill down from the middle and the wall
