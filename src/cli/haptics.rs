@@ -602,14 +602,15 @@ fn bench_gathers<A: ArmModel + ?Sized>(
         for (_, renderer, at, us, points, round_us) in &mut hoods {
             // A pass to bring back its own data (the other two's ran last), the round's
             // mean from a whole pass untimed, the tail from each gather timed.
-            for (p, q) in at.iter() {
-                std::hint::black_box(renderer.gather_at(p, q));
+            for warming in [true, false] {
+                let t = Instant::now();
+                for (p, q) in at.iter() {
+                    std::hint::black_box(renderer.gather_at(p, q));
+                }
+                if !warming {
+                    round_us.push(t.elapsed().as_secs_f64() * 1e6 / at.len().max(1) as f64);
+                }
             }
-            let t = Instant::now();
-            for (p, q) in at.iter() {
-                std::hint::black_box(renderer.gather_at(p, q));
-            }
-            round_us.push(t.elapsed().as_secs_f64() * 1e6 / at.len().max(1) as f64);
             for (p, q) in at.iter() {
                 let t = Instant::now();
                 let found = std::hint::black_box(renderer.gather_at(p, q));
