@@ -6,42 +6,53 @@
 /// `overflows`).
 pub(super) const BUFFER: usize = 1 << 15;
 
-/// One local point as a gather copies it in: its offset position (into the columns) and
-/// the rest of its record. The renderer keeps one per point, in the order its
-/// neighbourhood files them, in one cache line, so that each point a gather keeps costs
-/// one line read.
-#[derive(Clone, Copy, Debug)]
-#[repr(C, align(64))]
-pub(super) struct Filed {
-    pub(super) record: Record,
-    pub(super) position: [f64; 3],
-}
+/// The most points a renderer files: a [`Record`] keeps the index in the cloud in 28
+/// bits, beside the surface code in four.
+pub(super) const MAX_POINTS: usize = 1 << 28;
 
-/// What the renderer reads of a local point beyond its position: base angle of an A1
-/// wall point (NaN for the others), outward normal, index in the cloud and surface code.
-/// Half a cache line, two SSE stores in the copy: the normal is in single precision (a
-/// direction good to 1e-7 rad), so that the record and the position fit one line. With
-/// the normal in double precision the record was a whole line, and the table's gather
-/// took 6 to 15% longer (five alternated runs).
+/// One local point as the renderer files it and a gather copies it in: its offset
+/// position, outward normal and base angle of an A1 wall point (NaN for the others), in
+/// single precision, and its index in the cloud with its surface code, in half a cache
+/// line. The renderer keeps one per point, in the order its neighbourhood files them, so
+/// that two points a gather keeps cost one line read, and the copy reads one record where
+/// it read a position and a record (with the position in double precision beside it, a
+/// point took a whole line). Single precision rounds a position a metre from the base by
+/// 0.06 um at most, the normal by about 1e-7 rad and a base angle within two turns by
+/// 2.4e-7 rad at most, far below any sampling of a limit.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(32))]
 pub(super) struct Record {
-    pub(super) turn: f64,
+    position: [f32; 3],
     normal: [f32; 3],
-    pub(super) index: u32,
-    pub(super) code: u8,
+    turn: f32,
+    /// Index in the cloud, shifted up four bits, and the surface code below.
+    tag: u32,
 }
 
 impl Record {
-    /// The record of a point with outward unit `normal`.
+    /// The record of a point at `position` with outward unit `normal`, `turn` its base
+    /// angle (NaN if not an A1 wall point); `index` below [`MAX_POINTS`] and `code` below
+    /// 16 (the bits above are dropped).
     #[inline]
-    pub(super) fn new(turn: f64, normal: [f64; 3], index: u32, code: u8) -> Record {
+    pub(super) fn new(
+        position: [f64; 3],
+        turn: f64,
+        normal: [f64; 3],
+        index: u32,
+        code: u8,
+    ) -> Record {
         Record {
-            turn,
+            position: position.map(|v| v as f32),
             normal: normal.map(|v| v as f32),
-            index,
-            code,
+            turn: turn as f32,
+            tag: (index << 4) | u32::from(code & 0xf),
         }
+    }
+
+    /// The offset position, metres.
+    #[inline]
+    pub(super) fn position(&self) -> [f64; 3] {
+        self.position.map(f64::from)
     }
 
     /// The outward unit normal.
@@ -50,10 +61,35 @@ impl Record {
         let [x, y, z] = self.normal;
         nalgebra::Vector3::new(f64::from(x), f64::from(y), f64::from(z))
     }
+
+    /// The base angle of an A1 wall point, radians; NaN for the others.
+    #[inline]
+    pub(super) fn turn(&self) -> f64 {
+        f64::from(self.turn)
+    }
+
+    /// Whether the point is an A1 wall point.
+    #[inline]
+    pub(super) fn is_wall(&self) -> bool {
+        !self.turn.is_nan()
+    }
+
+    /// The index in the cloud.
+    #[inline]
+    pub(super) fn index(&self) -> u32 {
+        self.tag >> 4
+    }
+
+    /// The surface code.
+    #[inline]
+    pub(super) fn code(&self) -> u8 {
+        (self.tag & 0xf) as u8
+    }
 }
 
-/// The local points: offset position in three columns (for the distance loops), and each
-/// point's record beside them (for the few points a loop looks at further); first
+/// The local points: offset position in three columns, in double precision (for the
+/// distance loops), and each point's record beside them (for the few points a loop looks
+/// at further); first
 /// the points that are obstacles whatever the base angle (turn NaN, "fixed"), then the A1
 /// wall points. They are in place as they are added, without a partition: the buffers
 /// are twice [`BUFFER`] long, the fixed points fill down from the middle and the wall
@@ -80,7 +116,7 @@ const MIDDLE: usize = BUFFER;
 impl LocalPoints {
     /// Room for [`BUFFER`] points (allocated once, here).
     pub(super) fn new() -> LocalPoints {
-        let none = Record::new(f64::NAN, [0.0; 3], 0, 0);
+        let none = Record::new([0.0; 3], f64::NAN, [0.0; 3], 0, 0);
         LocalPoints {
             xyz: vec![0.0; 3 * LEN],
             record: vec![none; LEN],
@@ -126,7 +162,7 @@ impl LocalPoints {
 
     /// The local points' indices in the cloud.
     pub(super) fn indices(&self) -> impl ExactSizeIterator<Item = u32> + '_ {
-        self.records().iter().map(|r| r.index)
+        self.records().iter().map(Record::index)
     }
 
     /// No local points.
@@ -136,14 +172,14 @@ impl LocalPoints {
     }
 
     /// Add a point, unless the buffer is full: then false.
-    pub(super) fn push(&mut self, point: &Filed) -> bool {
+    pub(super) fn push(&mut self, point: &Record) -> bool {
         self.extend(std::iter::once(point)) == 1
     }
 
     /// Add `points`, as many as there is room for, each written straight to its place
     /// (chosen without a branch: below the fixed points or above the wall points): how
     /// many were added.
-    pub(super) fn extend<P: std::borrow::Borrow<Filed>>(
+    pub(super) fn extend<P: std::borrow::Borrow<Record>>(
         &mut self,
         points: impl Iterator<Item = P>,
     ) -> usize {
@@ -154,7 +190,8 @@ impl LocalPoints {
         ) else {
             return 0;
         };
-        let (up, down) = fill(xyz, records, points, up, down);
+        let room = BUFFER.saturating_sub(before);
+        let (up, down) = fill(xyz, records, points.take(room), up, down);
         (self.fixed, self.walls) = (MIDDLE - down, up - MIDDLE);
         self.len() - before
     }
@@ -173,13 +210,13 @@ impl LocalPoints {
     }
 }
 
-/// [`LocalPoints::extend`]'s loop: `points` into the columns and records, the wall points
-/// at `up` and upwards, the fixed points below `down` and downwards, until there are
-/// [`BUFFER`] between the two; the two ends afterwards. Not inlined, and with nothing else
+/// [`LocalPoints::extend`]'s loop: `points` (no more than there is room for) into the
+/// columns and records, the wall points at `up` and upwards, the fixed points below
+/// `down` and downwards; the two ends afterwards. Not inlined, and with nothing else
 /// live, so that the loop keeps all it needs in registers (inlined into the gather, or
 /// with the points' count live beside it, it kept two on the stack).
 #[inline(never)]
-fn fill<P: std::borrow::Borrow<Filed>>(
+fn fill<P: std::borrow::Borrow<Record>>(
     xyz: &mut [f64; 3 * LEN],
     records: &mut [Record; LEN],
     points: impl Iterator<Item = P>,
@@ -187,19 +224,18 @@ fn fill<P: std::borrow::Borrow<Filed>>(
     mut down: usize,
 ) -> (usize, usize) {
     for point in points {
-        if up - down >= BUFFER {
-            break;
-        }
-        let point = point.borrow();
-        let ([x, y, z], record) = (point.position, point.record);
-        let wall = usize::from(!record.turn.is_nan());
+        // (Read through the reference: a copy of the record on the stack first took
+        // twice the instructions.)
+        let record: &Record = point.borrow();
+        let wall = usize::from(record.is_wall());
         // (In the buffers: down > 0 while there is room. The mask only shows the compiler
         // that the place is within them.)
         let place = if wall == 1 { up } else { down.wrapping_sub(1) } & (LEN - 1);
+        let [x, y, z] = record.position();
         xyz[place] = x;
         xyz[LEN + place] = y;
         xyz[2 * LEN + place] = z;
-        records[place] = record;
+        records[place] = *record;
         up += wall;
         down -= 1 - wall;
     }
@@ -210,16 +246,14 @@ fn fill<P: std::borrow::Borrow<Filed>>(
 mod tests {
     use super::*;
 
-    fn record(j: usize, wall: bool) -> Filed {
-        Filed {
-            record: Record::new(
-                if wall { j as f64 } else { f64::NAN },
-                [1.0, 0.0, j as f64],
-                100 + j as u32,
-                (j % 7) as u8,
-            ),
-            position: [j as f64, 2.0 * j as f64, 3.0 * j as f64],
-        }
+    fn record(j: usize, wall: bool) -> Record {
+        Record::new(
+            [j as f64, 2.0 * j as f64, 3.0 * j as f64],
+            if wall { j as f64 } else { f64::NAN },
+            [1.0, 0.0, j as f64],
+            100 + j as u32,
+            (j % 7) as u8,
+        )
     }
 
     #[test]
@@ -236,12 +270,15 @@ mod tests {
             assert_eq!(fixed, (0..20).filter(|&j| !walls(j)).count());
             for k in 0..local.len() {
                 let got = local.records()[k];
-                let j = (got.index - 100) as usize;
+                let j = (got.index() - 100) as usize;
                 let want = record(j, walls(j));
-                assert_eq!([local.xs()[k], local.ys()[k], local.zs()[k]], want.position);
-                assert_eq!(got.normal(), want.record.normal());
-                assert_eq!(got.code, want.record.code);
-                assert_eq!(got.turn.is_nan(), want.record.turn.is_nan());
+                assert_eq!(
+                    [local.xs()[k], local.ys()[k], local.zs()[k]],
+                    want.position()
+                );
+                assert_eq!(got.normal(), want.normal());
+                assert_eq!(got.code(), want.code());
+                assert_eq!(got.is_wall(), want.is_wall());
                 assert_eq!(k < fixed, !walls(j), "point {k} (record {j})");
             }
             let mut seen: Vec<u32> = local.indices().collect();
@@ -261,7 +298,7 @@ mod tests {
             let phi = k as f64 * 2.399_963_229_728_653;
             let r = (1.0 - z * z).sqrt();
             let want = nalgebra::Vector3::new(r * phi.cos(), r * phi.sin(), z);
-            let got = Record::new(f64::NAN, want.into(), 0, 0).normal();
+            let got = Record::new([0.0; 3], f64::NAN, want.into(), 0, 0).normal();
             worst = worst.max(got.cross(&want).norm().atan2(got.dot(&want)));
         }
         assert!(worst < 1e-7, "{worst} rad");
@@ -286,7 +323,7 @@ mod tests {
                 let h = (j as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15);
                 (h >> 61) < (trial % 9)
             };
-            let points: Vec<Filed> = (first..first + n).map(|j| record(j, is_wall(j))).collect();
+            let points: Vec<Record> = (first..first + n).map(|j| record(j, is_wall(j))).collect();
             if trial % 2 == 0 {
                 assert_eq!(local.extend(points.iter()), n);
             } else {
@@ -313,7 +350,7 @@ mod tests {
                     "trial {trial}: a column out of step"
                 );
                 assert_eq!(local.zs()[k], 3.0 * j as f64);
-                assert_eq!(local.records()[k].turn.is_nan(), k < fixed.len());
+                assert_eq!(!local.records()[k].is_wall(), k < fixed.len());
             }
         }
     }
@@ -341,7 +378,7 @@ mod tests {
             assert!(local.push(&record(j, j % 3 == 0)));
         }
         let walls_before = local.len() - local.fixed();
-        let points: Vec<Filed> = (0..40).map(|j| record(j, j % 2 == 0)).collect();
+        let points: Vec<Record> = (0..40).map(|j| record(j, j % 2 == 0)).collect();
         assert_eq!(local.extend(points.iter()), 10);
         assert_eq!(local.len(), BUFFER);
         assert_eq!(

@@ -43,7 +43,7 @@
 use nalgebra::{Point3, Vector3};
 
 use super::base::{base_angle_near, base_range, base_target, wrap, BaseAxis};
-use super::local_points::{Filed, LocalPoints, Record, BUFFER};
+use super::local_points::{LocalPoints, Record, BUFFER, MAX_POINTS};
 use super::offset::{base_angles, base_limit, offset_positions, outward_normals};
 use super::planes::{nearest_step, HalfSpace, MAX_HALF_SPACES};
 use super::renderer::{Contact, ProxyState, Renderer};
@@ -311,8 +311,8 @@ pub struct CloudRenderer<'a, A: ArmModel + ?Sized> {
     voxels: Option<VoxelIndex>,
     /// What a gather copies of every point it can keep, in the order its neighbourhood
     /// files them: the table's own order (`voxels`), else the thinned cloud's (the tree's
-    /// and the kd-tree's indices), so that each kept point is one line read.
-    records: Vec<Filed>,
+    /// and the kd-tree's indices), so that two kept points are one line read.
+    records: Vec<Record>,
     /// The table's places of one gather (empty for the other neighbourhoods).
     places: Vec<u32>,
     /// The proxy's configuration at the end of the last update, and where it was.
@@ -386,6 +386,15 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     /// thinning, 0.4 s the cells).
     pub fn new(arm: &'a A, cloud: &'a JointLimitCloud, params: ProxyParams) -> Result<Self> {
         params.validate(cloud.spacing_m())?;
+        if cloud.len() > MAX_POINTS {
+            return Err(Error::InvalidParameter {
+                name: "cloud",
+                problem: format!(
+                    "has {} samples, and the cloud renderer files at most {MAX_POINTS}: sample at a coarser spacing",
+                    cloud.len()
+                ),
+            });
+        }
         let normals = outward_normals(arm, cloud);
         let offset = offset_positions(arm, cloud, &normals, params.radius_m);
         let turns = base_angles(arm, cloud, &offset);
@@ -419,12 +428,15 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         // The record of the thinned cloud's point t.
         let filed = |t: usize| {
             let i = kept[t] as usize;
-            Filed {
-                record: Record::new(turns[i], normals[i], i as u32, cloud.surfaces()[i].code()),
-                position: offset[i],
-            }
+            Record::new(
+                offset[i],
+                turns[i],
+                normals[i],
+                i as u32,
+                cloud.surfaces()[i].code(),
+            )
         };
-        let records: Vec<Filed> = match &voxels {
+        let records: Vec<Record> = match &voxels {
             Some(v) => (0..v.len()).map(|k| filed(v.cloud_index(k))).collect(),
             None => (0..kept.len()).map(filed).collect(),
         };
@@ -556,7 +568,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let mut local = std::mem::take(&mut self.local);
         local.clear();
         let mut overflow = false;
-        let records: &[Filed] = &self.records;
+        let records: &[Record] = &self.records;
         let thinned = &self.thinned.0;
         match self.params.neighbourhood {
             Neighbourhood::KdTree => {
@@ -593,7 +605,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
                                 let Some(point) = records.get(i) else {
                                     continue;
                                 };
-                                let y = point.position;
+                                let y = point.position();
                                 let d2 = (y[0] - centre.x).powi(2)
                                     + (y[1] - centre.y).powi(2)
                                     + (y[2] - centre.z).powi(2);
@@ -684,7 +696,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         let mut seen = self.walls;
         self.count_visits(self.local.len() - self.walls);
         for k in self.walls..self.local.len() {
-            let off = wrap(self.local.records()[k].turn - theta1);
+            let off = wrap(self.local.records()[k].turn() - theta1);
             below = below.min(PI - off);
             above = above.min(PI + off);
             if self.sees(k, theta1) {
@@ -703,11 +715,11 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
     /// are sorted, not per use: the loops over the obstacles run over `[0, seen)`.
     fn sees(&self, k: usize, theta1: f64) -> bool {
         let point = &self.local.records()[k];
-        let turn = point.turn;
+        let turn = point.turn();
         if turn.is_nan() {
             return true;
         }
-        self.base_limits[usize::from(point.code)]
+        self.base_limits[usize::from(point.code())]
             .is_none_or(|l| l.slack(theta1 + wrap(turn - theta1)) < 0.0)
     }
 
@@ -906,7 +918,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         );
         for &k in &self.within[..within] {
             let k = k as usize;
-            let c = usize::from(records[k].code) % Surface::MAX;
+            let c = usize::from(records[k].code()) % Surface::MAX;
             let dist_sq = self.scratch[k];
             let fade = 1.0 - dist_sq / r3_sq;
             let w = fade * fade;
