@@ -20,7 +20,7 @@ use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
 use nalgebra::Point3;
-use wide::{f32x4, CmpGe, CmpLe};
+use wide::{f32x4, u32x4, CmpGe, CmpLe};
 
 use crate::arm::Interval;
 use crate::sampling::JointLimitCloud;
@@ -180,12 +180,11 @@ impl FirstPass {
         }
     }
 
-    /// For four points, as bits (lane l at bit l): those within the widened bounds, and
-    /// those within the narrowed ones (certain); their base angles only when `BASE`. A
-    /// handful of SSE instructions: the compares' sign bits gathered by one `movmskps`
-    /// each.
+    /// For four points, as lane masks: those within the widened bounds, and those within
+    /// the narrowed ones (certain); their base angles only when `BASE`. A handful of SSE
+    /// instructions; a mask's sign bits give its lanes by one `movmskps`.
     #[inline(always)]
-    fn test<const BASE: bool>(&self, block: &Block) -> (u32, u32) {
+    fn test<const BASE: bool>(&self, block: &Block) -> (f32x4, f32x4) {
         let x = block.x - self.centre[0];
         let y = block.y - self.centre[1];
         let z = block.z - self.centre[2];
@@ -196,7 +195,7 @@ impl FirstPass {
             maybe = maybe & b.cmp_ge(self.out_base.0) & b.cmp_le(self.out_base.1);
             sure = sure & b.cmp_ge(self.in_base.0) & b.cmp_le(self.in_base.1);
         }
-        (maybe.move_mask() as u32, sure.move_mask() as u32)
+        (maybe, sure)
     }
 }
 
@@ -564,8 +563,9 @@ impl VoxelIndex {
     /// angles tested when `BASE`): how many, or `None` where the first pass could not
     /// decide a point (the run is then read exactly: it happens within a micrometre of
     /// the ball or a hundred-thousandth of a radian of the interval) or `places` has no
-    /// room for four places a chunk of four. No call inside the loop, so that its
-    /// bounds stay in registers.
+    /// room for four places a block. The first and last blocks are taken apart, with the
+    /// lanes outside the run masked off, so that the blocks between take no mask; no call
+    /// inside the loop, so that its bounds stay in registers.
     #[inline(always)]
     fn scan<const BASE: bool>(
         &self,
@@ -576,31 +576,53 @@ impl VoxelIndex {
         if run.is_empty() {
             return Some(0);
         }
-        // The blocks the run spans: lanes before its start in the first, and past its end
-        // in the last, are masked off.
         let (first, last) = (run.start / LANES, (run.end - 1) / LANES);
         let blocks = self.blocks.get(first..=last)?;
         let room = places.get_mut(..blocks.len() * LANES)?;
         let head = (0xf << (run.start % LANES)) & 0xf;
         let tail = 0xf >> (LANES - 1 - (run.end - 1) % LANES);
-        let end = blocks.len() - 1;
-        let (mut kept, mut doubt) = (0, 0);
-        for (i, block) in blocks.iter().enumerate() {
-            let live = if i == 0 { head } else { 0xf } & if i == end { tail } else { 0xf };
-            let (maybe, sure) = pass.test::<BASE>(block);
-            let (maybe, sure) = (maybe & live, sure & live);
-            let k = (first + i) * LANES;
-            doubt |= maybe ^ sure;
-            // Branch-free: the kept lanes' places written over the next four, as many
-            // of them counted as were kept.
-            if let Some(to) = room.get_mut(kept..kept + LANES) {
-                let k = k as u32;
-                let lanes = COMPACT[(sure & 0xf) as usize];
-                to.copy_from_slice(&lanes.map(|l| k + l));
-                kept += usize::from(KEPT[(sure & 0xf) as usize]);
+        // Branch-free: the kept lanes' places written over the next four (never past the
+        // room's last four, which the count keeps them within anyway), as many of them
+        // counted as were kept.
+        let top = room.len() - LANES;
+        let mut kept = 0;
+        let mut keep = |sure: u32, at: u32x4| {
+            let to = kept.min(top);
+            let lanes = at + u32x4::new(COMPACT[(sure & 0xf) as usize]);
+            room[to..to + LANES].copy_from_slice(&lanes.to_array());
+            kept += usize::from(KEPT[(sure & 0xf) as usize]);
+        };
+        let four = u32x4::splat(LANES as u32);
+        let mut at = u32x4::splat((first * LANES) as u32);
+        // The first block, and the last if it is the only one, with the lanes outside
+        // the run masked off.
+        let (head_block, rest) = blocks.split_first()?;
+        let live = if rest.is_empty() { head & tail } else { head };
+        let (maybe, sure) = pass.test::<BASE>(head_block);
+        let (maybe, sure) = (
+            maybe.move_mask() as u32 & live,
+            sure.move_mask() as u32 & live,
+        );
+        let mut doubt_edges = maybe ^ sure;
+        keep(sure, at);
+        let mut doubt = f32x4::ZERO;
+        if let Some((tail_block, between)) = rest.split_last() {
+            for block in between {
+                at += four;
+                let (maybe, sure) = pass.test::<BASE>(block);
+                doubt |= maybe ^ sure;
+                keep(sure.move_mask() as u32, at);
             }
+            at += four;
+            let (maybe, sure) = pass.test::<BASE>(tail_block);
+            let (maybe, sure) = (
+                maybe.move_mask() as u32 & tail,
+                sure.move_mask() as u32 & tail,
+            );
+            doubt_edges |= maybe ^ sure;
+            keep(sure, at);
         }
-        (doubt == 0).then_some(kept)
+        (doubt_edges | doubt.move_mask() as u32 == 0).then_some(kept)
     }
 
     /// The places of one run of points within the ball, each tested exactly, into what
