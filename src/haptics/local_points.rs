@@ -17,8 +17,8 @@ pub(super) const MAX_POINTS: usize = 1 << 28;
 /// that two points a gather keeps cost one line read, and the copy reads one record where
 /// it read a position and a record (with the position in double precision beside it, a
 /// point took a whole line). Single precision rounds a position a metre from the base by
-/// 0.06 um at most, the normal by about 1e-7 rad and a base angle within two turns by
-/// 2.4e-7 rad at most, far below any sampling of a limit.
+/// 0.06 um at most, the normal by about 1e-7 rad and a base angle within a turn either
+/// way by 2.4e-7 rad at most, far below any sampling of a limit.
 #[derive(Clone, Copy, Debug)]
 #[repr(C, align(32))]
 pub(super) struct Record {
@@ -303,6 +303,45 @@ mod tests {
         }
         assert!(worst < 1e-7, "{worst} rad");
         assert!(worst > 0.0, "the normal is rounded: the test must see it");
+    }
+
+    #[test]
+    fn a_record_keeps_its_position_and_angle_as_documented() {
+        // Positions within a metre of the base and angles within a turn either way, from a
+        // multiply-shift hash, against the bounds the record's documentation gives:
+        // 0.06 um a metre from the base, 2.4e-7 rad; and the index and code kept whole.
+        let (mut worst_m, mut worst_rad): (f64, f64) = (0.0, 0.0);
+        for k in 0..10_000u64 {
+            let h = |salt: u64| {
+                let x = (k ^ (salt << 32)).wrapping_mul(0x9E37_79B9_7F4A_7C15);
+                (x >> 11) as f64 / (1u64 << 53) as f64 * 2.0 - 1.0
+            };
+            let position = [h(1), h(2), h(3)].map(|v| v / 3f64.sqrt());
+            let turn = 2.0 * std::f64::consts::PI * h(4);
+            let (index, code) = (
+                (k as u32).wrapping_mul(26_843) % MAX_POINTS as u32,
+                k as u8 % 16,
+            );
+            let record = Record::new(position, turn, [0.0, 0.0, 1.0], index, code);
+            let got = record.position();
+            let off = (0..3)
+                .map(|a| (got[a] - position[a]).powi(2))
+                .sum::<f64>()
+                .sqrt();
+            worst_m = worst_m.max(off);
+            worst_rad = worst_rad.max((record.turn() - turn).abs());
+            assert_eq!((record.index(), record.code()), (index, code));
+            assert!(record.is_wall());
+        }
+        assert!(worst_m <= 0.06e-6, "{worst_m} m");
+        assert!(worst_rad <= 2.4e-7, "{worst_rad} rad");
+        assert!(
+            worst_m > 0.0 && worst_rad > 0.0,
+            "rounded: the test must see it"
+        );
+        let top = Record::new([0.0; 3], f64::NAN, [0.0; 3], MAX_POINTS as u32 - 1, 15);
+        assert_eq!((top.index(), top.code()), (MAX_POINTS as u32 - 1, 15));
+        assert!(!top.is_wall());
     }
 
     #[test]
