@@ -10,6 +10,9 @@ pub(super) const BUFFER: usize = 1 << 15;
 /// bits, beside the surface code in four.
 pub(super) const MAX_POINTS: usize = 1 << 28;
 
+// Every surface code fits the record's four bits.
+const _: () = assert!(crate::arm::Surface::MAX <= 16);
+
 /// One local point as the renderer files it and a gather copies it in: its offset
 /// position, outward normal and base angle of an A1 wall point (NaN for the others), in
 /// single precision, and its index in the cloud with its surface code, in half a cache
@@ -89,12 +92,12 @@ impl Record {
 
 /// The local points: offset position in three columns, in double precision (for the
 /// distance loops), and each point's record beside them (for the few points a loop looks
-/// at further); first
-/// the points that are obstacles whatever the base angle (turn NaN, "fixed"), then the A1
-/// wall points. They are in place as they are added, without a partition: the buffers
-/// are twice [`BUFFER`] long, the fixed points fill down from the middle and the wall
-/// points up from it, so that the points are `[middle - fixed, middle + walls)`, in that
-/// order, and a point's place is chosen without a branch. The three columns are one
+/// at further); first the points that are obstacles whatever the base angle (turn NaN,
+/// "fixed"), then the A1 wall points. They are in place as they are added, without a
+/// partition: the buffers are twice [`BUFFER`] long, the fixed points fill down from the
+/// middle and the wall points up from it, so that the points are
+/// `[middle - fixed, middle + walls)`, in that order, and a point's place is chosen
+/// without a branch. The three columns are one
 /// buffer (x, then y, then z) and every length a power of two, so that the copy loop
 /// needs one pointer for them and no bounds check.
 #[derive(Clone, Debug, Default)]
