@@ -197,6 +197,17 @@ impl FirstPass {
         }
         (maybe, sure)
     }
+
+    /// [`test`](Self::test) as bits (lane l at bit l), only the lanes set in `live`: for a
+    /// run's first and last blocks, whose other lanes are outside the run.
+    #[inline(always)]
+    fn test_lanes<const BASE: bool>(&self, block: &Block, live: u32) -> (u32, u32) {
+        let (maybe, sure) = self.test::<BASE>(block);
+        (
+            maybe.move_mask() as u32 & live,
+            sure.move_mask() as u32 & live,
+        )
+    }
 }
 
 /// A gather's ball in double precision: its centre, squared radius and base interval.
@@ -598,11 +609,7 @@ impl VoxelIndex {
         // the run masked off.
         let (head_block, rest) = blocks.split_first()?;
         let live = if rest.is_empty() { head & tail } else { head };
-        let (maybe, sure) = pass.test::<BASE>(head_block);
-        let (maybe, sure) = (
-            maybe.move_mask() as u32 & live,
-            sure.move_mask() as u32 & live,
-        );
+        let (maybe, sure) = pass.test_lanes::<BASE>(head_block, live);
         let mut doubt_edges = maybe ^ sure;
         keep(sure, at);
         let mut doubt = f32x4::ZERO;
@@ -614,11 +621,7 @@ impl VoxelIndex {
                 keep(sure.move_mask() as u32, at);
             }
             at += four;
-            let (maybe, sure) = pass.test::<BASE>(tail_block);
-            let (maybe, sure) = (
-                maybe.move_mask() as u32 & tail,
-                sure.move_mask() as u32 & tail,
-            );
+            let (maybe, sure) = pass.test_lanes::<BASE>(tail_block, tail);
             doubt_edges |= maybe ^ sure;
             keep(sure, at);
         }
