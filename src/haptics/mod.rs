@@ -36,6 +36,6 @@ pub use offset::{base_angles, base_limit, offset_positions, outward_normal_at, o
 pub use proxy::{CloudRenderer, Neighbourhood, ProxyParams};
 pub use renderer::{Contact, ProxyState, Renderer};
 pub use servo::Servo;
-pub use thin::thin_by_spacing;
+pub use thin::{thin_by_spacing, SAME_TURN_RAD};
 pub use tick::{command_violation, Teleoperator, TickConfig, TickOutput};
 pub use whole_tick::{WholeArmTeleoperator, WholeTickOutput};

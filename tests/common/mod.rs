@@ -3,6 +3,8 @@
 #[allow(dead_code)]
 pub mod adversarial;
 #[allow(dead_code)]
+pub mod arm_oracle;
+#[allow(dead_code)]
 pub mod oracle;
 #[allow(dead_code)]
 pub mod youbot;

@@ -1,0 +1,363 @@
+//! The felt surface is the true boundary, on every shipped three-joint arm and with every
+//! renderer: the stylus pushed a few millimetres beyond a face of the boundary, at base
+//! angles of both signs, and the proxy's rest measured against the face as an independent
+//! reading of the arm computes it (the arm file as plain TOML, the URDF by urdf-rs, forward
+//! kinematics by `k`; `tests/common/arm_oracle.rs`), searched by brute force. Nothing here
+//! uses limen's model to say where the boundary is.
+
+mod common;
+
+use std::sync::OnceLock;
+
+use common::arm_oracle::Oracle;
+use limen::arm::LoadedArm;
+use limen::haptics::{ProxyParams, ProxyState, Renderer, RendererChoice};
+use limen::sampling::{gap::SplitMix64, sample_boundary, JointLimitCloud};
+use nalgebra::{Point3, Vector3};
+
+/// The spacing of the clouds, metres: the 2 mm.
+const SPACING_M: f64 = 0.002;
+/// How far beyond the face the stylus is pushed, metres.
+const PUSH_M: f64 = 0.006;
+/// How close the proxy rests to the face, metres.
+const FELT_WITHIN_M: f64 = 0.25e-3;
+/// Every point pushed into stays this far (radians) from the face's edges.
+const MARGIN_RAD: f64 = 0.06;
+
+struct Shipped {
+    file: &'static str,
+    arm: limen::arm::UrdfArm,
+    cloud: JointLimitCloud,
+    oracle: Oracle,
+}
+
+fn shipped(file: &'static str) -> &'static Shipped {
+    static ARMS: OnceLock<Vec<Shipped>> = OnceLock::new();
+    let all = ARMS.get_or_init(|| {
+        ["ur5.toml", "so101.toml", "panda.toml"]
+            .iter()
+            .map(|file| {
+                let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                    .join("arms")
+                    .join(file);
+                let arm = LoadedArm::from_file(&path).unwrap().arm;
+                let cloud = sample_boundary(&arm, SPACING_M).unwrap();
+                Shipped {
+                    file,
+                    arm,
+                    cloud,
+                    oracle: Oracle::new(file),
+                }
+            })
+            .collect()
+    });
+    all.iter().find(|s| s.file == file).unwrap()
+}
+
+/// The positioning joint `j`'s own range as the oracle reads it, within a turn (the
+/// kinematics repeat every turn).
+fn range(oracle: &Oracle, j: usize) -> (f64, f64) {
+    let (lo, hi) = oracle
+        .joints
+        .iter()
+        .find(|(_, cj, o, _)| *o == 0.0 && cj[j] == 1.0 && cj.iter().sum::<f64>() == 1.0)
+        .map(|(_, _, _, r)| *r)
+        .unwrap_or((-std::f64::consts::PI, std::f64::consts::PI));
+    (lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI))
+}
+
+/// The distance from `x` to the reachable set (the IK's branch: in front of the base
+/// axis, [`Oracle::in_front`]), metres, by the oracle alone: the least
+/// distance Levenberg-Marquardt finds from many seeds (`seed` and random configurations
+/// within the ranges), with every joint's range and the elbow's branch as stiff penalties.
+fn distance_to_reachable(oracle: &Oracle, x: &Point3<f64>, seed: [f64; 3]) -> f64 {
+    const STIFF_M_PER_RAD: f64 = 30.0;
+    let residual = |q: &[f64; 3]| {
+        let mut r = (oracle.position(q) - x)
+            .iter()
+            .copied()
+            .collect::<Vec<f64>>();
+        for (_, c, o, (lo, hi)) in &oracle.joints {
+            let v = o + c[0] * q[0] + c[1] * q[1] + c[2] * q[2];
+            r.push(STIFF_M_PER_RAD * ((lo - v).max(0.0) + (v - hi).max(0.0)));
+        }
+        let elbow = q[2] - oracle.branch.1;
+        let wrong = if oracle.branch.0 { -elbow } else { elbow };
+        r.push(STIFF_M_PER_RAD * wrong.max(0.0));
+        r
+    };
+    let cost = |r: &[f64]| r.iter().map(|v| v * v).sum::<f64>();
+    let mut rng = SplitMix64::new(7);
+    let mut best = f64::INFINITY;
+    for start in 0..48 {
+        let mut q = if start == 0 {
+            seed
+        } else {
+            [0, 1, 2].map(|j| {
+                let (lo, hi) = range(oracle, j);
+                lo + rng.unit() * (hi - lo)
+            })
+        };
+        let mut r = residual(&q);
+        let mut lambda = 1e-3;
+        for _ in 0..200 {
+            let h = 1e-7;
+            let columns = [0, 1, 2].map(|j| {
+                let mut qh = q;
+                qh[j] += h;
+                residual(&qh)
+                    .iter()
+                    .zip(&r)
+                    .map(|(a, b)| (a - b) / h)
+                    .collect::<Vec<_>>()
+            });
+            let jac = nalgebra::DMatrix::from_fn(r.len(), 3, |i, j| columns[j][i]);
+            let rv = nalgebra::DVector::from_column_slice(&r);
+            let jtj = jac.transpose() * &jac;
+            let g = jac.transpose() * rv;
+            let step = (jtj.clone()
+                + nalgebra::DMatrix::identity(3, 3) * lambda * (1.0 + jtj.trace()))
+            .lu()
+            .solve(&(-g));
+            let Some(step) = step else { break };
+            let trial = [q[0] + step[0], q[1] + step[1], q[2] + step[2]];
+            let rt = residual(&trial);
+            if cost(&rt) < cost(&r) {
+                (q, r) = (trial, rt);
+                lambda = (lambda / 3.0).max(1e-9);
+                if step.norm() < 1e-12 {
+                    break;
+                }
+            } else {
+                lambda *= 4.0;
+                if lambda > 1e6 {
+                    break;
+                }
+            }
+        }
+        if oracle.within(&q, 1e-4) && oracle.in_front(&q) {
+            best = best.min((oracle.position(&q) - x).norm());
+        }
+    }
+    best
+}
+
+/// A point of `face` (its joint combination `c . q + offset` at `bound`) away from its
+/// edges: positioning values drawn in their ranges, the face's joint solved for.
+fn point_on_face(
+    oracle: &Oracle,
+    (c, offset, bound): ([f64; 3], f64, f64),
+    rng: &mut SplitMix64,
+    base_sign: f64,
+) -> Option<[f64; 3]> {
+    let k = (0..3).max_by(|&a, &b| c[a].abs().total_cmp(&c[b].abs()))?;
+    for _ in 0..20_000 {
+        let mut q = [0.0; 3];
+        for (j, v) in q.iter_mut().enumerate() {
+            let (lo, hi) = range(oracle, j);
+            *v = lo + rng.unit() * (hi - lo);
+        }
+        q[0] = base_sign * q[0].abs();
+        let rest: f64 = (0..3).filter(|&j| j != k).map(|j| c[j] * q[j]).sum();
+        q[k] = (bound - offset - rest) / c[k];
+        if !q[k].is_finite() {
+            continue;
+        }
+        // Away from every other face: each joint's value and the elbow's branch at least
+        // the margin inside, the face's own joint on its bound.
+        let inside = oracle.joints.iter().all(|(_, cj, o, (lo, hi))| {
+            let v = o + cj[0] * q[0] + cj[1] * q[1] + cj[2] * q[2];
+            if *cj == c && *o == offset {
+                return true;
+            }
+            v >= lo + MARGIN_RAD && v <= hi - MARGIN_RAD
+        });
+        let elbow = q[2] - oracle.branch.1;
+        let on_branch = if oracle.branch.0 { elbow } else { -elbow };
+        let is_workspace = c == [0.0, 0.0, 1.0] && offset == 0.0 && bound == oracle.branch.1;
+        if inside && (is_workspace || on_branch >= MARGIN_RAD) && q[0].abs() >= MARGIN_RAD {
+            // Away from the base axis too (where the base angle is undefined), and in front
+            // of it: limen's reachable set is the IK's branch (docs/BOUNDARY.md).
+            let p = oracle.position(&q);
+            if p.x.hypot(p.y) > 0.05 && oracle.in_front(&q) {
+                return Some(q);
+            }
+        }
+    }
+    None
+}
+
+/// The face's two tangent directions in joint space at `q` (c . dq = 0).
+fn tangents(c: [f64; 3]) -> [[f64; 3]; 2] {
+    let k = (0..3)
+        .max_by(|&a, &b| c[a].abs().total_cmp(&c[b].abs()))
+        .unwrap();
+    let others: Vec<usize> = (0..3).filter(|&j| j != k).collect();
+    [0, 1].map(|n| {
+        let mut t = [0.0; 3];
+        t[others[n]] = 1.0;
+        t[k] = -c[others[n]] / c[k];
+        t
+    })
+}
+
+/// The nearest point to `x` of the face through `q` (moving along its tangents), by a
+/// brute-force search on grids of shrinking step: its distance, metres.
+fn distance_to_face(oracle: &Oracle, c: [f64; 3], q: [f64; 3], x: &Point3<f64>) -> f64 {
+    let t = tangents(c);
+    let at = |a: f64, b: f64| {
+        let q = [0, 1, 2].map(|j| q[j] + a * t[0][j] + b * t[1][j]);
+        oracle.position(&q)
+    };
+    let (mut a0, mut b0, mut best) = (0.0, 0.0, (at(0.0, 0.0) - x).norm());
+    let mut step = 0.004;
+    for _ in 0..5 {
+        let (ca, cb) = (a0, b0);
+        for i in -10..=10 {
+            for j in -10..=10 {
+                let (a, b) = (ca + f64::from(i) * step, cb + f64::from(j) * step);
+                let d = (at(a, b) - x).norm();
+                if d < best {
+                    (a0, b0, best) = (a, b, d);
+                }
+            }
+        }
+        step /= 8.0;
+    }
+    best
+}
+
+/// Push the stylus `PUSH_M` beyond the face at `q` along its normal (outward: the way
+/// the face's joint leaves its bound) and let it rest; every renderer's proxy must rest
+/// on the face within `FELT_WITHIN_M`, in contact.
+fn push_into(
+    s: &Shipped,
+    renderers: &mut [(RendererChoice, Box<dyn Renderer + Send + '_>)],
+    face: &(String, [f64; 3], f64, f64),
+    q: [f64; 3],
+) -> Option<Vec<String>> {
+    let (name, c, offset, bound) = face;
+    let o = &s.oracle;
+    let p = o.position(&q);
+    let t = tangents(*c);
+    let h = 1e-6;
+    let along = |d: [f64; 3]| {
+        let q2 = [0, 1, 2].map(|j| q[j] + h * d[j]);
+        (o.position(&q2) - p) / h
+    };
+    let mut n: Vector3<f64> = along(t[0]).cross(&along(t[1])).normalize();
+    // Outward: the side the face's joint combination crosses its bound to. For the
+    // workspace face (the elbow straight), the side away from the bent arm.
+    let upper = o
+        .joints
+        .iter()
+        .any(|(_, cj, oj, (_, hi))| cj == c && oj == offset && hi == bound);
+    let is_workspace = name == "workspace";
+    let sign = if is_workspace {
+        let bend = if o.branch.0 { 0.2 } else { -0.2 };
+        let inner = o.position(&[q[0], q[1], q[2] + bend]);
+        (p - inner).dot(&n).signum()
+    } else {
+        let norm2: f64 = c.iter().map(|v| v * v).sum();
+        let out = [0, 1, 2].map(|j| c[j] / norm2 * if upper { 1.0 } else { -1.0 });
+        along(out).dot(&n).signum()
+    };
+    n *= sign;
+    let hip = p + n * PUSH_M;
+    let start = p - n * 0.01;
+    // Only where this face is the boundary: the stylus's start reachable, and no
+    // reachable point nearer the pushed stylus than the push (else another part of the
+    // arm's reach lies in front of the face, and the proxy rightly rests elsewhere).
+    let nearest_m = distance_to_reachable(o, &hip, q);
+    if distance_to_reachable(o, &start, q) > 1e-6 || nearest_m < PUSH_M - 0.2e-3 {
+        return None;
+    }
+    let mut failures = Vec::new();
+    for (choice, r) in renderers.iter_mut() {
+        r.reset(&start);
+        // Toward the face at 0.1 m/s, then rest there.
+        let approach_ticks = ((hip - start).norm() / 0.1 * 1000.0).ceil();
+        let ticks = 600 + approach_ticks as usize;
+        let mut last = None;
+        for i in 0..ticks {
+            let f = (i as f64 / approach_ticks).min(1.0);
+            let target = start + (hip - start) * f;
+            last = Some(r.update(&target));
+        }
+        let contact = last.unwrap();
+        let x = contact.proxy_in_robot;
+        let felt = distance_to_face(o, *c, q, &x);
+        let off_point = (x - p).norm();
+        let from_stylus = (x - hip).norm();
+        if contact.state == ProxyState::Free
+            || felt > FELT_WITHIN_M
+            || off_point > 1e-3
+            || from_stylus > nearest_m + FELT_WITHIN_M
+        {
+            failures.push(format!(
+                "{} {name} at q = {:.2?} deg with {}: {}, {:.3} mm from the face, {:.3} mm from the point pushed at, {:.3} mm from the stylus (the reachable set's nearest {:.3} mm); start {:.5?} stylus {:.5?} proxy {:.5?}",
+                s.file,
+                q.map(f64::to_degrees),
+                choice.name(),
+                contact.state.name(),
+                felt * 1e3,
+                off_point * 1e3,
+                from_stylus * 1e3,
+                nearest_m * 1e3,
+                start.coords.as_slice(),
+                hip.coords.as_slice(),
+                x.coords.as_slice()
+            ));
+        }
+    }
+    Some(failures)
+}
+
+fn every_face_is_felt(file: &'static str) {
+    let s = shipped(file);
+    let params = ProxyParams::for_spacing(SPACING_M);
+    let mut renderers: Vec<_> = RendererChoice::ALL
+        .iter()
+        .map(|&choice| {
+            (
+                choice,
+                choice.build(&s.arm, Some(&s.cloud), &params).unwrap(),
+            )
+        })
+        .collect();
+    let mut rng = SplitMix64::new(28);
+    let mut failures = Vec::new();
+    let mut pushed = 0;
+    for face in s.oracle.faces() {
+        let (_, c, offset, bound) = face.clone();
+        for base_sign in [-1.0, 1.0] {
+            for _ in 0..2 {
+                let q = point_on_face(&s.oracle, (c, offset, bound), &mut rng, base_sign);
+                if let Some(found) = q.and_then(|q| push_into(s, &mut renderers, &face, q)) {
+                    pushed += 1;
+                    failures.extend(found);
+                }
+            }
+        }
+    }
+    assert!(pushed >= 8, "{file}: only {pushed} points to push at");
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}
+
+/// The UR5's shoulder pan turns +-360 degrees: each face lies in space twice. Both
+/// signs of the pan are felt on every face (the cloud renderer once passed through the
+/// workspace limit at every positive pan: the thinning kept one turn's points only).
+#[test]
+fn every_face_of_the_ur5_is_felt_at_both_signs_of_the_pan() {
+    every_face_is_felt("ur5.toml");
+}
+
+#[test]
+fn every_face_of_the_so101_is_felt() {
+    every_face_is_felt("so101.toml");
+}
+
+#[test]
+fn every_face_of_the_panda_is_felt() {
+    every_face_is_felt("panda.toml");
+}
