@@ -424,7 +424,10 @@ fn bad_arm_files_name_the_file_the_field_and_what_to_do() {
         // A positioning joint that is not on the chain.
         (so101.replace("\"elbow_flex\"]", "\"elbow\"]"), &["positioning", "`elbow`", "shoulder_pan"]),
         // A tip that is no link of the URDF.
-        (so101.replace("tip = \"wrist_link\"", "tip = \"hand\""), &["hand"]),
+        (so101.replace("tip = \"wrist_link\"", "tip = \"hand\""), &["hand", "`tip`", "wrist_link"]),
+        // A home outside a coupled joint's range, and one past the straight arm.
+        (so101.replace("positioning = [", "home_deg = [0.0, 60.0, 60.0]\npositioning = ["), &["home_deg", "`wrist_flex` at -120.000 degrees", "-95.000 to 95.000"]),
+        (so101.replace("positioning = [", "home_deg = [0.0, 0.0, -80.0]\npositioning = ["), &["home_deg", "`elbow_flex` at -80.000", "straight arm", "branch.side"]),
         // A tip that is not below the root.
         (so101.replace("root = \"base_link\"", "root = \"wrist_link\"").replace("tip = \"wrist_link\"", "tip = \"base_link\""), &["not below the root link"]),
         // Three parallel pitch joints: the point moves in a plane.

@@ -121,7 +121,7 @@ impl Chain {
                     source,
                     format!("<link name=\"{name}\">"),
                     format!(
-                        "the {what} link is not in the URDF; its links are {}",
+                        "is not in the URDF: the arm file's `{what}` names no link of it; set `{what}` to one of {}",
                         known.join(", ")
                     ),
                 ));

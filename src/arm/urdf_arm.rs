@@ -622,10 +622,7 @@ impl UrdfArm {
         arm.home = match spec.home_rad {
             Some(h) => {
                 if !arm.within(&h) {
-                    return Err(Error::arm(
-                        "home_deg",
-                        "is outside the limits (or the IK branch); choose a configuration within them",
-                    ));
+                    return Err(Error::arm("home_deg", arm.outside_at_home(&h)));
                 }
                 h
             }
@@ -721,6 +718,46 @@ impl UrdfArm {
 
     fn within(&self, q: &Actuated) -> bool {
         super::projection::within_limits(self, q, 1e-9) && self.branch_margin_m(q) >= 0.0
+    }
+
+    /// What is wrong with `home` (outside a limit or the branch), naming the joint, its
+    /// value there and its range, for the error that refuses it.
+    fn outside_at_home(&self, home: &Actuated) -> String {
+        let given = home.map(|v| format!("{:.3}", v.to_degrees())).join(", ");
+        for l in &self.limits {
+            if self.slack(l, home) < -1e-9 {
+                let value = self.joint_affine(l.joint).eval(home);
+                if l.surface == self.workspace {
+                    return format!(
+                        "[{given}] puts `{}` at {:.3} degrees, past the straight arm at {:.3} \
+                         degrees (the branch, `branch.side`); bend the elbow the branch's way",
+                        self.joint_name(l.joint),
+                        value.to_degrees(),
+                        l.bound_rad.to_degrees(),
+                    );
+                }
+                let bound = |side: Side| {
+                    self.limits
+                        .iter()
+                        .find(|m| m.joint == l.joint && m.side == side)
+                        .map_or("unlimited".to_string(), |m| {
+                            format!("{:.3}", m.bound_rad.to_degrees())
+                        })
+                };
+                return format!(
+                    "[{given}] puts `{}` at {:.3} degrees, outside its range {} to {} degrees \
+                     (`{}`); choose a configuration within every joint's range",
+                    self.joint_name(l.joint),
+                    value.to_degrees(),
+                    bound(Side::Min),
+                    bound(Side::Max),
+                    self.surfaces.name(l.surface),
+                );
+            }
+        }
+        format!(
+            "[{given}] is off the IK's branch (the elbow bent the other way than `branch.side`,              or the arm leaning behind its base axis); choose a configuration on it"
+        )
     }
 
     /// The elbow value where the arm is stretched, nearest the middle of its range.
