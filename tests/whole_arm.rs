@@ -249,8 +249,8 @@ fn transparent_where_the_arm_can_follow() {
 }
 
 /// Pushing beyond the reach (outward, 10 cm past it) the proxy stops on the boundary and
-/// holds: the force points back, and the proxy's point does not creep while the push lasts;
-/// pulled back, it follows the stylus again.
+/// holds: once at rest, the proxy's point does not creep while the push lasts, and it
+/// stays behind the stylus; pulled back, it follows the stylus again.
 #[test]
 fn the_reach_is_a_solid_wall() {
     for a in arms() {
@@ -267,6 +267,16 @@ fn the_reach_is_a_solid_wall() {
             guard += 1;
             assert!(guard < 30_000, "{}: never reached the boundary", a.file);
         }
+        // The proxy moves within the joints' acceleration limits: it comes to rest (within a
+        // second), and then holds.
+        for _ in 0..1000 {
+            c = p.update(&hip);
+        }
+        assert!(
+            c.velocity_rad_s.iter().all(|v| *v == 0.0),
+            "{}: still moving",
+            a.file
+        );
         let wall = c.proxy_in_robot;
         for _ in 0..2000 {
             c = p.update(&hip);
@@ -429,6 +439,74 @@ fn no_chatter_at_the_reach() {
     }
 }
 
+/// The commanded tool keeps the held orientation on every tick, measured by `k` on the
+/// URDF from the command's joint values, through jumps of up to 40 cm and sweeps at 1.6
+/// m/s, and the command is the proxy's configuration. (The command limiter once moved
+/// each joint toward the proxy at its own rate, off the configurations that hold the
+/// orientation: the Panda's commanded tool turned 31 degrees with a 1 degree tolerance.)
+#[test]
+fn the_commanded_tool_keeps_its_orientation() {
+    for a in arms() {
+        let Orientation::Held { tolerance_rad } = a.arm.orientation() else {
+            panic!("{} holds its orientation", a.file)
+        };
+        let (robot, k_chain, root, tip, point) = oracle_of(a.file);
+        let names: Vec<&str> = a.arm.joints().iter().map(|j| j.name.as_str()).collect();
+        let tool = |q: &ChainConfiguration| {
+            let named: Vec<(&str, f64)> = names.iter().copied().zip(q.iter().copied()).collect();
+            k_pose(&k_chain, &robot, &named, &root, &tip)
+        };
+        let held = tool(a.arm.home()).rotation;
+        let mut config = TickConfig::for_device(DevicePreset::OMNI);
+        config.mapping = a.mapping.clone();
+        let mut t =
+            WholeArmTeleoperator::new(&a.arm, JointSpaceParams::default(), config.clone()).unwrap();
+        let home = tool(a.arm.home()) * point;
+        let mut seed = 28u64;
+        let mut unit = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+        };
+        let mut path = Vec::new();
+        for _ in 0..12 {
+            let jump = Vector3::new(unit(), unit(), unit()) * 0.8;
+            path.extend(std::iter::repeat_n(home + jump, 400));
+        }
+        for i in 0..4000 {
+            let s = f64::from(i) * 1e-3 * std::f64::consts::TAU;
+            path.push(home + Vector3::new(0.25 * s.sin(), 0.2 * (0.5 * s).sin(), 0.1 * s.cos()));
+        }
+        let (mut worst, mut worst_lag) = (0.0f64, 0.0f64);
+        for (i, target) in path.iter().enumerate() {
+            let out = t.tick(&config.mapping.device_from_robot(target));
+            let angle = tool(&out.command_rad).rotation.angle_to(&held);
+            worst = worst.max(angle);
+            assert!(
+                angle <= tolerance_rad + 1e-6,
+                "{} tick {i}: the commanded tool {:.3} degrees off",
+                a.file,
+                angle.to_degrees()
+            );
+            assert!((angle - out.orientation_error_rad).abs() < 1e-6);
+            for k in 0..a.arm.dof() {
+                worst_lag = worst_lag.max((out.command_rad[k] - out.proxy_q_rad[k]).abs());
+            }
+        }
+        assert!(
+            worst > 0.5 * tolerance_rad,
+            "{}: the path never tried the tolerance",
+            a.file
+        );
+        assert!(
+            worst_lag < 1e-9,
+            "{}: the command {worst_lag} rad off the proxy",
+            a.file
+        );
+    }
+}
+
 fn any_hip() -> impl Strategy<Value = [f64; 3]> {
     let coordinate = prop_oneof![
         8 => -0.3f64..0.3,
@@ -478,7 +556,9 @@ proptest! {
                 }
                 last = out.command_rad;
                 last_v = out.command_velocity_rad_s;
-                prop_assert!(out.orientation_error_rad <= tolerance + 1e-9);
+                prop_assert!(out.orientation_error_rad <= tolerance + 1e-6);
+                let commanded = a.arm.tool_in_root(&out.command_rad).rotation;
+                prop_assert!(commanded.angle_to(a.arm.tool_at_home()) <= tolerance + 1e-6);
                 prop_assert!(out.force_in_device_n.iter().all(|f| f.is_finite()));
                 prop_assert!(out.force_in_device_n.norm() <= config.device.max_force_n + 1e-9);
             }

@@ -90,9 +90,11 @@ def test_limits_and_home(arm_and_model):
     assert arm.orientation[0] == "held" and arm.orientation[1] == pytest.approx(np.radians(1.0))
 
 
-def stylus_path(n=2500):
+def stylus_path(n=5000):
     """Away from home and out past the reach along the device's z (towards the
-    operator), then back."""
+    operator), then back: slowly enough (at most 0.08 m/s at the device) for the
+    Panda's joints to follow within their acceleration limits, so that the force gate
+    opens before the push."""
     s = np.linspace(0.0, 1.0, n)
     push = 0.12 * np.sin(np.pi * s)
     return np.stack([0.01 * np.sin(6 * s), 0.0 * s, push], axis=1)

@@ -22,7 +22,7 @@ use crate::arm::{ChainConfiguration, WholeArm, WholeJoint, MAX_CHAIN_JOINTS};
 /// `a dt` a tick covers `dt ((m + 1) u - a dt m (m + 1) / 2)` with `m = floor(u / a dt)`;
 /// the largest `u` for which that is at most `d`, exactly (so that braking never needs
 /// more than the acceleration limit, and never passes the point).
-fn stopping_speed(d: f64, a: f64, dt: f64) -> f64 {
+pub(crate) fn stopping_speed(d: f64, a: f64, dt: f64) -> f64 {
     let d = d.max(0.0);
     let step = a * dt;
     if !d.is_finite() {
@@ -41,6 +41,37 @@ fn stopping_speed(d: f64, a: f64, dt: f64) -> f64 {
     }
     // (Not reached for finite input: the estimate is within a step of the answer.)
     estimate * (1.0 - 1e-9)
+}
+
+/// The values joint `j`, at `q_rad` moving at `v_rad_s`, may take one tick of `dt_s`
+/// later: a speed within `a dt` of the present one (acceleration), within the velocity
+/// limit, and never faster than the joint could still brake to rest, at its acceleration
+/// limit, before the end of its range (position); in that order of precedence, so the
+/// interval is never empty. A held joint stays where it is. The command limiter and the
+/// joint-space proxy both step within it, so a proxy that does is followed exactly.
+pub(crate) fn next_interval(j: &WholeJoint, q_rad: f64, v_rad_s: f64, dt_s: f64) -> (f64, f64) {
+    if j.held {
+        return (q_rad, q_rad);
+    }
+    let (vmax, a) = (j.rate.max_velocity_rad_s, j.rate.max_acceleration_rad_s2);
+    let up = stopping_speed(j.upper_rad - q_rad, a, dt_s);
+    let down = stopping_speed(q_rad - j.lower_rad, a, dt_s);
+    // Clamps compose: each end of the acceleration band, clamped in turn, bounds the
+    // speed exactly as clamping the wanted speed in turn would.
+    let speed = |u: f64| u.clamp(-vmax, vmax).clamp(-down, up);
+    let (u_lo, u_hi) = (speed(v_rad_s - a * dt_s), speed(v_rad_s + a * dt_s));
+    let at = |u: f64| (q_rad + u * dt_s).clamp(j.lower_rad, j.upper_rad);
+    (at(u_lo), at(u_hi))
+}
+
+/// The speed to move at toward a target `gap_rad` ahead that itself moves at
+/// `moving_rad_s`: its own speed, plus the speed that closes the gap beyond what its motion
+/// this tick accounts for and could still stop on it (decelerating by `a_rad_s2`), so that
+/// a target moving at a speed the joint can keep is tracked without lag, and one that
+/// stops is reached without ringing.
+pub(crate) fn tracking_speed(gap_rad: f64, moving_rad_s: f64, a_rad_s2: f64, dt_s: f64) -> f64 {
+    let gap = gap_rad - moving_rad_s * dt_s;
+    moving_rad_s + gap.signum() * (gap.abs() / dt_s).min(stopping_speed(gap.abs(), a_rad_s2, dt_s))
 }
 
 /// Where the command is and how fast it moves.
@@ -107,31 +138,23 @@ impl BoxLimiter {
 
     fn step_joint(&mut self, k: usize, j: &WholeJoint, target: Option<f64>) {
         let dt = self.period_s;
-        let (vmax, a) = (j.rate.max_velocity_rad_s, j.rate.max_acceleration_rad_s2);
+        let a = j.rate.max_acceleration_rad_s2;
         let (q, v) = (self.q[k], self.v[k]);
         if j.held {
             self.v[k] = 0.0;
             return;
         }
-        // Toward the target: its own speed, plus the speed that closes the gap and could
-        // still stop on it (so that a target moving at a speed the joint can keep is
-        // tracked without lag, and one that stops is reached without ringing); or to rest.
+        // Toward the target ([`tracking_speed`]), or to rest.
         let wanted = match target {
             Some(t) => {
                 let moving = (t - self.target[k]) / dt;
                 self.target[k] = t;
-                // The gap beyond what the target's own motion this tick accounts for.
-                let gap = t - q - moving * dt;
-                moving + gap.signum() * (gap.abs() / dt).min(stopping_speed(gap.abs(), a, dt))
+                tracking_speed(t - q, moving, a, dt)
             }
             None => 0.0,
         };
-        let mut u = wanted.clamp(v - a * dt, v + a * dt).clamp(-vmax, vmax);
-        // Never faster than it can brake before the end of its range.
-        let up = stopping_speed(j.upper_rad - q, a, dt);
-        let down = stopping_speed(q - j.lower_rad, a, dt);
-        u = u.clamp(-down, up);
-        let next = (q + u * dt).clamp(j.lower_rad, j.upper_rad);
+        let (lo, hi) = next_interval(j, q, v, dt);
+        let next = (q + wanted * dt).clamp(lo, hi);
         self.v[k] = (next - q) / dt;
         self.q[k] = next;
     }

@@ -1,12 +1,24 @@
 //! The joint-space proxy: the renderer for an arm positioned by all of its joints (a
 //! [`WholeArm`]). The proxy is a configuration of every joint; each tick moves it toward
 //! the stylus with damped least squares on the tool's position (and orientation, when the
-//! arm file holds it), within a box per joint: its range, and its velocity limit over one
-//! tick.
+//! arm file holds it), within a box per joint: the values the joint can take one tick
+//! later within its range, velocity and acceleration limits (the command limiter's own
+//! interval, so the robot follows the proxy exactly).
 //! A joint whose step would leave the box is pinned at the box's edge and the others
 //! solve for what is left (clamping, as in the saturation-in-the-null-space schemes), so
 //! the configuration is always within every limit. The force is the spring from the
-//! stylus to the proxy's point; the joint command is the proxy's configuration.
+//! stylus to the proxy's point; the joint command is the proxy's configuration. Where the
+//! stylus moves faster, or turns harder, than the joints can follow, the lag is between
+//! the proxy and the stylus: felt.
+//!
+//! A proxy in motion cannot stop at once. Each tick it first brakes along its line in
+//! joint space (every joint's velocity scaled by one factor, as hard as the acceleration
+//! limits allow), then steps from there; a step is judged by where the proxy would come
+//! to rest from it, relative to the stylus's own motion, so that it never heads for the
+//! stylus faster than it could stop on it, and is taken only if the tool keeps the held
+//! orientation within its tolerance both after the step and where braking from it would
+//! end (which also stays within every range). So the commanded tool keeps its
+//! orientation on every tick, braking included, and a hold stops the proxy on its line.
 //!
 //! Where a configuration within the limits reaches the stylus, the proxy converges onto
 //! it within the tick's iterations and the operator feels nothing. Where none does, the
@@ -20,6 +32,7 @@ use nalgebra::{Matrix6, Point3, UnitQuaternion, Vector6};
 use crate::arm::{ChainConfiguration, Orientation, WholeArm, MAX_CHAIN_JOINTS};
 use crate::{Error, Result};
 
+use super::box_limiter::next_interval;
 use super::renderer::ProxyState;
 
 /// The joint-space proxy's parameters.
@@ -142,8 +155,8 @@ pub struct JointContact {
     pub active: JointLimitSet,
     /// Whether the tool's orientation is at the edge of its tolerance.
     pub orientation_limited: bool,
-    /// Whether a joint's velocity limit held the proxy back this tick (the stylus moved
-    /// faster than the arm can follow).
+    /// Whether a joint's velocity or acceleration limit held the proxy back this tick
+    /// (the stylus moved faster, or turned harder, than the arm can follow).
     pub speed_limited: bool,
     /// The angle between the tool's orientation and the held one, radians (0 when free).
     pub orientation_error_rad: f64,
@@ -161,10 +174,22 @@ pub struct JointSpaceProxy<'a> {
     free: [bool; MAX_CHAIN_JOINTS],
     /// Whether a joint's speed held the proxy back during the last update.
     speed_limited: bool,
+    /// The stylus at the last update (its motion is followed without lag where the
+    /// joints can keep up).
+    last_hip: Option<Point3<f64>>,
+    /// The configuration at the start of the present update.
+    tick_start: ChainConfiguration,
+    /// The stylus's motion over the last tick in joint space (the least squares of its
+    /// displacement), radians a tick.
+    follow: ChainConfiguration,
 }
 
 /// The task counts as met within this, metres (and radians times the orientation weight).
 const CONVERGED_M: f64 = 1e-6;
+
+/// A joint this near an edge of what its speed allows this tick is at it, radians (the
+/// scaled step lands on the edge to rounding).
+const EDGE_RAD: f64 = 1e-12;
 
 /// The most a joint's weight near an end of its range adds (weighted least norm).
 const MAX_WEIGHT: f64 = 99.0;
@@ -178,6 +203,13 @@ enum Step {
     Converged,
     /// No step of this damping helped.
     Refused,
+}
+
+/// The task as one vector, metres: the position error, at most 5 cm (where the
+/// linearisation holds), and the orientation error times its weight.
+fn task_vector(e_p: &nalgebra::Vector3<f64>, e_w: &nalgebra::Vector3<f64>, w: f64) -> Vector6<f64> {
+    let e_p = e_p * (0.05 / e_p.norm()).min(1.0);
+    Vector6::new(e_p.x, e_p.y, e_p.z, w * e_w.x, w * e_w.y, w * e_w.z)
 }
 
 /// A rotation's angle, radians.
@@ -201,6 +233,9 @@ impl<'a> JointSpaceProxy<'a> {
             held: *arm.tool_at_home(),
             free,
             speed_limited: false,
+            last_hip: None,
+            tick_start: *arm.home(),
+            follow: [0.0; MAX_CHAIN_JOINTS],
         })
     }
 
@@ -225,53 +260,173 @@ impl<'a> JointSpaceProxy<'a> {
         self.q = self.arm.clamp(q);
         self.velocity = [0.0; MAX_CHAIN_JOINTS];
         self.speed_limited = false;
+        self.last_hip = None;
     }
 
-    /// The box of joint values one tick can reach from the present configuration: the
-    /// range, and the velocity limit over one period. (No acceleration limit: the proxy
-    /// stops where the stylus stops; the hand's own mass bounds how fast that changes.)
+    /// The proxy's velocity, radians per second (the last update's motion).
+    pub fn velocity_rad_s(&self) -> &ChainConfiguration {
+        &self.velocity
+    }
+
+    /// The box of joint values one tick can reach from the present configuration and
+    /// velocity, within every joint's range, velocity and acceleration limits (held
+    /// joints where they are).
     fn tick_box(&self) -> ([f64; MAX_CHAIN_JOINTS], [f64; MAX_CHAIN_JOINTS]) {
         let dt = self.params.period_s;
         let (mut lo, mut hi) = (self.q, self.q);
         for (k, j) in self.arm.joints().iter().enumerate() {
             if self.free[k] {
-                let reach = j.rate.max_velocity_rad_s * dt;
-                lo[k] = (self.q[k] - reach).max(j.lower_rad);
-                hi[k] = (self.q[k] + reach).min(j.upper_rad);
+                (lo[k], hi[k]) = next_interval(j, self.q[k], self.velocity[k], dt);
             }
         }
         (lo, hi)
     }
 
-    /// Move the proxy toward `hip_in_robot` for one tick. A non-finite HIP leaves it where
-    /// it is. Never allocates.
-    pub fn update(&mut self, hip_in_robot: &Point3<f64>) -> JointContact {
-        let start = self.q;
-        self.speed_limited = false;
-        if hip_in_robot.coords.iter().all(|c| c.is_finite()) {
-            let (lo, hi) = self.tick_box();
-            for iteration in 0..self.params.iterations {
-                // A step that does not help is tried again more damped (nearer the
-                // gradient, which helps wherever the error can still fall): ten and a
-                // hundred times, as Levenberg-Marquardt raises its damping.
-                let centre = iteration == 0;
-                let step = [1.0, 10.0, 100.0]
-                    .iter()
-                    .map(|m| {
-                        self.iterate(hip_in_robot, &lo, &hi, centre, m * self.params.damping_m)
-                    })
-                    .find(|s| *s != Step::Refused)
-                    .unwrap_or(Step::Refused);
-                if step != Step::Taken {
-                    break;
+    /// Move into the box `[lo, hi]` along the present velocity, as little as the box
+    /// allows: the velocity scaled by the least factor in [0, 1] that lands every joint in
+    /// its box (each joint clamped where no one factor does). Every joint then moves
+    /// within its limits; the joint-space direction is kept, so a coasting tool keeps its
+    /// orientation to second order in the tick's motion.
+    fn coast_into(&mut self, lo: &[f64; MAX_CHAIN_JOINTS], hi: &[f64; MAX_CHAIN_JOINTS]) {
+        let dt = self.params.period_s;
+        let (mut s_lo, mut s_hi) = (0.0f64, 1.0f64);
+        for k in 0..self.arm.dof() {
+            let d = self.velocity[k] * dt;
+            let (a, b) = (lo[k] - self.q[k], hi[k] - self.q[k]);
+            if d == 0.0 {
+                if a > 0.0 || b < 0.0 {
+                    s_lo = f64::INFINITY;
                 }
+                continue;
+            }
+            let (x, y) = if d > 0.0 {
+                (a / d, b / d)
+            } else {
+                (b / d, a / d)
+            };
+            s_lo = s_lo.max(x);
+            s_hi = s_hi.min(y);
+        }
+        let scale = if s_lo <= s_hi { s_lo } else { f64::NAN };
+        for k in 0..self.arm.dof() {
+            let by = if scale.is_finite() {
+                scale * self.velocity[k] * dt
+            } else {
+                0.0
+            };
+            self.q[k] = (self.q[k] + by).clamp(lo[k], hi[k]);
+        }
+    }
+
+    /// One tick of braking: the proxy coasts to rest at the acceleration limits (its
+    /// joint-space direction kept), wherever the stylus is.
+    pub fn brake(&mut self) {
+        let start = self.q;
+        let (lo, hi) = self.tick_box();
+        self.coast_into(&lo, &hi);
+        self.finish_tick(&start);
+        self.speed_limited = false;
+        self.last_hip = None;
+    }
+
+    /// Move the proxy toward `hip_in_robot` for one tick. A non-finite HIP brakes it
+    /// ([`brake`](Self::brake)). Never allocates.
+    pub fn update(&mut self, hip_in_robot: &Point3<f64>) -> JointContact {
+        if !hip_in_robot.coords.iter().all(|c| c.is_finite()) {
+            self.brake();
+            return self.contact(hip_in_robot);
+        }
+        let start = self.q;
+        self.tick_start = start;
+        self.speed_limited = false;
+        let (rate_lo, rate_hi) = self.tick_box();
+        // The stylus's motion in joint space: a proxy that keeps pace with it is judged by
+        // where it would end up relative to it, not by where it is.
+        self.follow = match self.last_hip {
+            Some(last) => self.follow_of(&(hip_in_robot - last)),
+            None => [0.0; MAX_CHAIN_JOINTS],
+        };
+        // A proxy in motion that cannot stop this tick coasts first (braking along its
+        // line as hard as the limits allow); the steps go from there.
+        self.coast_into(&rate_lo, &rate_hi);
+        let (lo, hi) = (rate_lo, rate_hi);
+        for iteration in 0..self.params.iterations {
+            // A step that does not help is tried again more damped (nearer the
+            // gradient, which helps wherever the error can still fall): ten and a
+            // hundred times, as Levenberg-Marquardt raises its damping.
+            let centre = iteration == 0;
+            let step = [1.0, 10.0, 100.0]
+                .iter()
+                .map(|m| self.iterate(hip_in_robot, &lo, &hi, centre, m * self.params.damping_m))
+                .find(|s| *s != Step::Refused)
+                .unwrap_or(Step::Refused);
+            if step != Step::Taken {
+                break;
             }
         }
+        // A joint that ends the tick at the edge of what its velocity and acceleration
+        // allow (not its range) held the proxy back: `speed`.
+        for (k, j) in self.arm.joints().iter().enumerate() {
+            if self.free[k]
+                && ((self.q[k] >= rate_hi[k] - EDGE_RAD && rate_hi[k] < j.upper_rad)
+                    || (self.q[k] <= rate_lo[k] + EDGE_RAD && rate_lo[k] > j.lower_rad))
+            {
+                self.speed_limited = true;
+            }
+        }
+        self.last_hip = Some(*hip_in_robot);
+        self.finish_tick(&start);
+        self.contact(hip_in_robot)
+    }
+
+    /// Where the proxy would come to rest from `next` (reached this tick), relative to a
+    /// motion of `follow_rad` a tick, braking along its line at the acceleration limits
+    /// (every joint slowing in proportion, the most limited at its limit); and whether
+    /// every joint stays within its range on the way (with a tick's travel to spare).
+    /// With no motion followed it is where a hold brings the proxy to rest.
+    fn stop_from(
+        &self,
+        next: &ChainConfiguration,
+        follow_rad: &ChainConfiguration,
+    ) -> (ChainConfiguration, bool) {
         let dt = self.params.period_s;
-        for ((v, q), q0) in self.velocity.iter_mut().zip(&self.q).zip(&start) {
+        let mut time_s = 0.0f64;
+        for (k, j) in self.arm.joints().iter().enumerate() {
+            if self.free[k] {
+                let v = (next[k] - self.tick_start[k] - follow_rad[k]) / dt;
+                time_s = time_s.max(v.abs() / j.rate.max_acceleration_rad_s2);
+            }
+        }
+        let (mut stop, mut within) = (*next, true);
+        for (k, j) in self.arm.joints().iter().enumerate() {
+            if self.free[k] {
+                let travel = next[k] - self.tick_start[k] - follow_rad[k];
+                stop[k] = next[k] + 0.5 * travel / dt * time_s;
+                let spare = travel.abs();
+                within &= stop[k] >= j.lower_rad + spare && stop[k] <= j.upper_rad - spare
+                    || (stop[k] - next[k]).abs() <= spare;
+            }
+        }
+        (stop, within)
+    }
+
+    /// The velocity over the tick that started at `start`.
+    fn finish_tick(&mut self, start: &ChainConfiguration) {
+        let dt = self.params.period_s;
+        for ((v, q), q0) in self.velocity.iter_mut().zip(&self.q).zip(start) {
             *v = (q - q0) / dt;
         }
-        self.contact(hip_in_robot)
+    }
+
+    /// The angle between the tool's orientation at `q` and the held one, radians (0 when
+    /// the orientation is free).
+    pub fn orientation_error_at(&self, q: &ChainConfiguration) -> f64 {
+        match self.arm.orientation() {
+            Orientation::Held { .. } => {
+                angle_between(&self.arm.tool_in_root(q).rotation, &self.held)
+            }
+            Orientation::Free => 0.0,
+        }
     }
 
     /// The answer for the present configuration, with the stylus at `hip_in_robot`.
@@ -313,50 +468,14 @@ impl<'a> JointSpaceProxy<'a> {
         }
     }
 
-    /// One damped least-squares step toward `hip`, within `[lo, hi]`, with damping
-    /// `damping_m`.
-    fn iterate(
-        &mut self,
-        hip: &Point3<f64>,
-        lo: &[f64; MAX_CHAIN_JOINTS],
-        hi: &[f64; MAX_CHAIN_JOINTS],
-        centre: bool,
-        damping_m: f64,
-    ) -> Step {
-        let n = self.arm.dof();
-        let mut jacobian = [[0.0; 6]; MAX_CHAIN_JOINTS];
-        let tool = self.arm.jacobian(&self.q, &mut jacobian);
-        let (held, w) = match self.arm.orientation() {
-            Orientation::Held { tolerance_rad } => (
-                Some(tolerance_rad),
-                self.params.orientation_weight_m_per_rad,
-            ),
-            Orientation::Free => (None, 0.0),
-        };
-        // The task, in metres: position error, and weighted orientation error (the
-        // rotation vector that takes the tool's orientation to the held one).
-        let e_p = hip - Point3::from(tool.translation.vector);
-        let e_w = if held.is_some() {
-            (self.held * tool.rotation.inverse()).scaled_axis()
-        } else {
-            nalgebra::Vector3::zeros()
-        };
-        if e_p.norm() < 1e-9 && e_w.norm() < 1e-9 {
-            return Step::Converged;
-        }
-        // A step of at most 5 cm: the linearisation holds.
-        let e_p = e_p * (0.05 / e_p.norm()).min(1.0);
-        let mut e = Vector6::new(e_p.x, e_p.y, e_p.z, w * e_w.x, w * e_w.y, w * e_w.z);
-        let column = |k: usize| {
-            let c = jacobian[k];
-            Vector6::new(c[0], c[1], c[2], w * c[3], w * c[4], w * c[5])
-        };
-        // Weighted least norm (after Chan and Dubey): a joint weighs 1 + |dH/dq|, with H
-        // the joint-limit criterion range^2 / 4 (upper - q) (q - lower), so that it moves
-        // less as it nears an end of its range and the others take over smoothly, rather
-        // than all at once when it is pinned there. (Weighting only the joints moving
-        // toward an end, as Chan and Dubey do, switched the weights with the motion's sign
-        // from tick to tick: a period-2 jitter in the null space.)
+    /// Every joint's inverse weight in the least norm: weighted least norm (after Chan and
+    /// Dubey), a joint weighs 1 + |dH/dq|, with H the joint-limit criterion
+    /// range^2 / 4 (upper - q) (q - lower), so that it moves less as it nears an end of its
+    /// range and the others take over smoothly, rather than all at once when it is pinned
+    /// there. (Weighting only the joints moving toward an end, as Chan and Dubey do,
+    /// switched the weights with the motion's sign from tick to tick: a period-2 jitter in
+    /// the null space.)
+    fn inverse_weights(&self) -> [f64; MAX_CHAIN_JOINTS] {
         let mut inv_w = [1.0; MAX_CHAIN_JOINTS];
         for (k, j) in self.arm.joints().iter().enumerate() {
             let (l, u, q) = (j.lower_rad, j.upper_rad, self.q[k]);
@@ -372,14 +491,16 @@ impl<'a> JointSpaceProxy<'a> {
                 1.0 / (1.0 + MAX_WEIGHT)
             };
         }
-        let mut moving = self.free;
-        let mut step = [0.0; MAX_CHAIN_JOINTS];
-        // The spare motion toward the middle of the ranges (first iteration of a tick).
+        inv_w
+    }
+
+    /// The spare motion toward the middle of the ranges over one tick, radians.
+    fn centring(&self) -> [f64; MAX_CHAIN_JOINTS] {
         let mut centring = [0.0; MAX_CHAIN_JOINTS];
-        if centre && self.params.centring_rad_s > 0.0 {
+        if self.params.centring_rad_s > 0.0 {
             for (k, j) in self.arm.joints().iter().enumerate() {
                 let half = 0.5 * (j.upper_rad - j.lower_rad);
-                if moving[k] && half.is_finite() && half > 0.0 {
+                if self.free[k] && half.is_finite() && half > 0.0 {
                     let mid = 0.5 * (j.upper_rad + j.lower_rad);
                     centring[k] =
                         -self.params.centring_rad_s * self.params.period_s * (self.q[k] - mid)
@@ -387,6 +508,97 @@ impl<'a> JointSpaceProxy<'a> {
                 }
             }
         }
+        centring
+    }
+
+    /// The task error toward `hip` from the tool at `tool`: the position error, metres,
+    /// the orientation error (the rotation vector that takes the tool's orientation to the
+    /// held one; 0 when the orientation is free), radians, and the orientation's weight
+    /// (0 when free), metres per radian.
+    fn task_error(
+        &self,
+        tool: &nalgebra::Isometry3<f64>,
+        hip: &Point3<f64>,
+    ) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>, f64) {
+        let e_p = hip - Point3::from(tool.translation.vector);
+        match self.arm.orientation() {
+            Orientation::Held { .. } => (
+                e_p,
+                (self.held * tool.rotation.inverse()).scaled_axis(),
+                self.params.orientation_weight_m_per_rad,
+            ),
+            Orientation::Free => (e_p, nalgebra::Vector3::zeros(), 0.0),
+        }
+    }
+
+    /// How far the stylus's motion since the last update, `moved_m` (robot frame), moves
+    /// every joint, radians: the damped least squares of the position alone (the held
+    /// orientation does not move); zero where it cannot be solved.
+    fn follow_of(&self, moved_m: &nalgebra::Vector3<f64>) -> ChainConfiguration {
+        let n = self.arm.dof();
+        let mut jacobian = [[0.0; 6]; MAX_CHAIN_JOINTS];
+        self.arm.jacobian(&self.q, &mut jacobian);
+        let w = match self.arm.orientation() {
+            Orientation::Held { .. } => self.params.orientation_weight_m_per_rad,
+            Orientation::Free => 0.0,
+        };
+        let column = |k: usize| {
+            let c = jacobian[k];
+            Vector6::new(c[0], c[1], c[2], w * c[3], w * c[4], w * c[5])
+        };
+        let inv_w = self.inverse_weights();
+        let mut a = Matrix6::identity() * self.params.damping_m.powi(2);
+        for k in (0..n).filter(|&k| self.free[k]) {
+            let c = column(k);
+            a += c * c.transpose() * inv_w[k];
+        }
+        let mut follow = [0.0; MAX_CHAIN_JOINTS];
+        if let Some(chol) = a.cholesky() {
+            let y = chol.solve(&Vector6::new(
+                moved_m.x, moved_m.y, moved_m.z, 0.0, 0.0, 0.0,
+            ));
+            for k in (0..n).filter(|&k| self.free[k]) {
+                follow[k] = inv_w[k] * column(k).dot(&y);
+            }
+        }
+        follow
+    }
+
+    /// One damped least-squares step toward `hip`, within `[lo, hi]`, with damping
+    /// `damping_m`.
+    fn iterate(
+        &mut self,
+        hip: &Point3<f64>,
+        lo: &[f64; MAX_CHAIN_JOINTS],
+        hi: &[f64; MAX_CHAIN_JOINTS],
+        centre: bool,
+        damping_m: f64,
+    ) -> Step {
+        let n = self.arm.dof();
+        let mut jacobian = [[0.0; 6]; MAX_CHAIN_JOINTS];
+        let tool = self.arm.jacobian(&self.q, &mut jacobian);
+        let held = match self.arm.orientation() {
+            Orientation::Held { tolerance_rad } => Some(tolerance_rad),
+            Orientation::Free => None,
+        };
+        let (e_p, e_w, w) = self.task_error(&tool, hip);
+        if e_p.norm() < 1e-9 && e_w.norm() < 1e-9 {
+            return Step::Converged;
+        }
+        let mut e = task_vector(&e_p, &e_w, w);
+        let column = |k: usize| {
+            let c = jacobian[k];
+            Vector6::new(c[0], c[1], c[2], w * c[3], w * c[4], w * c[5])
+        };
+        let inv_w = self.inverse_weights();
+        let mut moving = self.free;
+        let mut step = [0.0; MAX_CHAIN_JOINTS];
+        // The spare motion toward the middle of the ranges (first iteration of a tick).
+        let mut centring = if centre {
+            self.centring()
+        } else {
+            [0.0; MAX_CHAIN_JOINTS]
+        };
         let lambda2 = damping_m * damping_m;
         // Solve with the moving joints; pin the one that leaves its box most, repeat.
         for _ in 0..=n {
@@ -445,29 +657,38 @@ impl<'a> JointSpaceProxy<'a> {
                 next[k] = (self.q[k] + step[k]).clamp(lo[k], hi[k]);
             }
         }
-        // A step is taken only if it brings the tool nearer the task (or keeps it within a
-        // micrometre of it: the spare joints' drift), and the orientation never leaves its
-        // tolerance (nor grows while beyond it); else it is halved, up to four times. At
-        // the boundary no step helps, and the proxy stays where it is instead of stepping
+        // A step is judged by where the proxy would come to rest from it (braking along
+        // its line, relative to the stylus's motion): taken only if that is nearer the
+        // task (or within a micrometre of it: the spare joints' drift), so that a proxy
+        // never heads for the stylus faster than it can stop on it; and only if the tool
+        // keeps its orientation within the tolerance (nor turns further beyond it) both
+        // there and where a hold would bring it to rest, and that rest is within every
+        // range. Else it is halved toward where the proxy is, up to four times. At the
+        // boundary no step helps, and the proxy stays where it is instead of stepping
         // across a singularity and back on every tick.
-        let merit = |e_p: &nalgebra::Vector3<f64>, e_w: &nalgebra::Vector3<f64>| {
-            e_p.norm_squared() + w * w * e_w.norm_squared()
+        let still = [0.0; MAX_CHAIN_JOINTS];
+        let judge = |q: &ChainConfiguration| {
+            let (coming, _) = self.stop_from(q, &self.follow);
+            let at = self.arm.tool_in_root(&coming);
+            let (e_p, e_w, w) = self.task_error(&at, hip);
+            let merit = e_p.norm_squared() + w * w * e_w.norm_squared();
+            let (rest, within) = self.stop_from(q, &still);
+            let angle = |q: &ChainConfiguration| {
+                held.map_or(0.0, |_| {
+                    angle_between(&self.arm.tool_in_root(q).rotation, &self.held)
+                })
+            };
+            (merit, angle(q).max(angle(&rest)), within)
         };
-        let before = merit(&(hip - Point3::from(tool.translation.vector)), &e_w);
-        let angle_before = angle_between(&tool.rotation, &self.held);
+        let (before, angle_before, within_before) = judge(&self.q);
         let allowed = held.map_or(f64::INFINITY, |t| t.max(angle_before));
         let mut accepted = false;
         for _ in 0..5 {
-            let at = self.arm.tool_in_root(&next);
-            let e_w_next = if held.is_some() {
-                (self.held * at.rotation.inverse()).scaled_axis()
-            } else {
-                nalgebra::Vector3::zeros()
-            };
-            let after = merit(&(hip - Point3::from(at.translation.vector)), &e_w_next);
-            let orientation_ok =
-                held.is_none() || angle_between(&at.rotation, &self.held) <= allowed;
-            if orientation_ok && (after <= before || after <= CONVERGED_M * CONVERGED_M) {
+            let (after, angle_after, within_after) = judge(&next);
+            if angle_after <= allowed
+                && (within_after || !within_before)
+                && (after <= before || after <= CONVERGED_M * CONVERGED_M)
+            {
                 accepted = true;
                 break;
             }
@@ -477,16 +698,6 @@ impl<'a> JointSpaceProxy<'a> {
         }
         if !accepted {
             return Step::Refused;
-        }
-        // A joint that ends the step at the edge of the tick's box set by its speed (not
-        // by its range) held the proxy back: `speed`.
-        for (k, j) in self.arm.joints().iter().enumerate() {
-            if self.free[k]
-                && ((next[k] == hi[k] && hi[k] < j.upper_rad)
-                    || (next[k] == lo[k] && lo[k] > j.lower_rad))
-            {
-                self.speed_limited = true;
-            }
         }
         let moved = (0..n).any(|k| next[k] != self.q[k]);
         self.q = next;

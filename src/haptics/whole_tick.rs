@@ -1,14 +1,16 @@
 //! The teleoperation tick for an arm positioned by all of its joints: the stylus mapped
-//! into the robot frame, the [`JointSpaceProxy`] moved toward it, the joint command
-//! following the proxy's configuration through the [`BoxLimiter`], and the spring from the
-//! stylus to the proxy's point, displaced by how far the arm lags it, as the force (with
-//! the same damping, clamp, start-up gate and ramp as the three-joint
+//! into the robot frame, the [`JointSpaceProxy`] moved toward it (within every joint's
+//! range, velocity and acceleration limits), the joint command the proxy's configuration
+//! (through the [`BoxLimiter`] as a guard, which a proxy within those limits passes
+//! unchanged), and the spring from the stylus to the proxy's point as the force (with the
+//! same damping, clamp, start-up gate and ramp as the three-joint
 //! [`Teleoperator`](super::Teleoperator)).
 //!
 //! Guarantees, whatever the input: every joint of the command within its range, velocity
-//! and acceleration limits, held joints where the arm file holds them; the proxy's tool
-//! orientation within its tolerance when held; the force finite and no larger than the
-//! device's maximum; a hold brakes to rest; no allocation.
+//! and acceleration limits, held joints where the arm file holds them; the commanded
+//! tool's orientation within its tolerance when held; the force finite and no larger than
+//! the device's maximum; a hold brakes the proxy, and so the command, to rest; no
+//! allocation.
 
 use nalgebra::{Point3, Vector3};
 
@@ -41,9 +43,9 @@ pub struct WholeTickOutput {
     /// The proxy's configuration: every moving joint in chain order
     /// ([`WholeArm::joints`]), URDF values, radians; entries past the arm's joints are 0.
     pub proxy_q_rad: ChainConfiguration,
-    /// The joint command: the proxy's configuration as the robot can follow it (the
-    /// [`BoxLimiter`]: within every joint's range, velocity and acceleration limits), the
-    /// same joints.
+    /// The joint command: the proxy's configuration (which moves within every joint's
+    /// range, velocity and acceleration limits; the [`BoxLimiter`] guards them), the same
+    /// joints.
     pub command_rad: ChainConfiguration,
     /// The same in the robot controller's convention (`driver_sign`, `driver_offset_deg`).
     pub command_driver_rad: ChainConfiguration,
@@ -51,16 +53,18 @@ pub struct WholeTickOutput {
     pub command_velocity_rad_s: ChainConfiguration,
     /// The same in the controller's convention (`driver_sign` applied).
     pub command_driver_velocity_rad_s: ChainConfiguration,
-    /// How far the arm at the command lags the proxy's point, robot frame, metres.
+    /// How far the arm at the command lags the proxy's point, robot frame, metres (0 but
+    /// for rounding: the command is the proxy's configuration).
     pub lag_m: f64,
     /// Joints at an end of their range holding the proxy back (empty while free).
     pub active: JointLimitSet,
-    /// Whether a joint's velocity limit held the proxy back (the stylus moved faster than
-    /// the arm can follow).
+    /// Whether a joint's velocity or acceleration limit held the proxy back (the stylus
+    /// moved faster, or turned harder, than the arm can follow).
     pub speed_limited: bool,
     /// Whether the tool's orientation is at the edge of its tolerance.
     pub orientation_limited: bool,
-    /// Angle between the tool's orientation and the held one, radians.
+    /// Angle between the commanded tool's orientation and the held one, radians (0 when
+    /// the orientation is free).
     pub orientation_error_rad: f64,
     /// `free` while the proxy reaches the stylus, else `contact`.
     pub state: ProxyState,
@@ -163,8 +167,8 @@ impl<'a> WholeArmTeleoperator<'a> {
         let m = &self.config.mapping;
         let hip_in_robot = m.robot_from_device(hip_in_device);
         let contact = self.proxy.update(&hip_in_robot);
-        // The robot follows the proxy's configuration as fast as its joints allow; the
-        // operator feels it hang back when it cannot keep up.
+        // The robot follows the proxy's configuration: the proxy moves within the joints'
+        // limits, so the limiter passes it on (to rounding).
         let arm = self.proxy.arm();
         self.limiter.step_toward(arm, &contact.q_rad);
         let command = *self.limiter.q_rad();
@@ -217,7 +221,11 @@ impl<'a> WholeArmTeleoperator<'a> {
                 contact.active
             },
             orientation_limited: contact.orientation_limited,
-            orientation_error_rad: contact.orientation_error_rad,
+            orientation_error_rad: if command == contact.q_rad {
+                contact.orientation_error_rad
+            } else {
+                self.proxy.orientation_error_at(&command)
+            },
             state: contact.state,
             penetration_m,
         }
@@ -235,10 +243,11 @@ impl<'a> WholeArmTeleoperator<'a> {
 
     fn held(&mut self, tick: u64, hip_in_device: &Point3<f64>) -> WholeTickOutput {
         let arm = self.proxy.arm();
-        self.limiter.brake(arm);
+        self.proxy.brake();
+        let proxy_q = *self.proxy.configuration();
+        self.limiter.step_toward(arm, &proxy_q);
         let q = *self.limiter.q_rad();
         let at = arm.point_in_root(&q);
-        let rest = self.proxy.contact(&at);
         WholeTickOutput {
             tick,
             input_valid: false,
@@ -247,7 +256,7 @@ impl<'a> WholeArmTeleoperator<'a> {
             proxy_in_robot: at,
             force_in_device_n: Vector3::zeros(),
             force_scale: 0.0,
-            proxy_q_rad: rest.q_rad,
+            proxy_q_rad: proxy_q,
             command_rad: q,
             command_driver_rad: arm.driver_values(&q),
             command_velocity_rad_s: *self.limiter.velocity_rad_s(),
@@ -256,7 +265,7 @@ impl<'a> WholeArmTeleoperator<'a> {
             active: JointLimitSet::EMPTY,
             orientation_limited: false,
             speed_limited: false,
-            orientation_error_rad: rest.orientation_error_rad,
+            orientation_error_rad: self.proxy.orientation_error_at(&q),
             state: ProxyState::Free,
             penetration_m: 0.0,
         }
