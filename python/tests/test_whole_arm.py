@@ -62,6 +62,40 @@ def test_tool_pose_matches_pinocchio(arm_and_model):
         assert np.allclose(pose[3], [0, 0, 0, 1])
 
 
+def test_every_demo_command_keeps_the_tool_orientation(arm_and_model, tmp_path):
+    """`limen demo` on the arm file: on every tick of every session's log, the tool of the
+    commanded configuration (the `q_<joint>` columns), by pinocchio on the URDF, stays
+    within the held orientation's tolerance of the tool at home. (The command limiter once
+    moved each joint toward the proxy at its own rate: the Panda's commanded tool turned
+    31 degrees with a tolerance of 1.)"""
+    arm, model, frame = arm_and_model
+    data = model.createData()
+    kind, tolerance = arm.orientation
+    assert kind == "held"
+    file = next(f for f, _, _ in ARMS.values() if limen.WholeArm.from_file(f).name == arm.name)
+    run("demo", "--arm", file, "--out", tmp_path)
+
+    def rotation(q):
+        pin.framesForwardKinematics(model, data, pin_configuration(arm, model, q))
+        return data.oMf[frame].rotation.copy()
+
+    held = rotation(arm.home_rad)
+    logs = sorted(tmp_path.glob("ticks-*.csv"))
+    assert len(logs) >= 9
+    columns = ["q_" + name for name in arm.joints]
+    worst, ticks = 0.0, 0
+    for log in logs:
+        header = log.read_text().split("\n", 1)[0].split(",")
+        index = [header.index(c) for c in columns]
+        q = np.loadtxt(log, delimiter=",", skiprows=1, usecols=index, ndmin=2)
+        for row in q:
+            worst = max(worst, np.linalg.norm(pin.log3(held.T @ rotation(row))))
+        ticks += len(q)
+    assert ticks > 50_000
+    assert worst <= tolerance + 1e-6, f"the commanded tool {np.degrees(worst):.3f} degrees off"
+    assert worst > 0.5 * tolerance, "the sessions never tried the tolerance"
+
+
 def test_jacobian_matches_pinocchio(arm_and_model):
     arm, model, frame = arm_and_model
     data = model.createData()
