@@ -361,3 +361,44 @@ fn every_face_of_the_so101_is_felt() {
 fn every_face_of_the_panda_is_felt() {
     every_face_is_felt("panda.toml");
 }
+
+/// Where a joint's range is a whole turn or more (the UR5's +-360 degree pan) its two ends
+/// lie in the same place, the two sides of one thin wall: no edge to push into along a
+/// bisector. The accuracy measure (what `limen demo` prints) finds none there, and its
+/// figures are finite and within what the device can push. (It once took the pan's two
+/// ends for a convex edge and printed a force jump of 119 N across it, against the
+/// device's 3.3 N, and a force angle of NaN degrees.)
+#[test]
+fn the_ur5_s_accuracy_measure_finds_only_real_edges() {
+    use limen::haptics::accuracy::{edge_points, measure, AccuracyOptions};
+    let s = shipped("ur5.toml");
+    for e in edge_points(&s.arm, &s.cloud, 4, 0.010, 1) {
+        let (na, nb) = e.normals_in_robot;
+        assert!(
+            na.dot(&nb) > -(10f64.to_radians().cos()),
+            "{:?} at {} are the two sides of one wall",
+            e.surfaces,
+            e.point_in_robot
+        );
+    }
+    let options = AccuracyOptions {
+        probes: 60,
+        paths: 10,
+        ..AccuracyOptions::default()
+    };
+    let report = measure(&s.arm, &s.cloud, &options).unwrap();
+    let (cloud_n, exact_n) = report.edge_jump_n;
+    for (what, v) in [
+        ("edge jump, cloud", cloud_n),
+        ("edge jump, exact", exact_n),
+        ("slide jump, cloud", report.slide_jump_n.0),
+        ("force angle at edges", report.edge_force_angle_deg.max),
+        ("force angle off edges", report.force_angle_deg.max),
+    ] {
+        assert!(v.is_finite(), "{what}: {v}");
+    }
+    assert!(
+        cloud_n < 1.0 && exact_n < 1.0,
+        "a force jump of {cloud_n} / {exact_n} N across an edge"
+    );
+}
