@@ -529,6 +529,43 @@ fn demo_of_an_arm_positioned_by_all_joints() {
         rows > 5000 && contact > 1000,
         "{rows} rows, {contact} in contact"
     );
+    // Each session named after a joint limit says whether it reached it: `yes` exactly
+    // when its tick log's `active` column names the limit on some tick; those that did
+    // not are listed as not exercised.
+    let not_reached = out
+        .lines()
+        .find(|l| l.starts_with("not reached, so not exercised: "))
+        .unwrap_or("");
+    let mut sessions = 0;
+    for k in 1..=7 {
+        for side in ["min", "max"] {
+            let limit = format!("panda_joint{k}:{side}");
+            let Some(row) = out.lines().find(|l| l.starts_with(&format!("{limit} "))) else {
+                continue;
+            };
+            sessions += 1;
+            let reached = row.split_whitespace().nth(7).unwrap_or("");
+            let log = std::fs::read_to_string(
+                dir.join(format!("ticks-panda-7dof-panda_joint{k}-{side}.csv")),
+            )
+            .unwrap();
+            let mut lines = log.lines();
+            let header: Vec<&str> = lines.next().unwrap().split(',').collect();
+            let active = header.iter().position(|c| *c == "active").unwrap();
+            let felt = lines.any(|l| {
+                l.split(',')
+                    .nth(active)
+                    .is_some_and(|a| a.split('+').any(|x| x == limit))
+            });
+            assert_eq!(reached, if felt { "yes" } else { "no" }, "{row}");
+            assert_eq!(not_reached.contains(&limit), !felt, "{not_reached}");
+        }
+    }
+    assert!(sessions >= 10, "{out}");
+    assert!(
+        out.contains("panda_joint4:max") && !not_reached.contains("panda_joint4:max"),
+        "{out}"
+    );
 }
 
 /// `limen bench --arm` on a whole arm: the tick's median, p99.9 and worst, with the

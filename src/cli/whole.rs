@@ -178,7 +178,7 @@ pub fn run_demo(
         "  the proxy is a configuration of every joint: each tick, {} damped least-squares steps toward the stylus,",
         params.iterations
     );
-    println!("  every joint within its range and velocity limit; the spring to the stylus is the force ({}, {} N/m)", config.device.name, config.stiffness_n_per_m);
+    println!("  every joint within its range, velocity and acceleration limits; the spring to the stylus is the force ({}, {} N/m)", config.device.name, config.stiffness_n_per_m);
     println!("A simulated hand drives the tool 0.8 m along each axis (the reach) and toward each joint's limit, at 0.1 m/s.\n");
     let stem = loaded
         .path
@@ -193,10 +193,11 @@ pub fn run_demo(
         .unwrap_or(8)
         .max(8);
     println!(
-        "{:<width$} {:>7} {:>9} {:>8} {:>9} {:>10} {:>7}  active limits",
-        "session", "ticks", "contact", "peak N", "reach mm", "orient deg", "limits"
+        "{:<width$} {:>7} {:>9} {:>8} {:>9} {:>10} {:>7} {:>7}  active limits",
+        "session", "ticks", "contact", "peak N", "reach mm", "orient deg", "limits", "reached"
     );
     let mut inside = true;
+    let mut not_reached = Vec::new();
     let mut recorded: Vec<(String, Vec<limen::haptics::WholeTickOutput>)> = Vec::new();
     #[cfg(feature = "figures")]
     let mut plots = 0;
@@ -207,7 +208,7 @@ pub fn run_demo(
             recorded.push((script.name.clone(), log.clone()));
         }
         println!(
-            "{:<width$} {:>7} {:>8.0}% {:>8.2} {:>9.1} {:>10.3} {:>7}  {}",
+            "{:<width$} {:>7} {:>8.0}% {:>8.2} {:>9.1} {:>10.3} {:>7} {:>7}  {}",
             s.name,
             s.ticks,
             100.0 * s.contact_ticks as f64 / s.ticks.max(1) as f64,
@@ -215,6 +216,11 @@ pub fn run_demo(
             s.reach_m * 1e3,
             s.worst_orientation_rad.to_degrees(),
             if s.within_limits { "yes" } else { "NO" },
+            match s.limit_reached {
+                Some(true) => "yes",
+                Some(false) => "no",
+                None => "-",
+            },
             if s.active.is_empty() {
                 "-".to_string()
             } else {
@@ -222,6 +228,9 @@ pub fn run_demo(
             }
         );
         inside &= s.within_limits;
+        if s.limit_reached == Some(false) {
+            not_reached.push(s.name.clone());
+        }
         let name = format!("{stem}-{}", slug(&s.name));
         let path = out.join(format!("ticks-{name}.csv"));
         write_atomically(&path, |w| {
@@ -232,7 +241,15 @@ pub fn run_demo(
             plots += whole_figures(arm, &log, out, &name, config.period_s)?;
         }
     }
-    println!("contact: the share of ticks the proxy was held back; reach: how far the proxy went along the push;\norient: the tool's largest angle from its held orientation; limits: every command within every joint's range, velocity and acceleration limits");
+    println!("contact: the share of ticks the proxy was held back; reach: how far the proxy went along the push;\norient: the commanded tool's largest angle from its held orientation; limits: every command within every joint's range, velocity and acceleration limits;\nreached: whether the limit the session is named after held the proxy back on some tick");
+    if not_reached.is_empty() {
+        println!("every session named after a joint limit reached it");
+    } else {
+        println!(
+            "not reached, so not exercised: {} (the other joints reached the push's end without them, or the reach, the orientation or another limit held the proxy first)",
+            not_reached.join(", ")
+        );
+    }
     reach_table(arm, &config, three.as_ref())?;
     #[cfg(feature = "figures")]
     println!(

@@ -21,6 +21,9 @@ const SPEED_M_S: f64 = 0.1;
 pub struct WholeScript {
     /// Session name: `reach +x`, or the joint limit it aims at (`panda_joint4:max`).
     pub name: String,
+    /// The joint limit the session aims at, as the active limits name it
+    /// (`panda_joint4:max`); None for the reach sessions.
+    pub limit: Option<String>,
     /// Where the hand starts, robot frame (the tool's point at home).
     pub start_in_robot: Point3<f64>,
     /// The direction of the push, robot frame, unit.
@@ -81,6 +84,7 @@ pub fn whole_scripts(arm: &WholeArm) -> Vec<WholeScript> {
     ] {
         out.push(WholeScript {
             name: name.to_string(),
+            limit: None,
             start_in_robot: start,
             direction: d,
             phases: out_and_back(&start, start + d * 0.8),
@@ -103,6 +107,7 @@ pub fn whole_scripts(arm: &WholeArm) -> Vec<WholeScript> {
             }
             out.push(WholeScript {
                 name: format!("{}:{side}", j.name),
+                limit: Some(format!("{}:{side}", j.name)),
                 start_in_robot: start,
                 direction: d.normalize(),
                 phases: out_and_back(&start, to),
@@ -133,6 +138,10 @@ pub struct WholeSummary {
     /// Whether every command was within every joint's range, velocity and acceleration
     /// limit.
     pub within_limits: bool,
+    /// For a session aimed at a joint limit: whether that limit held the proxy back on
+    /// some tick (in contact, named among the active limits). None for the reach
+    /// sessions.
+    pub limit_reached: Option<bool>,
 }
 
 /// The simulated hand on the device and the whole-arm tick, closed loop: the one stepping
@@ -189,6 +198,7 @@ pub fn run_whole(
         reach_m: 0.0,
         worst_orientation_rad: 0.0,
         within_limits: true,
+        limit_reached: None,
     };
     let (mut last, mut last_v) = (*arm.home(), [0.0; crate::arm::MAX_CHAIN_JOINTS]);
     for k in 0..ticks {
@@ -220,12 +230,16 @@ pub fn run_whole(
         }
         log.push(out);
     }
+    summary.limit_reached = script
+        .limit
+        .as_ref()
+        .map(|limit| summary.active.iter().any(|a| a == limit));
     (log, summary)
 }
 
 /// The limits holding the proxy back, `+`-separated: joints at an end of their range,
-/// `orientation` at the edge of its tolerance, `speed` where a joint's velocity limit held
-/// it back (the stylus outran the arm), else `reach` (the arm at the edge of what it can
+/// `orientation` at the edge of its tolerance, `speed` where a joint's velocity or
+/// acceleration limit held it back (the stylus outran the arm), else `reach` (the arm at the edge of what it can
 /// reach from where it is); `-` when free.
 pub fn active_label(arm: &WholeArm, out: &WholeTickOutput) -> String {
     if out.state == ProxyState::Free {
