@@ -480,3 +480,53 @@ fn bad_arm_files_name_the_file_the_field_and_what_to_do() {
     assert!(err.contains("closed loop"), "{err}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// `limen info`'s axes (what a coupling is reasoned about in): every moving joint's axis
+/// in the root frame, at home and at random configurations of every shipped three-joint
+/// arm file, against `k`'s: the joint's world frame turning its own URDF axis, in the
+/// root link's frame.
+#[test]
+fn joint_axes_in_the_root_frame_are_k_s() {
+    let mut rng = limen::sampling::gap::SplitMix64::new(11);
+    for file in SHIPPED.iter().chain(&["youbot.toml"]) {
+        let (arm, oracle) = (load(file), Oracle::new(file));
+        let b = limen::arm::actuated_box(&arm);
+        let names = arm.moving_joint_names().to_vec();
+        for trial in 0..20 {
+            let q = if trial == 0 {
+                arm.home()
+            } else {
+                [0, 1, 2].map(|k| {
+                    let (lo, hi) = (b[k].lo.max(-3.0), b[k].hi.min(3.0));
+                    lo + rng.unit() * (hi - lo)
+                })
+            };
+            let values = arm.chain_configuration(&q);
+            let ours = arm.chain().axes_in_root(&values[..names.len()]);
+            assert_eq!(ours.len(), names.len(), "{file}");
+            for (name, v) in names.iter().zip(&values) {
+                oracle
+                    .k
+                    .find(name)
+                    .unwrap()
+                    .set_joint_position_unchecked(*v);
+            }
+            oracle.k.update_transforms();
+            let root = common::oracle::k_link(&oracle.k, &oracle.robot, &oracle.root);
+            for (name, axis) in names.iter().zip(&ours) {
+                let node = oracle.k.find(name).unwrap();
+                let world = node.world_transform().unwrap();
+                let k::JointType::Rotational { axis: a } = node.joint().joint_type else {
+                    panic!("{file}: {name} is not rotational in k")
+                };
+                let turned = world.rotation * a.into_inner();
+                let theirs = root.rotation.inverse()
+                    * nalgebra::Vector3::new(turned[0], turned[1], turned[2]);
+                assert!(
+                    (axis - theirs).norm() < 1e-9,
+                    "{file} {name} at {q:?}: {axis} against k's {theirs}"
+                );
+            }
+        }
+    }
+}

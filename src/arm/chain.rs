@@ -285,6 +285,22 @@ impl Chain {
         t
     }
 
+    /// Every moving joint's unit axis in the root frame at `q` (one value per moving joint
+    /// in chain order, as for [`tip_in_root`](Self::tip_in_root)), in chain order: the
+    /// direction a coupling or a hold is reasoned about in.
+    pub fn axes_in_root(&self, q: &[f64]) -> Vec<Vector3<f64>> {
+        let mut frames = Vec::with_capacity(self.joints.len());
+        self.walk(q, |t| frames.push(*t));
+        // A joint turns its child link about its own axis, which the turn leaves fixed:
+        // the axis in the child's frame is the joint's.
+        self.joints
+            .iter()
+            .zip(frames)
+            .filter(|(j, _)| j.moves())
+            .map(|(j, t)| t.rotation * j.axis.into_inner())
+            .collect()
+    }
+
     /// Root frame to tip frame at `q`, one value per moving joint in chain order (missing
     /// values count as 0, extra ones are ignored).
     pub fn tip_in_root(&self, q: &[f64]) -> Isometry3<f64> {

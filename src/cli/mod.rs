@@ -148,9 +148,25 @@ fn describe_arm(loaded: &LoadedArm) -> String {
         ));
     }
     let home = arm.home();
-    out.push_str("joints (URDF values at home, degrees):\n");
+    let axes = arm
+        .chain()
+        .axes_in_root(&arm.chain_configuration(&home)[..arm.chain().dof()]);
+    out.push_str(&format!(
+        "joints (URDF values at home; axes in {} at home):\n  {:<22} {:>10} {:>26} {:>10} {:>12}  role\n",
+        arm.chain().root_link,
+        "joint",
+        "home deg",
+        "axis at home",
+        "max deg/s",
+        "max deg/s^2"
+    ));
     let limited: Vec<&str> = (0..arm.joint_count()).map(|j| arm.joint_name(j)).collect();
-    for (name, column) in arm.moving_joint_names().iter().zip(arm.joint_columns()) {
+    for ((name, column), axis) in arm
+        .moving_joint_names()
+        .iter()
+        .zip(arm.joint_columns())
+        .zip(&axes)
+    {
         let c = column.value.coefficients;
         let role = if c == [0.0; 3] {
             "held".to_string()
@@ -167,19 +183,26 @@ fn describe_arm(loaded: &LoadedArm) -> String {
                 terms.join(" ")
             )
         };
-        let rate = limited
-            .iter()
-            .position(|l| l == name)
-            .map_or(String::new(), |j| {
+        let (velocity, acceleration) = limited.iter().position(|l| l == name).map_or(
+            ("-".to_string(), "-".to_string()),
+            |j| {
                 let r = arm.rate_limit(j);
-                format!(
-                    ", at most {:.1} deg/s and {:.1} deg/s^2",
-                    r.max_velocity_rad_s.to_degrees(),
-                    r.max_acceleration_rad_s2.to_degrees()
+                (
+                    format!("{:.1}", r.max_velocity_rad_s.to_degrees()),
+                    format!("{:.1}", r.max_acceleration_rad_s2.to_degrees()),
                 )
-            });
+            },
+        );
+        // Rounding's negative zeros (-1e-17) print as 0.
+        let clean = |v: f64| if v.abs() < 5e-5 { 0.0 } else { v };
+        let axis = format!(
+            "({:+.4}, {:+.4}, {:+.4})",
+            clean(axis.x),
+            clean(axis.y),
+            clean(axis.z)
+        );
         out.push_str(&format!(
-            "  {name:<22} {:>10.4}  {role}{rate}\n",
+            "  {name:<22} {:>10.4} {axis:>26} {velocity:>10} {acceleration:>12}  {role}\n",
             column.value.eval(&home).to_degrees()
         ));
     }

@@ -113,7 +113,7 @@ pub fn describe(arm: &WholeArm) -> String {
     );
     let _ = writeln!(
         out,
-        "limits felt: each joint's ends (joint:min, joint:max), the reach (reach), the orientation tolerance (orientation), a joint's speed (speed)"
+        "limits felt: each joint's ends (joint:min, joint:max), the reach (reach), the orientation tolerance (orientation), a joint's speed or acceleration (speed)"
     );
     out
 }
