@@ -66,10 +66,32 @@ fn out_and_back(start: &Point3<f64>, to: Point3<f64>) -> Vec<Phase> {
     ]
 }
 
+/// Out along the path the tool's point takes as one joint turns from home to 20 % past
+/// its limit (`along(0)` to `along(1)`, in 16 legs), so that the hand asks for that
+/// joint's motion and not a shortcut the other joints can take; hold a second, and back
+/// to `start` in a straight line, at the scripted speed.
+fn along_the_joint(start: &Point3<f64>, along: impl Fn(f64) -> Point3<f64>) -> Vec<Phase> {
+    const LEGS: usize = 16;
+    let mut phases = Vec::with_capacity(LEGS + 2);
+    let mut from = *start;
+    for leg in 1..=LEGS {
+        let to = along(leg as f64 / LEGS as f64);
+        phases.push(Phase {
+            name: "push",
+            to_in_robot: to,
+            duration_s: ((to - from).norm() / SPEED_M_S).max(0.05),
+        });
+        from = to;
+    }
+    let back = out_and_back(start, from);
+    phases.extend(back.into_iter().skip(1));
+    phases
+}
+
 /// The sessions of `arm`: from the tool's point at home, a push 0.8 m along each axis of
 /// the robot frame (the reach), then for each joint with a limit within 200 degrees of
-/// home (a joint of +-360 degrees is a full turn away), toward the point the tool would
-/// have with that joint 20 % past its limit and the others at home.
+/// home (a joint of +-360 degrees is a full turn away), along the path the tool's point
+/// takes as that joint turns to 20 % past its limit, the others at home.
 pub fn whole_scripts(arm: &WholeArm) -> Vec<WholeScript> {
     let home = *arm.home();
     let start = arm.point_in_root(&home);
@@ -98,9 +120,12 @@ pub fn whole_scripts(arm: &WholeArm) -> Vec<WholeScript> {
             if !(bound.is_finite() && (bound - home[k]).abs() <= 200f64.to_radians()) {
                 continue;
             }
-            let mut q = home;
-            q[k] = home[k] + 1.2 * (bound - home[k]);
-            let to = arm.point_in_root(&q);
+            let along = |s: f64| {
+                let mut q = home;
+                q[k] = home[k] + s * 1.2 * (bound - home[k]);
+                arm.point_in_root(&q)
+            };
+            let to = along(1.0);
             let d = to - start;
             if d.norm() < 0.01 {
                 continue; // the joint barely moves the point (a wrist roll)
@@ -110,7 +135,7 @@ pub fn whole_scripts(arm: &WholeArm) -> Vec<WholeScript> {
                 limit: Some(format!("{}:{side}", j.name)),
                 start_in_robot: start,
                 direction: d.normalize(),
-                phases: out_and_back(&start, to),
+                phases: along_the_joint(&start, along),
             });
         }
     }
