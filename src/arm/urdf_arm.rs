@@ -756,7 +756,8 @@ impl UrdfArm {
             }
         }
         format!(
-            "[{given}] is off the IK's branch (the elbow bent the other way than `branch.side`,              or the arm leaning behind its base axis); choose a configuration on it"
+            "[{given}] is off the IK's branch (the elbow bent the other way than `branch.side`, \
+             or the arm leaning behind its base axis); choose a configuration on it"
         )
     }
 
