@@ -22,7 +22,7 @@ use crate::arm::{ChainConfiguration, WholeArm, WholeJoint, MAX_CHAIN_JOINTS};
 /// `a dt` a tick covers `dt ((m + 1) u - a dt m (m + 1) / 2)` with `m = floor(u / a dt)`;
 /// the largest `u` for which that is at most `d`, exactly (so that braking never needs
 /// more than the acceleration limit, and never passes the point).
-pub(crate) fn stopping_speed(d: f64, a: f64, dt: f64) -> f64 {
+fn stopping_speed(d: f64, a: f64, dt: f64) -> f64 {
     let d = d.max(0.0);
     let step = a * dt;
     if !d.is_finite() {
@@ -69,7 +69,7 @@ pub(crate) fn next_interval(j: &WholeJoint, q_rad: f64, v_rad_s: f64, dt_s: f64)
 /// this tick accounts for and could still stop on it (decelerating by `a_rad_s2`), so that
 /// a target moving at a speed the joint can keep is tracked without lag, and one that
 /// stops is reached without ringing.
-pub(crate) fn tracking_speed(gap_rad: f64, moving_rad_s: f64, a_rad_s2: f64, dt_s: f64) -> f64 {
+fn tracking_speed(gap_rad: f64, moving_rad_s: f64, a_rad_s2: f64, dt_s: f64) -> f64 {
     let gap = gap_rad - moving_rad_s * dt_s;
     moving_rad_s + gap.signum() * (gap.abs() / dt_s).min(stopping_speed(gap.abs(), a_rad_s2, dt_s))
 }

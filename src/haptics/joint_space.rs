@@ -187,8 +187,8 @@ pub struct JointSpaceProxy<'a> {
 /// The task counts as met within this, metres (and radians times the orientation weight).
 const CONVERGED_M: f64 = 1e-6;
 
-/// A joint this near an edge of what its speed allows this tick is at it, radians (the
-/// scaled step lands on the edge to rounding).
+/// A joint this near an edge of what its speed allows this tick is at it, radians (a
+/// coast into the box, scaled as one, lands on an edge to rounding).
 const EDGE_RAD: f64 = 1e-12;
 
 /// The most a joint's weight near an end of its range adds (weighted least norm).
@@ -210,6 +210,12 @@ enum Step {
 fn task_vector(e_p: &nalgebra::Vector3<f64>, e_w: &nalgebra::Vector3<f64>, w: f64) -> Vector6<f64> {
     let e_p = e_p * (0.05 / e_p.norm()).min(1.0);
     Vector6::new(e_p.x, e_p.y, e_p.z, w * e_w.x, w * e_w.y, w * e_w.z)
+}
+
+/// Joint `k`'s column of the geometric Jacobian as the task sees it, metres: the point's
+/// velocity, and the tool's angular velocity times the orientation weight `w`.
+fn weighted_column(c: &[f64; 6], w: f64) -> Vector6<f64> {
+    Vector6::new(c[0], c[1], c[2], w * c[3], w * c[4], w * c[5])
 }
 
 /// A rotation's angle, radians.
@@ -349,7 +355,6 @@ impl<'a> JointSpaceProxy<'a> {
         // A proxy in motion that cannot stop this tick coasts first (braking along its
         // line as hard as the limits allow); the steps go from there.
         self.coast_into(&rate_lo, &rate_hi);
-        let (lo, hi) = (rate_lo, rate_hi);
         for iteration in 0..self.params.iterations {
             // A step that does not help is tried again more damped (nearer the
             // gradient, which helps wherever the error can still fall): ten and a
@@ -357,7 +362,15 @@ impl<'a> JointSpaceProxy<'a> {
             let centre = iteration == 0;
             let step = [1.0, 10.0, 100.0]
                 .iter()
-                .map(|m| self.iterate(hip_in_robot, &lo, &hi, centre, m * self.params.damping_m))
+                .map(|m| {
+                    self.iterate(
+                        hip_in_robot,
+                        &rate_lo,
+                        &rate_hi,
+                        centre,
+                        m * self.params.damping_m,
+                    )
+                })
                 .find(|s| *s != Step::Refused)
                 .unwrap_or(Step::Refused);
             if step != Step::Taken {
@@ -511,23 +524,27 @@ impl<'a> JointSpaceProxy<'a> {
         centring
     }
 
+    /// How much an orientation error counts against a position error, metres per radian:
+    /// the parameter's weight with the orientation held, 0 when it is free.
+    fn orientation_weight(&self) -> f64 {
+        match self.arm.orientation() {
+            Orientation::Held { .. } => self.params.orientation_weight_m_per_rad,
+            Orientation::Free => 0.0,
+        }
+    }
+
     /// The task error toward `hip` from the tool at `tool`: the position error, metres,
-    /// the orientation error (the rotation vector that takes the tool's orientation to the
-    /// held one; 0 when the orientation is free), radians, and the orientation's weight
-    /// (0 when free), metres per radian.
+    /// and the orientation error (the rotation vector that takes the tool's orientation to
+    /// the held one; 0 when the orientation is free), radians.
     fn task_error(
         &self,
         tool: &nalgebra::Isometry3<f64>,
         hip: &Point3<f64>,
-    ) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>, f64) {
+    ) -> (nalgebra::Vector3<f64>, nalgebra::Vector3<f64>) {
         let e_p = hip - Point3::from(tool.translation.vector);
         match self.arm.orientation() {
-            Orientation::Held { .. } => (
-                e_p,
-                (self.held * tool.rotation.inverse()).scaled_axis(),
-                self.params.orientation_weight_m_per_rad,
-            ),
-            Orientation::Free => (e_p, nalgebra::Vector3::zeros(), 0.0),
+            Orientation::Held { .. } => (e_p, (self.held * tool.rotation.inverse()).scaled_axis()),
+            Orientation::Free => (e_p, nalgebra::Vector3::zeros()),
         }
     }
 
@@ -538,14 +555,8 @@ impl<'a> JointSpaceProxy<'a> {
         let n = self.arm.dof();
         let mut jacobian = [[0.0; 6]; MAX_CHAIN_JOINTS];
         self.arm.jacobian(&self.q, &mut jacobian);
-        let w = match self.arm.orientation() {
-            Orientation::Held { .. } => self.params.orientation_weight_m_per_rad,
-            Orientation::Free => 0.0,
-        };
-        let column = |k: usize| {
-            let c = jacobian[k];
-            Vector6::new(c[0], c[1], c[2], w * c[3], w * c[4], w * c[5])
-        };
+        let w = self.orientation_weight();
+        let column = |k: usize| weighted_column(&jacobian[k], w);
         let inv_w = self.inverse_weights();
         let mut a = Matrix6::identity() * self.params.damping_m.powi(2);
         for k in (0..n).filter(|&k| self.free[k]) {
@@ -581,15 +592,13 @@ impl<'a> JointSpaceProxy<'a> {
             Orientation::Held { tolerance_rad } => Some(tolerance_rad),
             Orientation::Free => None,
         };
-        let (e_p, e_w, w) = self.task_error(&tool, hip);
+        let w = self.orientation_weight();
+        let (e_p, e_w) = self.task_error(&tool, hip);
         if e_p.norm() < 1e-9 && e_w.norm() < 1e-9 {
             return Step::Converged;
         }
         let mut e = task_vector(&e_p, &e_w, w);
-        let column = |k: usize| {
-            let c = jacobian[k];
-            Vector6::new(c[0], c[1], c[2], w * c[3], w * c[4], w * c[5])
-        };
+        let column = |k: usize| weighted_column(&jacobian[k], w);
         let inv_w = self.inverse_weights();
         let mut moving = self.free;
         let mut step = [0.0; MAX_CHAIN_JOINTS];
@@ -670,7 +679,7 @@ impl<'a> JointSpaceProxy<'a> {
         let judge = |q: &ChainConfiguration| {
             let (coming, _) = self.stop_from(q, &self.follow);
             let at = self.arm.tool_in_root(&coming);
-            let (e_p, e_w, w) = self.task_error(&at, hip);
+            let (e_p, e_w) = self.task_error(&at, hip);
             let merit = e_p.norm_squared() + w * w * e_w.norm_squared();
             let (rest, within) = self.stop_from(q, &still);
             let angle = |q: &ChainConfiguration| {
