@@ -380,10 +380,11 @@ fn edges_found_with<A: ArmModel + ?Sized>(
         // two sides of one thin wall (normals within 10 degrees of opposite: where a
         // joint's range is a whole turn or more, as a UR's +-360 degree pan, its two ends
         // lie in the same place), which have no bisector to push along.
+        let cos = na.dot(&nb);
         if na.norm() < 0.5
             || nb.norm() < 0.5
-            || na.dot(&nb) > 20f64.to_radians().cos()
-            || na.dot(&nb) < -(10f64.to_radians().cos())
+            || cos > 20f64.to_radians().cos()
+            || cos < -(10f64.to_radians().cos())
         {
             continue;
         }

@@ -21,9 +21,9 @@ const SPEED_M_S: f64 = 0.1;
 pub struct WholeScript {
     /// Session name: `reach +x`, or the joint limit it aims at (`panda_joint4:max`).
     pub name: String,
-    /// The joint limit the session aims at, as the active limits name it
-    /// (`panda_joint4:max`); None for the reach sessions.
-    pub limit: Option<String>,
+    /// Whether the session aims at the joint limit it is named after (as the active
+    /// limits name it); false for the reach sessions.
+    pub aims_at_limit: bool,
     /// Where the hand starts, robot frame (the tool's point at home).
     pub start_in_robot: Point3<f64>,
     /// The direction of the push, robot frame, unit.
@@ -106,7 +106,7 @@ pub fn whole_scripts(arm: &WholeArm) -> Vec<WholeScript> {
     ] {
         out.push(WholeScript {
             name: name.to_string(),
-            limit: None,
+            aims_at_limit: false,
             start_in_robot: start,
             direction: d,
             phases: out_and_back(&start, start + d * 0.8),
@@ -132,7 +132,7 @@ pub fn whole_scripts(arm: &WholeArm) -> Vec<WholeScript> {
             }
             out.push(WholeScript {
                 name: format!("{}:{side}", j.name),
-                limit: Some(format!("{}:{side}", j.name)),
+                aims_at_limit: true,
                 start_in_robot: start,
                 direction: d.normalize(),
                 phases: along_the_joint(&start, along),
@@ -256,16 +256,15 @@ pub fn run_whole(
         log.push(out);
     }
     summary.limit_reached = script
-        .limit
-        .as_ref()
-        .map(|limit| summary.active.iter().any(|a| a == limit));
+        .aims_at_limit
+        .then(|| summary.active.contains(&script.name));
     (log, summary)
 }
 
 /// The limits holding the proxy back, `+`-separated: joints at an end of their range,
 /// `orientation` at the edge of its tolerance, `speed` where a joint's velocity or
-/// acceleration limit held it back (the stylus outran the arm), else `reach` (the arm at the edge of what it can
-/// reach from where it is); `-` when free.
+/// acceleration limit held it back (the stylus outran the arm), else `reach` (the arm at
+/// the edge of what it can reach from where it is); `-` when free.
 pub fn active_label(arm: &WholeArm, out: &WholeTickOutput) -> String {
     if out.state == ProxyState::Free {
         return "-".to_string();
