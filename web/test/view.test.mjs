@@ -106,7 +106,9 @@ test("the live view loads the cloud, follows the stream and shows the force", { 
       () => {
         const s = window.limenState;
         const shown = Number(document.getElementById("force").textContent);
-        return s.force > 0.05 && s.localPoints > 0 && Math.abs(shown - s.force) < 0.006 ? shown : false;
+        // The panel rounds to 0.01 N: wait for what it shows to be above 0.05, not only
+        // the stream's value (0.053 N shows as 0.05).
+        return shown > 0.05 && s.localPoints > 0 && Math.abs(shown - s.force) < 0.006 ? shown : false;
       },
       null,
       { timeout: 60000 },
