@@ -181,6 +181,71 @@ fn closed_form_and_numerical_ik_agree_on_every_shipped_arm() {
     }
 }
 
+/// Wherever the inverse kinematics says a position is reachable, its answer reaches it
+/// within every range: `fk(ik(p)) = p`, judged by `k` on the URDF. The positions are
+/// drawn about every face of every shipped arm, both sides of it and up to 15 mm off, so
+/// that the ends of every range are covered (the UR5's elbow folded at 180 degrees once
+/// answered reachable 9 mm from where its configuration put the point).
+#[test]
+fn the_ik_reaches_what_it_calls_reachable_about_every_face_of_every_shipped_arm() {
+    let mut rng = limen::sampling::gap::SplitMix64::new(180);
+    for file in SHIPPED.iter().chain(&["youbot.toml"]) {
+        let (arm, oracle) = (load(file), Oracle::new(file));
+        let mut unreachable = 0;
+        for (name, c, offset, bound) in oracle.faces() {
+            let k = (0..3)
+                .max_by(|&a, &b| c[a].abs().total_cmp(&c[b].abs()))
+                .unwrap();
+            let (mut reachable, mut not) = (0, 0);
+            for _ in 0..400 {
+                let mut q = [0, 1, 2].map(|j| {
+                    let (lo, hi) = oracle.range(j);
+                    rng.range(lo, hi)
+                });
+                let rest: f64 = (0..3).filter(|&j| j != k).map(|j| c[j] * q[j]).sum();
+                q[k] = (bound + rng.range(-0.05, 0.05) - offset - rest) / c[k];
+                let off = nalgebra::Vector3::new(
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                    rng.range(-1.0, 1.0),
+                );
+                let p = oracle.position(&q) + off * 0.015 * rng.unit();
+                let ik = arm.inverse(&p).unwrap();
+                if !ik.is_reachable() {
+                    not += 1;
+                    continue;
+                }
+                reachable += 1;
+                let a = ik.angles.actuated();
+                let miss = (oracle.position(&a) - p).norm();
+                assert!(
+                    miss < 1e-6 && oracle.within(&a, 1e-9),
+                    "{file} about {name}: {p} called reachable at {:.4?} deg, which puts the \
+                     point {:.3} mm away (within the ranges: {})",
+                    a.map(f64::to_degrees),
+                    miss * 1e3,
+                    oracle.within(&a, 1e-9)
+                );
+            }
+            assert!(
+                reachable > 20,
+                "{file} about {name}: only {reachable} reachable"
+            );
+            unreachable += not;
+        }
+        // Beyond a face is unreachable unless the arm gets there another way (a +-360
+        // degree base, a turn on).
+        assert!(unreachable > 400, "{file}: only {unreachable} unreachable");
+    }
+    // The point of the report: closer to the UR5's shoulder than its folded elbow reaches.
+    let ik = load("ur5.toml")
+        .inverse(&Point3::new(-0.01597, 0.01569, 0.10682))
+        .unwrap();
+    let names: Vec<_> = ik.violations.iter().map(|(s, _)| s).collect();
+    assert!(!ik.is_reachable(), "{ik:?}");
+    assert_eq!(names.len(), 1, "{ik:?}");
+}
+
 #[test]
 fn the_sampling_contract_holds_on_every_shipped_arm() {
     let w = 0.006;

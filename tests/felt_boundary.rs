@@ -54,18 +54,6 @@ fn shipped(file: &'static str) -> &'static Shipped {
     all.iter().find(|s| s.file == file).unwrap()
 }
 
-/// The positioning joint `j`'s own range as the oracle reads it, within a turn (the
-/// kinematics repeat every turn).
-fn range(oracle: &Oracle, j: usize) -> (f64, f64) {
-    let (lo, hi) = oracle
-        .joints
-        .iter()
-        .find(|(_, cj, o, _)| *o == 0.0 && cj[j] == 1.0 && cj.iter().sum::<f64>() == 1.0)
-        .map(|(_, _, _, r)| *r)
-        .unwrap_or((-std::f64::consts::PI, std::f64::consts::PI));
-    (lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI))
-}
-
 /// The distance from `x` to the reachable set (the IK's branch: in front of the base
 /// axis, [`Oracle::in_front`]), metres, by the oracle alone: the least
 /// distance Levenberg-Marquardt finds from many seeds (`seed` and random configurations
@@ -94,7 +82,7 @@ fn distance_to_reachable(oracle: &Oracle, x: &Point3<f64>, seed: [f64; 3]) -> f6
             seed
         } else {
             [0, 1, 2].map(|j| {
-                let (lo, hi) = range(oracle, j);
+                let (lo, hi) = oracle.range(j);
                 lo + rng.unit() * (hi - lo)
             })
         };
@@ -154,7 +142,7 @@ fn point_on_face(
     for _ in 0..20_000 {
         let mut q = [0.0; 3];
         for (j, v) in q.iter_mut().enumerate() {
-            let (lo, hi) = range(oracle, j);
+            let (lo, hi) = oracle.range(j);
             *v = lo + rng.unit() * (hi - lo);
         }
         q[0] = base_sign * q[0].abs();
@@ -179,12 +167,30 @@ fn point_on_face(
             // Away from the base axis too (where the base angle is undefined), and in front
             // of it: limen's reachable set is the IK's branch (docs/BOUNDARY.md).
             let p = oracle.position(&q);
-            if p.x.hypot(p.y) > 0.05 && oracle.in_front(&q) {
+            if p.x.hypot(p.y) > axis_clearance_m(oracle, c, offset, bound) && oracle.in_front(&q) {
                 return Some(q);
             }
         }
     }
     None
+}
+
+/// Whether the face is the elbow folded a half turn from straight (a singular face, like
+/// the workspace: the elbow moves the point along it).
+fn is_folded(oracle: &Oracle, c: [f64; 3], offset: f64, bound: f64) -> bool {
+    c == [0.0, 0.0, 1.0]
+        && offset == 0.0
+        && ((bound - oracle.branch.1).abs() - std::f64::consts::PI).abs() < 1e-9
+}
+
+/// How far from the base axis a pushed point must be: 5 cm, where the base angle is well
+/// defined; 15 mm on the folded elbow's face, which lies within 4 cm of it on the UR5.
+fn axis_clearance_m(oracle: &Oracle, c: [f64; 3], offset: f64, bound: f64) -> f64 {
+    if is_folded(oracle, c, offset, bound) {
+        0.015
+    } else {
+        0.05
+    }
 }
 
 /// The face's two tangent directions in joint space at `q` (c . dq = 0).
@@ -247,14 +253,18 @@ fn push_into(
     };
     let mut n: Vector3<f64> = along(t[0]).cross(&along(t[1])).normalize();
     // Outward: the side the face's joint combination crosses its bound to. For the
-    // workspace face (the elbow straight), the side away from the bent arm.
+    // workspace face (the elbow straight), the side away from the bent arm; for the elbow
+    // folded a half turn from straight, the side away from the less folded arm (both are
+    // singular: the elbow moves the point along them).
     let upper = o
         .joints
         .iter()
         .any(|(_, cj, oj, (_, hi))| cj == c && oj == offset && hi == bound);
     let is_workspace = name == "workspace";
-    let sign = if is_workspace {
-        let bend = if o.branch.0 { 0.2 } else { -0.2 };
+    let is_folded = is_folded(o, *c, *offset, *bound);
+    let sign = if is_workspace || is_folded {
+        let inward = if o.branch.0 { 0.2 } else { -0.2 };
+        let bend = if is_folded { -inward } else { inward };
         let inner = o.position(&[q[0], q[1], q[2] + bend]);
         (p - inner).dot(&n).signum()
     } else {
@@ -313,7 +323,9 @@ fn push_into(
     Some(failures)
 }
 
-fn every_face_is_felt(file: &'static str) {
+/// Push at every face of `file` that bounds the reachable set; `must_push` names the faces
+/// that do (so that a change of the point selection cannot quietly skip one).
+fn every_face_is_felt(file: &'static str, must_push: &[&str]) {
     let s = shipped(file);
     let params = ProxyParams::for_spacing(SPACING_M);
     let mut renderers: Vec<_> = RendererChoice::ALL
@@ -328,6 +340,7 @@ fn every_face_is_felt(file: &'static str) {
     let mut rng = SplitMix64::new(28);
     let mut failures = Vec::new();
     let mut pushed = 0;
+    let mut faces_pushed = std::collections::BTreeSet::new();
     for face in s.oracle.faces() {
         let (_, c, offset, bound) = face.clone();
         for base_sign in [-1.0, 1.0] {
@@ -335,31 +348,65 @@ fn every_face_is_felt(file: &'static str) {
                 let q = point_on_face(&s.oracle, (c, offset, bound), &mut rng, base_sign);
                 if let Some(found) = q.and_then(|q| push_into(s, &mut renderers, &face, q)) {
                     pushed += 1;
+                    faces_pushed.insert(face.0.clone());
                     failures.extend(found);
                 }
             }
         }
     }
     assert!(pushed >= 8, "{file}: only {pushed} points to push at");
+    for face in must_push {
+        assert!(
+            faces_pushed.contains(*face),
+            "{file}: no point of {face} pushed at (pushed at {faces_pushed:?})"
+        );
+    }
     assert!(failures.is_empty(), "{}", failures.join("\n"));
 }
 
 /// The UR5's shoulder pan turns +-360 degrees: each face lies in space twice. Both
 /// signs of the pan are felt on every face (the cloud renderer once passed through the
-/// workspace limit at every positive pan: the thinning kept one turn's points only).
+/// workspace limit at every positive pan: the thinning kept one turn's points only). The
+/// elbow's limit at 180 degrees is the folded arm, a sphere of 33 mm about the shoulder:
+/// every renderer once let the proxy through it, since the inverse kinematics called the
+/// points inside reachable.
 #[test]
 fn every_face_of_the_ur5_is_felt_at_both_signs_of_the_pan() {
-    every_face_is_felt("ur5.toml");
+    every_face_is_felt(
+        "ur5.toml",
+        &["workspace", "shoulder_lift_joint:max", "elbow_joint:max"],
+    );
 }
 
 #[test]
 fn every_face_of_the_so101_is_felt() {
-    every_face_is_felt("so101.toml");
+    every_face_is_felt(
+        "so101.toml",
+        &[
+            "elbow_flex:max",
+            "shoulder_lift:max",
+            "shoulder_lift:min",
+            "shoulder_pan:max",
+            "shoulder_pan:min",
+            "workspace",
+            "wrist_flex:min",
+        ],
+    );
 }
 
 #[test]
 fn every_face_of_the_panda_is_felt() {
-    every_face_is_felt("panda.toml");
+    every_face_is_felt(
+        "panda.toml",
+        &[
+            "panda_joint1:max",
+            "panda_joint1:min",
+            "panda_joint2:max",
+            "panda_joint4:min",
+            "panda_joint6:max",
+            "workspace",
+        ],
+    );
 }
 
 /// Where a joint's range is a whole turn or more (the UR5's +-360 degree pan) its two ends

@@ -32,7 +32,9 @@ impl Limit {
 }
 
 /// How far a configuration is beyond each limit: radians for joint limits, metres (beyond
-/// the arm's reach) for the workspace limit; zero where the limit holds.
+/// the arm's reach) for the workspace limit; zero where the limit holds. A target closer to
+/// the shoulder than the folded arm reaches violates the elbow's limit at its folded end
+/// by its angle beyond plus the distance short over the shorter link.
 ///
 /// A fixed array, so that computing it never allocates.
 #[derive(Copy, Clone, Debug, PartialEq, Default)]

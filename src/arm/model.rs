@@ -71,7 +71,8 @@ impl RateLimit {
 pub struct IkSolution {
     /// The angles on the model's branch, paper convention, radians; beyond a limit when
     /// the position is not feasible (positions beyond reach get the stretched arm pointing
-    /// at them, positions inside the inner radius the folded arm).
+    /// at them, positions inside the inner radius the folded arm, which violates the
+    /// elbow's limit at its folded end).
     pub angles: JointAngles,
     /// Which limits those angles violate, and by how much.
     pub violations: Violations,

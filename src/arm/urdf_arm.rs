@@ -762,6 +762,21 @@ impl UrdfArm {
     }
 
     /// The elbow value where the arm is stretched, nearest the middle of its range.
+    /// The elbow's limit at its folded end when it is at the fold or before it (the
+    /// closed form only), with the shorter link's length: a target inside the folded
+    /// arm's reach violates it by the distance short over that length, radians.
+    fn folded_limit(&self) -> Option<(&Limit, f64)> {
+        let Kinematics::Closed { core, .. } = &self.kinematics else {
+            return None;
+        };
+        let straight = self.limits.iter().find(|l| l.surface == self.workspace)?;
+        self.limits
+            .iter()
+            .find(|l| l.joint == 2 && l.surface != self.workspace && l.side != straight.side)
+            .filter(|l| (l.bound_rad - straight.bound_rad).abs() <= std::f64::consts::PI + 1e-9)
+            .map(|l| (l, core.link1_m.min(core.link2_m)))
+    }
+
     fn straight_elbow(&self, sign: f64, zero: f64) -> f64 {
         let q = -zero / sign;
         self.middle[2] + wrap_angle(q - self.middle[2])
@@ -1286,6 +1301,8 @@ impl ArmModel for UrdfArm {
     fn inverse(&self, p: &Point3<f64>) -> Result<IkSolution> {
         super::model::finite_position(p)?;
         let exact = matches!(self.kinematics, Kinematics::Closed { exact: true, .. });
+        // Metres short of the folded arm's reach (closer to the shoulder than |L1 - L2|).
+        let mut folded_short_m = 0.0;
         let (q, shoulder_distance_m, reach_excess) = match closed_parts(&self.kinematics) {
             Some(e) => {
                 let (core, local) = (e.core, e.local(p));
@@ -1298,6 +1315,7 @@ impl ArmModel for UrdfArm {
                 // point's side offset (a UR5's shoulder), which no configuration reaches.
                 let from_axis = (local.x - core.axis_x_m).hypot(local.y - core.axis_y_m);
                 let inside_offset = core.lateral_m.abs() - from_axis;
+                folded_short_m = core.inner_radius_m() - s.shoulder_distance_m;
                 (
                     q,
                     s.shoulder_distance_m,
@@ -1318,11 +1336,23 @@ impl ArmModel for UrdfArm {
             }
         }
         // Metres beyond reach (the numerical IK's miss when it cannot reach).
-        let excess = if reach_excess > 1e-9 {
+        let mut excess = if reach_excess > 1e-9 {
             reach_excess
         } else {
             0.0
         };
+        if folded_short_m > 1e-9 {
+            // Inside the folded arm's reach: the folded arm points at the target but does
+            // not reach it. The elbow's limit at the folded end bounds it when that limit
+            // is at the fold or before it; a range past the fold leaves only the branch.
+            match self.folded_limit() {
+                Some((limit, lever_m)) => {
+                    let beyond = -limit.slack(angles.theta_rad[limit.joint]).min(0.0);
+                    violations.set(limit.surface, beyond + folded_short_m / lever_m);
+                }
+                None => excess = excess.max(folded_short_m),
+            }
+        }
         violations.set(self.workspace, excess.min(f64::MAX));
         Ok(IkSolution {
             angles,

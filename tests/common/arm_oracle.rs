@@ -145,6 +145,18 @@ impl Oracle {
         p.x * ahead.x + p.y * ahead.y > 0.0
     }
 
+    /// The positioning joint `j`'s own range, within a turn (the kinematics repeat every
+    /// turn).
+    pub fn range(&self, j: usize) -> (f64, f64) {
+        let (lo, hi) = self
+            .joints
+            .iter()
+            .find(|(_, cj, o, _)| *o == 0.0 && cj[j] == 1.0 && cj.iter().sum::<f64>() == 1.0)
+            .map(|(_, _, _, r)| *r)
+            .unwrap_or((-std::f64::consts::PI, std::f64::consts::PI));
+        (lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI))
+    }
+
     /// The faces: (label, the joint held at its bound as (c, offset), bound).
     pub fn faces(&self) -> Vec<(String, [f64; 3], f64, f64)> {
         let mut out = Vec::new();
