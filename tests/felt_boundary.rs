@@ -449,3 +449,67 @@ fn the_ur5_s_accuracy_measure_finds_only_real_edges() {
         "a force jump of {cloud_n} / {exact_n} N across an edge"
     );
 }
+
+/// A base range of exactly a turn (+-180 degrees) or of two (the UR5's +-360) has its two
+/// limits meet on one half-plane: every point there is reachable, but not by going on
+/// round. A stylus that circles the base past the seam meets a wall there, with every
+/// renderer (the cloud renderer once let the proxy follow at 0.02 N while the command
+/// stuck at the limit).
+#[test]
+fn the_seam_of_a_whole_turn_base_range_is_felt() {
+    use std::f64::consts::PI;
+    let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("arms");
+    let text = std::fs::read_to_string(dir.join("ur5.toml")).unwrap();
+    let urdf = std::fs::read_to_string(dir.join("urdf/ur5_robot.urdf")).unwrap();
+    let narrowed =
+        format!("{text}\n[joints.shoulder_pan_joint]\nmin_deg = -180.0\nmax_deg = 180.0\n");
+    let half_turn = LoadedArm::from_str_with_urdf(&narrowed, "ur5 +-180", &urdf)
+        .unwrap()
+        .arm;
+    let oracle = Oracle::new("ur5.toml");
+    let half_cloud = sample_boundary(&half_turn, SPACING_M).unwrap();
+    let s = shipped("ur5.toml");
+    let params = ProxyParams::for_spacing(SPACING_M);
+    let mut failures = Vec::new();
+    for (label, arm, cloud, seam) in [
+        ("pan +-180", &half_turn, &half_cloud, PI),
+        ("pan +-360", &s.arm, &s.cloud, 2.0 * PI),
+    ] {
+        for choice in RendererChoice::ALL {
+            let mut r = choice.build(arm, Some(cloud), &params).unwrap();
+            let at = |pan: f64| oracle.position(&[pan, -60f64.to_radians(), 90f64.to_radians()]);
+            // Round the base from home's side to 30 degrees past the seam, 0.4 m/s at most.
+            let (from, to) = (if seam > PI { 0.0 } else { 2.0 }, seam + 0.5);
+            let steps = ((to - from) * 0.5 / 0.4 * 1000.0) as usize;
+            r.reset(&at(from));
+            let mut last = None;
+            for i in 0..steps + 600 {
+                let f = (i as f64 / steps as f64).min(1.0);
+                last = Some(r.update(&at(from + (to - from) * f)));
+            }
+            let c = last.unwrap();
+            // The seam is planar: the lift and the elbow move the point in one plane.
+            let (lift, elbow) = (-60f64.to_radians(), 90f64.to_radians());
+            let p0 = oracle.position(&[seam, lift, elbow]);
+            let n = (oracle.position(&[seam, lift + 0.1, elbow]) - p0)
+                .cross(&(oracle.position(&[seam, lift, elbow + 0.1]) - p0))
+                .normalize();
+            let felt = n.dot(&(c.proxy_in_robot - p0)).abs();
+            // The force pushes back round the way the stylus came.
+            let back = (oracle.position(&[seam - 1e-3, lift, elbow]) - p0).normalize();
+            let off_normal = c.normal_in_robot.dot(&back).clamp(-1.0, 1.0).acos();
+            if c.state == ProxyState::Free || felt > FELT_WITHIN_M || off_normal > 3f64.to_radians()
+            {
+                failures.push(format!(
+                    "{label} with {}: {} {:.3} mm from the seam, force {:.2} deg off its normal, proxy {:.4?}",
+                    choice.name(),
+                    c.state.name(),
+                    felt * 1e3,
+                    off_normal.to_degrees(),
+                    c.proxy_in_robot.coords.as_slice()
+                ));
+            }
+        }
+    }
+    assert!(failures.is_empty(), "{}", failures.join("\n"));
+}

@@ -83,7 +83,8 @@ pub fn outward_normal_at<A: ArmModel + ?Sized>(
     let p = arm.forward(&q);
     let surface = face.surface();
     let eps = 1e-5;
-    let slack = |ik: Option<IkSolution>| ik.map_or(0.0, |ik| surface_slack(arm, &ik, surface));
+    let slack =
+        |ik: Option<IkSolution>| ik.map_or(0.0, |ik| surface_slack(arm, &ik, surface, q[0]));
     let outside = slack(arm.inverse(&(p + n * eps)).ok());
     let inside = slack(arm.inverse(&(p - n * eps)).ok());
     let n = if outside <= inside { n } else { -n };
@@ -91,8 +92,21 @@ pub fn outward_normal_at<A: ArmModel + ?Sized>(
 }
 
 /// How far inside `surface`'s limit an IK answer is (negative beyond it); for the
-/// workspace, minus the distance beyond reach.
-fn surface_slack<A: ArmModel + ?Sized>(arm: &A, ik: &IkSolution, surface: Surface) -> f64 {
+/// workspace, minus the distance beyond reach. A base joint's limit reads the answer's
+/// base angle on the turn of `theta1` (the sample's): where the base range is a whole
+/// turn, the two limits meet, and the IK reads a point just beyond one as just inside
+/// the other.
+fn surface_slack<A: ArmModel + ?Sized>(
+    arm: &A,
+    ik: &IkSolution,
+    surface: Surface,
+    theta1: f64,
+) -> f64 {
+    if let Some(limit) = base_limit(arm, surface) {
+        let mut q = ik.angles.actuated();
+        q[0] = theta1 + super::base::wrap(q[0] - theta1);
+        return arm.slack(&limit, &q);
+    }
     if ik.violations.is_violated(surface) {
         return -ik.violations.amount(surface);
     }
