@@ -82,7 +82,13 @@ mod common;
 
 use common::arm_oracle::Oracle;
 
-const SHIPPED: [&str; 3] = ["ur5.toml", "so101.toml", "panda.toml"];
+const SHIPPED: [&str; 5] = [
+    "ur5.toml",
+    "so101.toml",
+    "panda.toml",
+    "ur10.toml",
+    "jaco2.toml",
+];
 
 fn load(file: &str) -> limen::arm::UrdfArm {
     let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))

@@ -17,6 +17,9 @@ use nalgebra::{Point3, Vector3};
 
 /// The spacing of the clouds, metres: the issue's 2 mm.
 const SPACING_M: f64 = 0.002;
+/// The UR10's spacing, metres: at 2 mm its cloud has 11 million samples, more than a test
+/// should hold (issue 31 is the renderer's memory per sample).
+const UR10_SPACING_M: f64 = 0.004;
 /// How far beyond the face the stylus is pushed, metres.
 const PUSH_M: f64 = 0.006;
 /// How close the proxy rests to the face, metres.
@@ -26,6 +29,8 @@ const MARGIN_RAD: f64 = 0.06;
 
 struct Shipped {
     file: &'static str,
+    /// The cloud's spacing, metres.
+    spacing_m: f64,
     arm: limen::arm::UrdfArm,
     cloud: JointLimitCloud,
     oracle: Oracle,
@@ -34,22 +39,29 @@ struct Shipped {
 fn shipped(file: &'static str) -> &'static Shipped {
     static ARMS: OnceLock<Vec<Shipped>> = OnceLock::new();
     let all = ARMS.get_or_init(|| {
-        ["ur5.toml", "so101.toml", "panda.toml"]
-            .iter()
-            .map(|file| {
-                let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
-                    .join("arms")
-                    .join(file);
-                let arm = LoadedArm::from_file(&path).unwrap().arm;
-                let cloud = sample_boundary(&arm, SPACING_M).unwrap();
-                Shipped {
-                    file,
-                    arm,
-                    cloud,
-                    oracle: Oracle::new(file),
-                }
-            })
-            .collect()
+        [
+            ("ur5.toml", SPACING_M),
+            ("so101.toml", SPACING_M),
+            ("panda.toml", SPACING_M),
+            ("jaco2.toml", SPACING_M),
+            ("ur10.toml", UR10_SPACING_M),
+        ]
+        .iter()
+        .map(|&(file, spacing_m)| {
+            let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("arms")
+                .join(file);
+            let arm = LoadedArm::from_file(&path).unwrap().arm;
+            let cloud = sample_boundary(&arm, spacing_m).unwrap();
+            Shipped {
+                file,
+                spacing_m,
+                arm,
+                cloud,
+                oracle: Oracle::new(file),
+            }
+        })
+        .collect()
     });
     all.iter().find(|s| s.file == file).unwrap()
 }
@@ -327,7 +339,7 @@ fn push_into(
 /// that do (so that a change of the point selection cannot quietly skip one).
 fn every_face_is_felt(file: &'static str, must_push: &[&str]) {
     let s = shipped(file);
-    let params = ProxyParams::for_spacing(SPACING_M);
+    let params = ProxyParams::for_spacing(s.spacing_m);
     let mut renderers: Vec<_> = RendererChoice::ALL
         .iter()
         .map(|&choice| {
@@ -391,6 +403,22 @@ fn every_face_of_the_so101_is_felt() {
             "workspace",
             "wrist_flex:min",
         ],
+    );
+}
+
+#[test]
+fn every_face_of_the_jaco2_is_felt() {
+    every_face_is_felt(
+        "jaco2.toml",
+        &["j2s6s200_joint_2:max", "j2s6s200_joint_3:min", "workspace"],
+    );
+}
+
+#[test]
+fn every_face_of_the_ur10_is_felt_at_both_signs_of_the_pan() {
+    every_face_is_felt(
+        "ur10.toml",
+        &["workspace", "shoulder_lift_joint:max", "elbow_joint:max"],
     );
 }
 

@@ -145,8 +145,8 @@ impl Oracle {
         p.x * ahead.x + p.y * ahead.y > 0.0
     }
 
-    /// The positioning joint `j`'s own range, within a turn (the kinematics repeat every
-    /// turn).
+    /// The positioning joint `j`'s own range, within a turn about its middle (the
+    /// kinematics repeat every turn; a Jaco's joint 2 runs from 47 to 313 degrees).
     pub fn range(&self, j: usize) -> (f64, f64) {
         let (lo, hi) = self
             .joints
@@ -154,7 +154,13 @@ impl Oracle {
             .find(|(_, cj, o, _)| *o == 0.0 && cj[j] == 1.0 && cj.iter().sum::<f64>() == 1.0)
             .map(|(_, _, _, r)| *r)
             .unwrap_or((-std::f64::consts::PI, std::f64::consts::PI));
-        (lo.max(-std::f64::consts::PI), hi.min(std::f64::consts::PI))
+        let middle = if lo.is_finite() && hi.is_finite() {
+            0.5 * (lo + hi)
+        } else {
+            0.0
+        };
+        use std::f64::consts::PI;
+        (lo.max(middle - PI), hi.min(middle + PI))
     }
 
     /// The faces: (label, the joint held at its bound as (c, offset), bound).
