@@ -50,6 +50,25 @@ pub enum Error {
         budget_mib: u64,
     },
 
+    /// The samples of a surface leave a hole wider than the spacing, even on finer grids.
+    #[error(
+        "{surface}: a hole of {gap_mm:.3} mm ({ratio:.2} w) at ({x:.4}, {y:.4}, {z:.4}) m \
+         remains after {rounds} finer grids; sample with a smaller spacing",
+        x = at[0], y = at[1], z = at[2]
+    )]
+    Hole {
+        /// The surface's label.
+        surface: String,
+        /// The gap, millimetres.
+        gap_mm: f64,
+        /// The gap over the spacing w.
+        ratio: f64,
+        /// Where, metres in the arm's frame.
+        at: [f64; 3],
+        /// How many finer grids were tried.
+        rounds: usize,
+    },
+
     /// A retrieval or rendering parameter is out of its range.
     #[error("parameter `{name}` {problem}")]
     InvalidParameter {

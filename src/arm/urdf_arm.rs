@@ -892,55 +892,82 @@ impl UrdfArm {
         if wa.dot(&wb).abs() > AXIS_TOLERANCE_RAD || wb.cross(&wc).norm() > AXIS_TOLERANCE_RAD {
             return Ok(Kinematics::Numeric);
         }
-        // The model frame: x outward (towards the first pitch axis, so that the shoulder
-        // offset is >= 0), y along the pitch axes, z = x cross y along the yaw axis, with
-        // the pitch axes' sense chosen so that the branch is theta3 >= 0.
+        // The model frame: x outward, y along the pitch axes, z = x cross y along the yaw
+        // axis, with the pitch axes' sense chosen so that the branch is theta3 >= 0. Which
+        // way is outward (and so which of the two configurations with the elbow on the
+        // branch's side the IK takes: facing the point, or leaning back over the axis
+        // towards it) is the side the arm faces at home; without a home, the side of the
+        // first pitch axis (the shoulder offset >= 0).
         let y0 = (wb - wa * wa.dot(&wb)).normalize();
         let x0 = y0.cross(&wa);
-        let x = if (cb - ca).dot(&x0) < 0.0 { -x0 } else { x0 };
+        let by_offset = if (cb - ca).dot(&x0) < 0.0 { -x0 } else { x0 };
         let elbow_up = branch.side == Side::Min; // q3 >= bound: theta3 grows with q3
         let y = if (wc.dot(&y0) > 0.0) == elbow_up {
             y0
         } else {
             -y0
         };
-        let z = x.cross(&y);
-        let (sa, sb, sc) = (
-            wa.dot(&z).signum(),
-            wb.dot(&y).signum(),
-            wc.dot(&y).signum(),
-        );
-        // The reference direction for theta1: the root's x projected off the yaw axis.
-        let mut xl = Vector3::x() - z * z.x;
-        if xl.norm() < 1e-6 {
-            xl = Vector3::y() - z * z.y;
-        }
-        let xl = xl.normalize();
-        let yl = z.cross(&xl);
-        let rotation = Matrix3::from_columns(&[xl, yl, z]);
-        let planar = |v: Vector3<f64>| (v.dot(&x), v.dot(&z));
-        let (bx, bz) = planar(cb - ca);
-        let (l1x, l1z) = planar(cc - cb);
-        let (l2x, l2z) = planar(p0 - cc);
-        let core = YawPitchPitch {
-            axis_x_m: 0.0,
-            axis_y_m: 0.0,
-            shoulder_height_m: bz,
-            shoulder_offset_m: bx,
-            lateral_m: (p0 - ca).dot(&y),
-            link1_m: l1x.hypot(l1z),
-            link2_m: l2x.hypot(l2z),
+        let model = |x: Vector3<f64>| {
+            let z = x.cross(&y);
+            let sign = [
+                wa.dot(&z).signum(),
+                wb.dot(&y).signum(),
+                wc.dot(&y).signum(),
+            ];
+            // The reference direction for theta1: the root's x projected off the yaw axis.
+            let mut xl = Vector3::x() - z * z.x;
+            if xl.norm() < 1e-6 {
+                xl = Vector3::y() - z * z.y;
+            }
+            let xl = xl.normalize();
+            let yl = z.cross(&xl);
+            let rotation = Matrix3::from_columns(&[xl, yl, z]);
+            let planar = |v: Vector3<f64>| (v.dot(&x), v.dot(&z));
+            let (bx, bz) = planar(cb - ca);
+            let (l1x, l1z) = planar(cc - cb);
+            let (l2x, l2z) = planar(p0 - cc);
+            let core = YawPitchPitch {
+                axis_x_m: 0.0,
+                axis_y_m: 0.0,
+                shoulder_height_m: bz,
+                shoulder_offset_m: bx,
+                lateral_m: (p0 - ca).dot(&y),
+                link1_m: l1x.hypot(l1z),
+                link2_m: l2x.hypot(l2z),
+            };
+            let phi1 = l1x.atan2(l1z);
+            let phi2 = l2x.atan2(l2z);
+            let psi = x.dot(&yl).atan2(x.dot(&xl));
+            // The elbow's zero within half a turn: atan2 of a -0.0 component is -pi, and a
+            // zero a turn off would put the branch's theta3 in [-2 pi, -pi], where the
+            // bounds of the kinematics (the sampler's increments) do not look.
+            (core, rotation, sign, [psi, phi1, wrap_angle(phi2 - phi1)])
         };
-        if core.shoulder_offset_m < -1e-9 || core.link1_m < 1e-9 || core.link2_m < 1e-9 {
+        // How far in front of the yaw axis a model puts the arm at home: the file's, else
+        // the middle of the ranges with the elbow in the middle of the branch's side.
+        let in_front =
+            |(core, _, sign, zero): &(YawPitchPitch, Matrix3<f64>, [f64; 3], [f64; 3])| {
+                let home = spec.home_rad.unwrap_or_else(|| {
+                    let mut q = self.middle;
+                    let straight = self.straight_elbow(sign[2], zero[2]);
+                    let r = self.ranges[2];
+                    let far = if elbow_up { r.hi } else { r.lo };
+                    if far.is_finite() {
+                        q[2] = 0.5 * (straight + far);
+                    }
+                    q
+                });
+                core.branch_margin_m(&[0, 1, 2].map(|k| sign[k] * home[k] + zero[k]))
+            };
+        let (first, flipped) = (model(by_offset), model(-by_offset));
+        let (core, rotation, sign, zero) = if in_front(&first) < 0.0 && in_front(&flipped) > 0.0 {
+            flipped
+        } else {
+            first
+        };
+        if core.link1_m < 1e-9 || core.link2_m < 1e-9 {
             return Ok(Kinematics::Numeric);
         }
-        let mut core = core;
-        core.shoulder_offset_m = core.shoulder_offset_m.max(0.0);
-        let phi1 = l1x.atan2(l1z);
-        let phi2 = l2x.atan2(l2z);
-        let psi = x.dot(&yl).atan2(x.dot(&xl));
-        let sign = [sa, sb, sc];
-        let zero = [psi, phi1, phi2 - phi1];
         let candidate = Exact {
             core: &core,
             origin: &ca,

@@ -42,7 +42,8 @@ pub struct YawPitchPitch {
     pub axis_y_m: f64,
     /// Height of the first pitch axis.
     pub shoulder_height_m: f64,
-    /// Distance of the first pitch axis from the yaw axis, in the pitch plane (>= 0).
+    /// Distance of the first pitch axis from the yaw axis, in the pitch plane, outward
+    /// (negative for a shoulder behind the yaw axis).
     pub shoulder_offset_m: f64,
     /// The point's distance from the pitch plane through the yaw axis.
     pub lateral_m: f64,
@@ -285,7 +286,7 @@ impl YawPitchPitch {
         let offset = self.shoulder_offset_m;
         let rho_lo = offset + l1 * s2.lo + l2 * s23.lo;
         let rho_hi = offset + l1 * s2.hi + l2 * s23.hi;
-        let rho_max = rho_lo.abs().max(rho_hi.abs()).min(offset + d_max);
+        let rho_max = rho_lo.abs().max(rho_hi.abs()).min(offset.abs() + d_max);
         let radius = rho_max.hypot(self.lateral_m);
         let (a, b) = (dtheta[1].abs(), dtheta[2].abs());
         // Two ways to sum the planar velocity: via the elbow (link 1 and link 2 angular

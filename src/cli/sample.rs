@@ -6,7 +6,7 @@ use std::time::Instant;
 use anyhow::Result;
 use clap::Args;
 use limen::io::{write_cloud, CloudFormat, Encoding};
-use limen::sampling::{gap::measure_gaps, sample_boundary_with, SamplingOptions};
+use limen::sampling::{refine_holes, sample_boundary_with, SamplingOptions};
 
 use super::{load_arm, parse_length, progress::ProgressLine};
 
@@ -46,22 +46,20 @@ pub fn run(args: SampleArgs) -> Result<()> {
     }
     let started = Instant::now();
     let mut bar = ProgressLine::new("sampling");
-    let cloud = sample_boundary_with(arm, &SamplingOptions::new(args.spacing), &mut |p| {
-        bar.update(p.done, p.total)
-    })?;
+    let options = SamplingOptions::new(args.spacing);
+    // With the gaps measured, the promise is kept: a surface with a hole wider than w is
+    // sampled again on a finer grid, and a hole that remains is an error.
+    let (cloud, gaps, rounds) = if args.gap_probes > 0 {
+        let (cloud, gaps, rounds) = refine_holes(arm, &options, args.gap_probes, &mut |p| {
+            bar.update(p.done, p.total)
+        })?;
+        (cloud, Some(gaps), rounds)
+    } else {
+        let cloud = sample_boundary_with(arm, &options, &mut |p| bar.update(p.done, p.total))?;
+        (cloud, None, 0)
+    };
     bar.finish();
     let sampled_in = started.elapsed();
-
-    let gaps = if args.gap_probes > 0 {
-        let mut bar = ProgressLine::new("measuring gaps");
-        let g = measure_gaps(arm, &cloud, args.gap_probes, 1, &mut |p| {
-            bar.update(p.done, p.total)
-        });
-        bar.finish();
-        Some(g)
-    } else {
-        None
-    };
 
     println!("{}", arm_line(&cloud));
     println!(
@@ -101,6 +99,12 @@ pub fn run(args: SampleArgs) -> Result<()> {
             g.largest_m() / cloud.spacing_m(),
             args.gap_probes
         );
+        if rounds > 0 {
+            println!(
+                "(after {rounds} finer grid{} where the first left a hole wider than w)",
+                if rounds == 1 { "" } else { "s" }
+            );
+        }
     }
     if !cloud.unreachable().is_empty() {
         println!("\nnever reached by the IK branch, so not part of the boundary:");

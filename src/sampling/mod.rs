@@ -11,6 +11,6 @@ pub use cloud::{Face, JointLimitCloud, Sample, Unreachable};
 pub use face::FaceGrid;
 pub use increments::{chord_angle, increment_for};
 pub use sampler::{
-    available_memory_bytes, sample_boundary, sample_boundary_with, Progress, SamplingOptions,
-    SLACK_TOLERANCE_RAD,
+    available_memory_bytes, refine_holes, sample_boundary, sample_boundary_with, Progress,
+    SamplingOptions, REFINE_ROUNDS, SLACK_TOLERANCE_RAD,
 };

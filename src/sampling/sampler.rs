@@ -39,6 +39,10 @@ pub struct SamplingOptions {
     /// Refuse to sample when the cloud would need more than this many bytes. `None`: the
     /// memory the operating system reports available (8 GiB where it reports none).
     pub memory_budget_bytes: Option<u64>,
+    /// A finer spacing for the grid of some surfaces, metres, by surface index (`None`:
+    /// `spacing_m`); the cloud's spacing stays `spacing_m`. [`refine_holes`] sets it where
+    /// a face's samples leave a hole wider than w.
+    pub face_spacing_m: [Option<f64>; Surface::MAX],
 }
 
 impl SamplingOptions {
@@ -47,6 +51,7 @@ impl SamplingOptions {
         SamplingOptions {
             spacing_m,
             memory_budget_bytes: None,
+            face_spacing_m: [None; Surface::MAX],
         }
     }
 }
@@ -76,11 +81,16 @@ pub fn sample_boundary_with<A: ArmModel + ?Sized>(
     if !(w.is_finite() && w > 0.0) {
         return Err(Error::InvalidSpacing { spacing_m: w });
     }
+    let face_w = |l: &Limit| {
+        options.face_spacing_m[l.surface.index()]
+            .filter(|f| f.is_finite() && *f > 0.0)
+            .map_or(w, |f| f.min(w))
+    };
     let actuated = actuated_box(arm);
     let grids: Vec<FaceGrid> = arm
         .limits()
         .iter()
-        .filter_map(|l| FaceGrid::new(arm, l, &actuated, w))
+        .filter_map(|l| FaceGrid::new(arm, l, &actuated, face_w(l)))
         .collect();
 
     // Refuse before allocating anything large.
@@ -121,7 +131,8 @@ pub fn sample_boundary_with<A: ArmModel + ?Sized>(
             scope.spawn(|| loop {
                 let k = next.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
                 let Some(&face) = order.get(k) else { break };
-                let sampler = FaceSampler::new(arm, grids[face].clone(), w);
+                let sampler =
+                    FaceSampler::new(arm, grids[face].clone(), face_w(&grids[face].limit));
                 let raw = sampler.run(&mut |_| {});
                 let part = if raw.is_empty() {
                     FacePart::Empty(sampler.why_empty())
@@ -545,6 +556,57 @@ fn append_face(cloud: &mut JointLimitCloud, grid: FaceGrid, placed: Placed) {
     });
 }
 
+/// How many times [`refine_holes`] resamples before it gives up.
+pub const REFINE_ROUNDS: usize = 4;
+
+/// [`sample_boundary_with`], then the sampler's promise checked and kept: the gaps are
+/// measured ([`measure_gaps`](super::gap::measure_gaps), `probes` per surface), and every
+/// surface with a gap wider than w is sampled again on a grid finer by the ratio (and a
+/// tenth), up to [`REFINE_ROUNDS`] times. Returns the cloud, its gaps and how many
+/// rounds it took; an error naming the surface, the gap and where it is when a hole
+/// remains.
+pub fn refine_holes<A: ArmModel + ?Sized>(
+    arm: &A,
+    options: &SamplingOptions,
+    probes: usize,
+    progress: &mut (dyn FnMut(Progress) + Send),
+) -> Result<(JointLimitCloud, super::gap::GapReport, usize)> {
+    let w = options.spacing_m;
+    let mut options = options.clone();
+    let mut round = 0;
+    loop {
+        let cloud = sample_boundary_with(arm, &options, progress)?;
+        let gaps = super::gap::measure_gaps(arm, &cloud, probes, 1, &mut |_| {});
+        let holes: Vec<_> = gaps
+            .surfaces
+            .iter()
+            .copied()
+            .filter(|g| g.largest_m > w)
+            .collect();
+        let Some(worst) = holes
+            .iter()
+            .copied()
+            .max_by(|a, b| a.largest_m.total_cmp(&b.largest_m))
+        else {
+            return Ok((cloud, gaps, round));
+        };
+        if round == REFINE_ROUNDS {
+            return Err(Error::Hole {
+                surface: arm.surfaces().label(worst.surface).to_string(),
+                gap_mm: worst.largest_m * 1e3,
+                ratio: worst.largest_m / w,
+                at: [worst.at.x, worst.at.y, worst.at.z],
+                rounds: REFINE_ROUNDS,
+            });
+        }
+        for hole in holes {
+            let now = options.face_spacing_m[hole.surface.index()].unwrap_or(w);
+            options.face_spacing_m[hole.surface.index()] = Some(now * w / hole.largest_m * 0.9);
+        }
+        round += 1;
+    }
+}
+
 /// Memory the operating system reports available, bytes (8 GiB where it reports none).
 pub fn available_memory_bytes() -> u64 {
     std::fs::read_to_string("/proc/meminfo")
@@ -557,4 +619,33 @@ pub fn available_memory_bytes() -> u64 {
         })
         .map(|kib| kib * 1024)
         .unwrap_or(8 << 30)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::arm::LevelledArm;
+
+    /// A finer grid for one surface densifies that surface only; the cloud keeps w.
+    #[test]
+    fn a_finer_face_spacing_refines_that_face_alone() {
+        let arm = LevelledArm::youbot();
+        let plain = sample_boundary(&arm, 0.01).unwrap();
+        let mut options = SamplingOptions::new(0.01);
+        options.face_spacing_m[Surface::A2Max.index()] = Some(0.005);
+        let finer = sample_boundary_with(&arm, &options, &mut |_| {}).unwrap();
+        assert_eq!(finer.spacing_m(), 0.01);
+        for s in Surface::all() {
+            if s == Surface::A2Max {
+                assert!(finer.count(s) > 3 * plain.count(s), "{s:?}");
+            } else {
+                assert_eq!(finer.count(s), plain.count(s), "{s:?}");
+            }
+        }
+        // The youBot's grids leave no hole: nothing to refine.
+        let (_, gaps, rounds) =
+            refine_holes(&arm, &SamplingOptions::new(0.01), 2000, &mut |_| {}).unwrap();
+        assert_eq!(rounds, 0);
+        assert!(gaps.largest_m() <= 0.01);
+    }
 }
