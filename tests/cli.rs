@@ -277,6 +277,46 @@ fn help_explains_itself() {
     assert!(text(&run.stdout).contains("--spacing"));
 }
 
+/// The demo does not count a session as exercised when its limit was never active: the
+/// UR5's +-360 degree pan limits are a turn round the base from where the sessions start,
+/// and it says so; every other session's limit is felt.
+#[test]
+fn demo_names_the_sessions_that_never_felt_their_limit() {
+    let dir = scratch("demo-ur5");
+    let root = env!("CARGO_MANIFEST_DIR");
+    let run = limen(
+        &[
+            "demo",
+            "--arm",
+            &format!("{root}/arms/ur5.toml"),
+            "--spacing",
+            "5mm",
+            "--out",
+            dir.to_str().unwrap(),
+        ],
+        "",
+    );
+    let out = text(&run.stdout);
+    assert!(run.status.success(), "{out}{}", text(&run.stderr));
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("not felt, so not exercised: "))
+        .unwrap_or_else(|| panic!("no line of sessions not felt:\n{out}"));
+    let named: Vec<&str> = line["not felt, so not exercised: ".len()..]
+        .split("; ")
+        .collect();
+    assert_eq!(named.len(), 2, "{line}");
+    for (entry, session) in named
+        .iter()
+        .zip(["shoulder_pan_joint:min", "shoulder_pan_joint:max"])
+    {
+        assert!(
+            entry.starts_with(session) && entry.contains("a turn or more round the base"),
+            "{line}"
+        );
+    }
+}
+
 #[test]
 fn demo_runs_the_whole_pipeline_and_writes_its_files() {
     let dir = scratch("demo");
@@ -292,6 +332,7 @@ fn demo_runs_the_whole_pipeline_and_writes_its_files() {
         "workspace",
         "felt surface within",
         "robot command within every limit in every session: yes",
+        "every session felt the limit it is named after",
     ] {
         assert!(out.contains(needle), "missing `{needle}`:\n{out}");
     }

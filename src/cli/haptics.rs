@@ -5,12 +5,12 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use limen::arm::{feasible_configuration_near, ArmModel, LoadedArm};
+use limen::arm::{feasible_configuration_near, ArmModel, LoadedArm, Surface};
 use limen::haptics::accuracy::{measure, AccuracyOptions};
 use limen::haptics::{Neighbourhood, Renderer, RendererChoice, Teleoperator, TickOutput};
 use limen::io::{write_atomically, write_cloud, Encoding};
 use limen::simulation::{
-    run, scripts, session_stream, write_ticks_csv, CommandMotion, SessionSummary,
+    run, scripts, session_stream, write_ticks_csv, CommandMotion, Script, SessionSummary,
 };
 use nalgebra::Point3;
 
@@ -372,6 +372,7 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
         "robot command within every joint's velocity and acceleration limits in every session: {}",
         if followable { "yes" } else { "NO" }
     );
+    print_not_felt(arm, &sessions, &all);
     #[cfg(feature = "figures")]
     {
         let figures = args.out.join("figures");
@@ -398,6 +399,44 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
         bail!("a joint command exceeded a velocity or acceleration limit");
     }
     Ok(())
+}
+
+/// Which sessions never had the limit they are named after active, with why, so that the
+/// demo does not count them as exercised.
+fn print_not_felt<A: ArmModel + ?Sized>(arm: &A, sessions: &[Script], all: &[SessionSummary]) {
+    let mut missed: Vec<String> = Vec::new();
+    for script in sessions {
+        let renderers: Vec<&str> = all
+            .iter()
+            .filter(|s| s.name == script.name && !s.felt_surface)
+            .map(|s| s.renderer)
+            .collect();
+        if renderers.is_empty() {
+            continue;
+        }
+        // A base joint whose range is a turn or more has its limits a turn round the base
+        // from the start the inverse kinematics gives: the session would have to circle.
+        let turns = limen::haptics::base_limit(arm, script.surface).is_some() && {
+            let bounds: Vec<f64> = Surface::all()
+                .filter_map(|s| limen::haptics::base_limit(arm, s))
+                .map(|l| l.bound_rad)
+                .collect();
+            let lo = bounds.iter().copied().fold(f64::INFINITY, f64::min);
+            let hi = bounds.iter().copied().fold(f64::NEG_INFINITY, f64::max);
+            hi - lo >= std::f64::consts::TAU - 1e-9
+        };
+        let why = if turns {
+            "a turn or more round the base from where the session starts"
+        } else {
+            "another limit or the reach held the proxy first"
+        };
+        missed.push(format!("{} ({}: {why})", script.name, renderers.join(", ")));
+    }
+    if missed.is_empty() {
+        println!("every session felt the limit it is named after");
+    } else {
+        println!("not felt, so not exercised: {}", missed.join("; "));
+    }
 }
 
 fn print_row(s: &SessionSummary, width: usize) {
