@@ -406,7 +406,7 @@ mod tick {
         /// maximum.
         #[test]
         fn the_tick_is_safe_on_every_shipped_arm(
-            which in 0usize..3,
+            which in 0usize..SHIPPED.len(),
             seq in prop::collection::vec(hip(), 1..150),
             exact in any::<bool>(),
         ) {
@@ -423,6 +423,18 @@ mod tick {
                 prop_assert!(t.command_joints_rad.iter().all(|a| a.is_finite()));
                 prop_assert!(t.force_in_device_n.iter().all(|f| f.is_finite()));
                 prop_assert!(t.force_in_device_n.norm() <= max + 1e-9);
+                // Every limited joint's velocity is its own row's, within its limit; there
+                // is none beyond them (the Jaco has three: the fourth entry once carried
+                // the first joint's velocity).
+                for (j, w) in t.command_velocity_rad_s.iter().enumerate() {
+                    if j < arm.joint_count() {
+                        let c = arm.joint_affine(j).coefficients;
+                        prop_assert!(c.iter().any(|&x| x != 0.0) || *w == 0.0);
+                        prop_assert!(w.abs() <= arm.rate_limit(j).max_velocity_rad_s * (1.0 + 1e-9));
+                    } else {
+                        prop_assert_eq!(*w, 0.0, "{}: joint {} of {}", arm.name(), j, arm.joint_count());
+                    }
+                }
                 Ok(())
             };
             if exact {

@@ -348,7 +348,7 @@ impl ArmModel for LevelledArm {
     }
 
     fn joint_name(&self, joint: usize) -> &str {
-        JOINT_NAMES.get(joint).copied().unwrap_or("?")
+        JOINT_NAMES[joint]
     }
 
     fn joint_count(&self) -> usize {
@@ -356,7 +356,7 @@ impl ArmModel for LevelledArm {
     }
 
     fn rate_limit(&self, joint: usize) -> RateLimit {
-        self.joints.get(joint).map_or(RateLimit::YOUBOT, |j| j.rate)
+        self.joints[joint].rate
     }
 
     fn joint_affine(&self, joint: usize) -> Affine {
@@ -369,10 +369,11 @@ impl ArmModel for LevelledArm {
                     offset_rad: 0.0,
                 }
             }
-            _ => Affine {
+            3 => Affine {
                 coefficients: [0.0, -1.0, -1.0],
                 offset_rad: std::f64::consts::FRAC_PI_2,
             },
+            _ => panic!("the levelled arm has 4 limited joints, not joint {joint}"),
         }
     }
 

@@ -102,6 +102,9 @@ pub trait ArmModel: Sync {
     fn surfaces(&self) -> &SurfaceTable;
 
     /// Names of the limited joints (actuated, then derived), as in column headers.
+    ///
+    /// # Panics
+    /// If `joint >= joint_count()`, as indexing a slice does: the index is the caller's.
     fn joint_name(&self, joint: usize) -> &str;
 
     /// The columns files carry for a configuration, in order: `q_` plus the URDF name of
@@ -135,12 +138,18 @@ pub trait ArmModel: Sync {
 
     /// Joint `joint` (0-based, including derived joints) as an affine function of the
     /// actuated joints.
+    ///
+    /// # Panics
+    /// If `joint >= joint_count()`.
     fn joint_affine(&self, joint: usize) -> Affine;
 
     /// Number of limited joints (actuated plus derived).
     fn joint_count(&self) -> usize;
 
     /// How fast joint `joint` (0-based, including derived joints) may move.
+    ///
+    /// # Panics
+    /// If `joint >= joint_count()`.
     fn rate_limit(&self, joint: usize) -> RateLimit;
 
     /// Forward kinematics: the command point (the A4 origin for the youBot) in the base

@@ -1278,9 +1278,7 @@ impl ArmModel for UrdfArm {
     }
 
     fn joint_name(&self, joint: usize) -> &str {
-        self.limited
-            .get(joint)
-            .map_or("?", |&m| self.moving_names[m].as_str())
+        self.moving_names[self.limited[joint]].as_str()
     }
 
     fn joint_columns(&self) -> &[JointColumn] {
@@ -1304,10 +1302,7 @@ impl ArmModel for UrdfArm {
     }
 
     fn joint_affine(&self, joint: usize) -> Affine {
-        self.limited_affines
-            .get(joint)
-            .copied()
-            .unwrap_or(self.moving[0])
+        self.limited_affines[joint]
     }
 
     fn joint_count(&self) -> usize {
@@ -1315,7 +1310,7 @@ impl ArmModel for UrdfArm {
     }
 
     fn rate_limit(&self, joint: usize) -> RateLimit {
-        self.rates.get(joint).copied().unwrap_or(RateLimit::YOUBOT)
+        self.rates[joint]
     }
 
     fn forward(&self, q: &Actuated) -> Point3<f64> {

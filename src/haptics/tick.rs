@@ -349,7 +349,8 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
         let command = self.arm.angles(&step.q_rad);
         // Every limited joint's velocity: its affine row times the actuated velocities.
         let mut command_velocity_rad_s = [0.0; 4];
-        for (j, w) in command_velocity_rad_s.iter_mut().enumerate() {
+        let joints = self.arm.joint_count();
+        for (j, w) in command_velocity_rad_s.iter_mut().enumerate().take(joints) {
             let c = self.arm.joint_affine(j).coefficients;
             let v = &step.velocity_rad_s;
             *w = c[0] * v[0] + c[1] * v[1] + c[2] * v[2];
