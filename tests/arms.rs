@@ -252,6 +252,41 @@ fn the_ik_reaches_what_it_calls_reachable_about_every_face_of_every_shipped_arm(
     assert_eq!(names.len(), 1, "{ik:?}");
 }
 
+/// The numerical IK's answer depends on the target alone: the same target gives the same
+/// configuration, bit for bit, whatever was asked before (it once continued from the
+/// thread's last solution, keyed by the arm's address, so that a new arm at a freed
+/// address inherited a stale start); a caller's own start (`inverse_near`) reaches the
+/// same point.
+#[test]
+fn the_numerical_ik_depends_on_the_target_alone() {
+    let mut rng = limen::sampling::gap::SplitMix64::new(33);
+    for file in SHIPPED {
+        let arm = load(file).with_numerical_ik();
+        let oracle = Oracle::new(file);
+        let b = limen::arm::actuated_box(&arm);
+        for _ in 0..20 {
+            let q = [0, 1, 2].map(|k| rng.range(b[k].lo, b[k].hi));
+            let p = oracle.position(&q);
+            let first = arm.inverse(&p).unwrap();
+            for _ in 0..10 {
+                let near = p + nalgebra::Vector3::new(
+                    rng.range(-0.01, 0.01),
+                    rng.range(-0.01, 0.01),
+                    rng.range(-0.01, 0.01),
+                );
+                arm.inverse(&near).unwrap();
+            }
+            let again = arm.inverse(&p).unwrap();
+            assert_eq!(first, again, "{file} at {p}");
+            let from = arm.inverse_near(&p, &q).unwrap();
+            if from.is_reachable() {
+                let reached = oracle.position(&from.angles.actuated());
+                assert!((reached - p).norm() < 1e-9, "{file}: {reached} for {p}");
+            }
+        }
+    }
+}
+
 #[test]
 fn the_sampling_contract_holds_on_every_shipped_arm() {
     let w = 0.006;

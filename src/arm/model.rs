@@ -157,7 +157,18 @@ pub trait ArmModel: Sync {
     fn forward(&self, q: &Actuated) -> Point3<f64>;
 
     /// Inverse kinematics on the model's branch; never NaN. Fails only on non-finite input.
+    /// The answer depends on `position` alone (not on earlier calls).
     fn inverse(&self, position: &Point3<f64>) -> Result<IkSolution>;
+
+    /// [`inverse`](Self::inverse), continued from `near`, the caller's configuration for a
+    /// position next to this one (a proxy's last tick): where the arm solves numerically,
+    /// the answer stays on the caller's branch and costs a few Newton steps instead of a
+    /// search. The closed form needs no start and ignores it; the caller owns the start, so
+    /// that no call depends on another caller's.
+    fn inverse_near(&self, position: &Point3<f64>, near: &Actuated) -> Result<IkSolution> {
+        let _ = near;
+        self.inverse(position)
+    }
 
     /// How far inside the inverse kinematics' branch `q` is, metres: where this is
     /// negative, `inverse(forward(q))` returns a different configuration, so `q` is never

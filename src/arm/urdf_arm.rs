@@ -1095,28 +1095,23 @@ impl UrdfArm {
         })
     }
 
-    /// The numerical IK, continued from this thread's last solution for this arm when the
-    /// target is near the last one (a tick's calls are a few millimetres apart), else
-    /// from [`numerical_start`](Self::numerical_start): the configuration and how far it
-    /// misses.
-    fn numerical(&self, target: &Point3<f64>) -> (Actuated, f64) {
-        /// Targets within this of the last one continue from its solution, metres.
+    /// The numerical IK, continued from the caller's `near` when its point is close to the
+    /// target (a tick's calls are a few millimetres apart) and that converges, else from
+    /// [`numerical_start`](Self::numerical_start): the configuration and how far it misses.
+    fn numerical(&self, target: &Point3<f64>, near: Option<&Actuated>) -> (Actuated, f64) {
+        /// Targets within this of the start's point continue from it, metres.
         const NEAR_M: f64 = 0.02;
-        let id = self as *const UrdfArm as usize;
-        let last = LAST_NUMERICAL.with(|l| l.get());
-        if let Some((arm, at, q)) = last {
-            if arm == id && (at - target.coords).norm() < NEAR_M {
-                let q = self.newton(target, q, 12);
+        if let Some(&start) = near.filter(|q| q.iter().all(|x| x.is_finite())) {
+            if (self.chain_point(&start) - target).norm() < NEAR_M {
+                let q = self.newton(target, start, 12);
                 let miss = (self.chain_point(&q) - target).norm();
                 if miss < 1e-9 {
-                    LAST_NUMERICAL.with(|l| l.set(Some((id, target.coords, q))));
                     return (q, miss);
                 }
             }
         }
         let q = self.newton(target, self.numerical_start(target), 60);
         let miss = (self.chain_point(&q) - target).norm();
-        LAST_NUMERICAL.with(|l| l.set(Some((id, target.coords, q))));
         (q, miss)
     }
 
@@ -1225,14 +1220,6 @@ impl UrdfArm {
     }
 }
 
-thread_local! {
-    /// The numerical IK's last solution on this thread: the arm (by address), the target
-    /// and the configuration. Continuing from it keeps the answer on the branch the
-    /// operator is on and costs a few Newton steps instead of a search.
-    static LAST_NUMERICAL: std::cell::Cell<Option<(usize, Vector3<f64>, Actuated)>> =
-        const { std::cell::Cell::new(None) };
-}
-
 /// A joint axis in the root frame: its direction and a point on it.
 type Axis = (Vector3<f64>, Vector3<f64>);
 
@@ -1321,70 +1308,11 @@ impl ArmModel for UrdfArm {
     }
 
     fn inverse(&self, p: &Point3<f64>) -> Result<IkSolution> {
-        super::model::finite_position(p)?;
-        let exact = matches!(self.kinematics, Kinematics::Closed { exact: true, .. });
-        // Metres short of the folded arm's reach (closer to the shoulder than |L1 - L2|).
-        let mut folded_short_m = 0.0;
-        let (q, shoulder_distance_m, reach_excess) = match closed_parts(&self.kinematics) {
-            Some(e) => {
-                let (core, local) = (e.core, e.local(p));
-                let s = core.inverse(&local);
-                let mut q = self.q_of_theta(e.sign, e.zero, &s.theta);
-                if !exact && s.shoulder_distance_m < core.reach_m() {
-                    q = self.polish(p, q, &e);
-                }
-                // Beyond reach: past the stretched arm, or closer to the yaw axis than the
-                // point's side offset (a UR5's shoulder), which no configuration reaches.
-                let from_axis = (local.x - core.axis_x_m).hypot(local.y - core.axis_y_m);
-                let inside_offset = core.lateral_m.abs() - from_axis;
-                folded_short_m = core.inner_radius_m() - s.shoulder_distance_m;
-                (
-                    q,
-                    s.shoulder_distance_m,
-                    (s.shoulder_distance_m - core.reach_m()).max(inside_offset),
-                )
-            }
-            None => {
-                let (q, miss) = self.numerical(p);
-                (q, f64::NAN, miss)
-            }
-        };
-        let q = q.map(|x| if x.is_finite() { x } else { 0.0 });
-        let angles = self.angles(&q);
-        let mut violations = Violations::NONE;
-        for limit in &self.limits {
-            if limit.surface != self.workspace {
-                violations.set(limit.surface, -limit.slack(angles.theta_rad[limit.joint]));
-            }
-        }
-        // Metres beyond reach (the numerical IK's miss when it cannot reach).
-        let mut excess = if reach_excess > 1e-9 {
-            reach_excess
-        } else {
-            0.0
-        };
-        if folded_short_m > 1e-9 {
-            // Inside the folded arm's reach: the folded arm points at the target but does
-            // not reach it. The elbow's limit at the folded end bounds it when that limit
-            // is at the fold or before it; a range past the fold leaves only the branch.
-            match self.folded_limit() {
-                Some((limit, lever_m)) => {
-                    let beyond = -limit.slack(angles.theta_rad[limit.joint]).min(0.0);
-                    violations.set(limit.surface, beyond + folded_short_m / lever_m);
-                }
-                None => excess = excess.max(folded_short_m),
-            }
-        }
-        violations.set(self.workspace, excess.min(f64::MAX));
-        Ok(IkSolution {
-            angles,
-            violations,
-            shoulder_distance_m: if shoulder_distance_m.is_finite() {
-                shoulder_distance_m
-            } else {
-                0.0
-            },
-        })
+        self.solve(p, None)
+    }
+
+    fn inverse_near(&self, p: &Point3<f64>, near: &Actuated) -> Result<IkSolution> {
+        self.solve(p, Some(near))
     }
 
     fn branch_margin_m(&self, q: &Actuated) -> f64 {
@@ -1470,4 +1398,75 @@ impl ArmModel for UrdfArm {
 /// wider than a turn); every angle where the ball holds the axis (`half` None).
 fn about_base(q: &Actuated, half: Option<f64>) -> Interval {
     half.map_or(Interval::EVERYTHING, |h| Interval::new(q[0] - h, q[0] + h))
+}
+
+impl UrdfArm {
+    /// The inverse kinematics behind [`ArmModel::inverse`] and [`ArmModel::inverse_near`]
+    /// (`near`: the caller's start for the numerical IK).
+    fn solve(&self, p: &Point3<f64>, near: Option<&Actuated>) -> Result<IkSolution> {
+        super::model::finite_position(p)?;
+        let exact = matches!(self.kinematics, Kinematics::Closed { exact: true, .. });
+        // Metres short of the folded arm's reach (closer to the shoulder than |L1 - L2|).
+        let mut folded_short_m = 0.0;
+        let (q, shoulder_distance_m, reach_excess) = match closed_parts(&self.kinematics) {
+            Some(e) => {
+                let (core, local) = (e.core, e.local(p));
+                let s = core.inverse(&local);
+                let mut q = self.q_of_theta(e.sign, e.zero, &s.theta);
+                if !exact && s.shoulder_distance_m < core.reach_m() {
+                    q = self.polish(p, q, &e);
+                }
+                // Beyond reach: past the stretched arm, or closer to the yaw axis than the
+                // point's side offset (a UR5's shoulder), which no configuration reaches.
+                let from_axis = (local.x - core.axis_x_m).hypot(local.y - core.axis_y_m);
+                let inside_offset = core.lateral_m.abs() - from_axis;
+                folded_short_m = core.inner_radius_m() - s.shoulder_distance_m;
+                (
+                    q,
+                    s.shoulder_distance_m,
+                    (s.shoulder_distance_m - core.reach_m()).max(inside_offset),
+                )
+            }
+            None => {
+                let (q, miss) = self.numerical(p, near);
+                (q, f64::NAN, miss)
+            }
+        };
+        let q = q.map(|x| if x.is_finite() { x } else { 0.0 });
+        let angles = self.angles(&q);
+        let mut violations = Violations::NONE;
+        for limit in &self.limits {
+            if limit.surface != self.workspace {
+                violations.set(limit.surface, -limit.slack(angles.theta_rad[limit.joint]));
+            }
+        }
+        // Metres beyond reach (the numerical IK's miss when it cannot reach).
+        let mut excess = if reach_excess > 1e-9 {
+            reach_excess
+        } else {
+            0.0
+        };
+        if folded_short_m > 1e-9 {
+            // Inside the folded arm's reach: the folded arm points at the target but does
+            // not reach it. The elbow's limit at the folded end bounds it when that limit
+            // is at the fold or before it; a range past the fold leaves only the branch.
+            match self.folded_limit() {
+                Some((limit, lever_m)) => {
+                    let beyond = -limit.slack(angles.theta_rad[limit.joint]).min(0.0);
+                    violations.set(limit.surface, beyond + folded_short_m / lever_m);
+                }
+                None => excess = excess.max(folded_short_m),
+            }
+        }
+        violations.set(self.workspace, excess.min(f64::MAX));
+        Ok(IkSolution {
+            angles,
+            violations,
+            shoulder_distance_m: if shoulder_distance_m.is_finite() {
+                shoulder_distance_m
+            } else {
+                0.0
+            },
+        })
+    }
 }

@@ -201,7 +201,7 @@ impl<'a, A: ArmModel + ?Sized> ExactRenderer<'a, A> {
     }
 
     fn free_path_to(&self, hip: &Point3<f64>) -> Option<Actuated> {
-        let ik = self.arm.inverse(hip).ok()?;
+        let ik = self.arm.inverse_near(hip, &self.q).ok()?;
         if !ik.is_reachable() {
             return None;
         }
@@ -213,7 +213,11 @@ impl<'a, A: ArmModel + ?Sized> ExactRenderer<'a, A> {
         for k in 1..checks as usize {
             let t = k as f64 / checks;
             let p = self.proxy + (hip - self.proxy) * t;
-            if !self.arm.inverse(&p).is_ok_and(|ik| ik.is_reachable()) {
+            if !self
+                .arm
+                .inverse_near(&p, &self.q)
+                .is_ok_and(|ik| ik.is_reachable())
+            {
                 return None;
             }
         }

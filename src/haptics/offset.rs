@@ -85,8 +85,8 @@ pub fn outward_normal_at<A: ArmModel + ?Sized>(
     let eps = 1e-5;
     let slack =
         |ik: Option<IkSolution>| ik.map_or(0.0, |ik| surface_slack(arm, &ik, surface, q[0]));
-    let outside = slack(arm.inverse(&(p + n * eps)).ok());
-    let inside = slack(arm.inverse(&(p - n * eps)).ok());
+    let outside = slack(arm.inverse_near(&(p + n * eps), &q).ok());
+    let inside = slack(arm.inverse_near(&(p - n * eps), &q).ok());
     let n = if outside <= inside { n } else { -n };
     [n.x, n.y, n.z]
 }

@@ -514,7 +514,12 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         proxy_in_robot: &Point3<f64>,
         base_angle_rad: f64,
     ) -> Option<Actuated> {
-        let ik = self.arm.inverse(proxy_in_robot).ok()?;
+        // Continued from the last tick's configuration (a numerical IK stays on its branch).
+        let ik = match self.proxy_q {
+            Some((_, near)) => self.arm.inverse_near(proxy_in_robot, &near),
+            None => self.arm.inverse(proxy_in_robot),
+        }
+        .ok()?;
         let mut q = ik.angles.actuated();
         q[0] = base_angle_near(self.arm, proxy_in_robot, base_angle_rad);
         Some(q)
@@ -1156,10 +1161,11 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
         };
         // The configuration on the proxy's own turn, then within the limits: continuous,
         // where clamping the atan2 angle would swap between A1max and A1min in the wedge.
-        let mut q = self
-            .arm
-            .inverse(&x)
-            .map_or([f64::NAN; 3], |ik| ik.angles.actuated());
+        let ik = match self.proxy_q {
+            Some((_, near)) => self.arm.inverse_near(&x, &near),
+            None => self.arm.inverse(&x),
+        };
+        let mut q = ik.map_or([f64::NAN; 3], |ik| ik.angles.actuated());
         q[0] = theta1;
         self.proxy_q = Some((x, q));
         let proxy_angles = self.arm.angles(&project_to_limits(self.arm, &q));
