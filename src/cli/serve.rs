@@ -346,7 +346,8 @@ fn start_view(
             haptic.spacing,
         )?)),
     };
-    let served = super::view::serve_page(arm, cloud, "127.0.0.1", port, None, None)?;
+    let served =
+        super::view::serve_page(arm, cloud, &config.mapping, "127.0.0.1", port, None, None)?;
     let retrieval = limen::retrieval::LocalRetrieval::new(arm, cloud, 0.02)?;
     super::view::follow_monitor(&served, monitor, stop, move |count, out| {
         super::view::frame_json(arm, cloud, &retrieval, &config, out, "bridge", count)

@@ -16,7 +16,7 @@ use anyhow::{bail, Context, Result};
 use clap::Args;
 use limen::arm::{ArmModel, LoadedArm, Side, Surface, UrdfArm};
 use limen::haptics::{
-    Neighbourhood, ProxyParams, RendererChoice, Teleoperator, TickConfig, TickOutput,
+    DeviceMapping, Neighbourhood, ProxyParams, RendererChoice, Teleoperator, TickConfig, TickOutput,
 };
 use limen::retrieval::LocalRetrieval;
 use limen::sampling::{sample_boundary, JointLimitCloud};
@@ -99,12 +99,23 @@ pub fn run_view(args: ViewArgs) -> Result<()> {
     let deadline = args
         .seconds
         .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
-    let served = serve_page(arm, cloud, &args.bind, args.port, web, deadline)?;
+    // The arm file's device mapping, as `demo` and `simulate` use it.
+    let mut config = TickConfig::for_device(limen::haptics::DevicePreset::OMNI);
+    config.mapping = DeviceMapping::from_defaults(&loaded.device)?;
+    let served = serve_page(
+        arm,
+        cloud,
+        &config.mapping,
+        &args.bind,
+        args.port,
+        web,
+        deadline,
+    )?;
     {
         let frame = Arc::clone(&served.frame);
         std::thread::Builder::new()
             .name("simulation".into())
-            .spawn(move || simulate(arm, cloud, &frame))?;
+            .spawn(move || simulate(arm, cloud, &config, &frame))?;
     }
     println!(
         "limen view: open http://{}/ in a browser ({} points, w = {} mm)",
@@ -135,6 +146,7 @@ pub(super) struct Served {
 pub(super) fn serve_page(
     arm: &UrdfArm,
     cloud: &JointLimitCloud,
+    mapping: &DeviceMapping,
     bind: &str,
     port: u16,
     web: Option<PathBuf>,
@@ -142,7 +154,7 @@ pub(super) fn serve_page(
 ) -> Result<Served> {
     serve_statics(
         cloud_bin(cloud),
-        meta_json(arm, cloud),
+        meta_json(arm, cloud, mapping),
         bind,
         port,
         web,
@@ -241,8 +253,12 @@ fn accept(
 
 /// The scripted sessions, closed loop with a simulated hand, at real time; the latest
 /// state as JSON in `frame`, about 60 times a second.
-fn simulate(arm: &'static UrdfArm, cloud: &'static JointLimitCloud, frame: &Mutex<String>) {
-    let config = TickConfig::for_device(limen::haptics::DevicePreset::OMNI);
+fn simulate(
+    arm: &'static UrdfArm,
+    cloud: &'static JointLimitCloud,
+    config: &TickConfig,
+    frame: &Mutex<String>,
+) {
     let choice = RendererChoice::Cloud(Neighbourhood::Table);
     let params = ProxyParams::for_spacing(cloud.spacing_m());
     let Ok(renderer) = choice.build(arm, Some(cloud), &params) else {
@@ -268,7 +284,7 @@ fn simulate(arm: &'static UrdfArm, cloud: &'static JointLimitCloud, frame: &Mute
                 ticks += 1;
                 if ticks % 16 == 0 {
                     let json =
-                        frame_json(arm, cloud, &retrieval, &config, &out, &script.name, ticks);
+                        frame_json(arm, cloud, &retrieval, config, &out, &script.name, ticks);
                     if let Ok(mut f) = frame.lock() {
                         *f = json;
                     }
@@ -288,7 +304,7 @@ fn hex(s: Surface) -> String {
     format!("#{:02x}{:02x}{:02x}", c.0, c.1, c.2)
 }
 
-fn meta_json(arm: &UrdfArm, cloud: &JointLimitCloud) -> String {
+fn meta_json(arm: &UrdfArm, cloud: &JointLimitCloud, mapping: &DeviceMapping) -> String {
     let table = cloud.surface_table();
     let surfaces: Vec<String> = table
         .surfaces()
@@ -320,13 +336,14 @@ fn meta_json(arm: &UrdfArm, cloud: &JointLimitCloud) -> String {
         .map(|j| format!("\"{}\"", arm.joint_name(j)))
         .collect();
     format!(
-        "{{\"frame\":\"{}\",\"spacing_m\":{},\"points\":{},\"surfaces\":[{}],\"limits_deg\":[{}],\"joint_names\":[{}]}}",
+        "{{\"frame\":\"{}\",\"spacing_m\":{},\"points\":{},\"surfaces\":[{}],\"limits_deg\":[{}],\"joint_names\":[{}],\"device_scale\":{}}}",
         cloud.frame(),
         cloud.spacing_m(),
         cloud.len(),
         surfaces.join(","),
         limits.join(","),
-        names.join(",")
+        names.join(","),
+        mapping.scale
     )
 }
 

@@ -31,7 +31,14 @@ pub fn run(
     let mut config = TickConfig::for_device(DevicePreset::OMNI);
     config.mapping = DeviceMapping::from_defaults(&loaded.device)?;
     let deadline = seconds.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
-    let served = serve_statics(no_cloud(), meta_json(arm), bind, port, web, deadline)?;
+    let served = serve_statics(
+        no_cloud(),
+        meta_json(arm, &config.mapping),
+        bind,
+        port,
+        web,
+        deadline,
+    )?;
     {
         let frame = Arc::clone(&served.frame);
         std::thread::Builder::new()
@@ -60,7 +67,8 @@ pub fn start(
     monitor: &'static limen::bridge::Monitor,
     stop: Arc<AtomicBool>,
 ) -> Result<SocketAddr> {
-    let served = serve_statics(no_cloud(), meta_json(arm), "127.0.0.1", port, None, None)?;
+    let meta = meta_json(arm, &config.mapping);
+    let served = serve_statics(no_cloud(), meta, "127.0.0.1", port, None, None)?;
     super::view::follow_monitor(&served, monitor, stop, move |count, out| {
         frame_json(arm, &config, out, "bridge", count)
     })?;
@@ -111,7 +119,7 @@ fn no_cloud() -> Vec<u8> {
 
 /// `/meta.json`: the root frame, no surfaces, every joint's range (degrees, URDF values;
 /// +-180 shown for a joint without one) and name.
-fn meta_json(arm: &WholeArm) -> String {
+fn meta_json(arm: &WholeArm, mapping: &DeviceMapping) -> String {
     let finite = |x: f64, d: f64| if x.is_finite() { x.to_degrees() } else { d };
     let limits: Vec<String> = arm
         .joints()
@@ -130,10 +138,11 @@ fn meta_json(arm: &WholeArm) -> String {
         .map(|j| format!("\"{}\"", j.name))
         .collect();
     format!(
-        "{{\"frame\":\"{}\",\"spacing_m\":0,\"points\":0,\"surfaces\":[],\"limits_deg\":[{}],\"joint_names\":[{}]}}",
+        "{{\"frame\":\"{}\",\"spacing_m\":0,\"points\":0,\"surfaces\":[],\"limits_deg\":[{}],\"joint_names\":[{}],\"device_scale\":{}}}",
         arm.chain().root_link,
         limits.join(","),
-        names.join(",")
+        names.join(","),
+        mapping.scale
     )
 }
 

@@ -5,7 +5,7 @@ import { test } from "node:test";
 import assert from "node:assert/strict";
 import { spawn } from "node:child_process";
 import { join } from "node:path";
-import { chmodSync, copyFileSync, mkdtempSync } from "node:fs";
+import { chmodSync, copyFileSync, mkdtempSync, readFileSync } from "node:fs";
 import { tmpdir } from "node:os";
 import { fileURLToPath } from "node:url";
 import { chromium } from "playwright-core";
@@ -13,6 +13,13 @@ import { chromium } from "playwright-core";
 const root = fileURLToPath(new URL("../..", import.meta.url));
 const bin = process.env.LIMEN_BIN ?? join(root, "target", "debug", "limen");
 const browserPath = process.env.CHROMIUM ?? "/usr/bin/chromium";
+
+/// The `scale` of an arm file's `[device]` table, read from the file.
+function deviceScale(file) {
+  const text = readFileSync(join(root, "arms", file), "utf8");
+  const device = text.slice(text.indexOf("[device]"));
+  return Number(/^scale\s*=\s*([0-9.]+)/m.exec(device)[1]);
+}
 
 /// `limen view` with `extra` arguments. `installed`: the binary copied out of the
 /// checkout and run from an empty folder, the page and three.js it serves being the
@@ -162,6 +169,8 @@ test("the live view draws a loaded arm from its chain, its surfaces by name", { 
       assert.ok(names.includes(n), `surface ${n} in ${names}`);
     }
     assert.deepEqual(meta.joint_names, ["shoulder_pan", "shoulder_lift", "elbow_flex", "wrist_flex"]);
+    // The arm file's device mapping drives the simulated sessions (it once was the youBot's).
+    assert.equal(meta.device_scale, deviceScale("so101.toml"));
     const loaded = await page.evaluate(() => window.limenState.pointsPerSurface);
     assert.ok(loaded["shoulder_pan:min"] > 0, "the shoulder_pan:min surface is drawn");
     // The arm: the root, every joint origin of the chain base_link -> wrist_link (its four
@@ -194,6 +203,7 @@ test("the live view draws an arm positioned by all of its joints", { timeout: 30
     assert.equal(meta.points, 0);
     assert.deepEqual(meta.joint_names, [1, 2, 3, 4, 5, 6, 7].map((k) => `panda_joint${k}`));
     assert.deepEqual(meta.limits_deg[3].map((v) => Math.round(v)), [-176, -4]);
+    assert.equal(meta.device_scale, deviceScale("panda-7dof.toml"));
     // The whole arm: the root, one point per joint of the chain panda_link0 ->
     // panda_hand_tcp (7 moving, 3 fixed) and the commanded point.
     await page.waitForFunction(() => window.limenState.frames > 5, null, { timeout: 30000 });
