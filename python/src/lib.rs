@@ -622,8 +622,9 @@ impl Teleoperator_ {
 
     /// One servo tick for the stylus at `hip_in_device` (3 numbers, device frame, metres):
     /// a dict of `force_in_device_n` (3, newtons), `proxy_in_robot` (3, metres),
-    /// `command_rad` (the limited joints, radians), `command_joints_rad` (every commanded
-    /// joint, the controller's convention), `state`, `active` (surface labels),
+    /// `command_rad` (the limited joints, radians), `command_driver_rad` (every commanded
+    /// joint, the controller's convention, as `WholeTeleoperator.tick` names it;
+    /// `command_joints_rad` is the same, its name before 0.2), `state`, `active` (surface labels),
     /// `force_scale` and `input_valid`. A NaN or infinite position is a dropout: the robot
     /// holds, the force is zero and `input_valid` false.
     fn tick<'py>(
@@ -654,12 +655,14 @@ impl Teleoperator_ {
             "command_rad",
             PyArray1::from_vec(py, out.command.theta_rad[..arm.joint_count()].to_vec()),
         )?;
+        let driver = &out.command_joints_rad[..arm.command_joints().len()];
+        d.set_item(
+            "command_driver_rad",
+            PyArray1::from_vec(py, driver.to_vec()),
+        )?;
         d.set_item(
             "command_joints_rad",
-            PyArray1::from_vec(
-                py,
-                out.command_joints_rad[..arm.command_joints().len()].to_vec(),
-            ),
+            PyArray1::from_vec(py, driver.to_vec()),
         )?;
         d.set_item("state", out.state.name())?;
         d.set_item(

@@ -298,6 +298,17 @@ def test_arrays_lists_and_any_memory_order_are_taken(youbot):
     assert np.array_equal(youbot.forward(np.array([[0, 0, 0]])), youbot.forward(np.zeros((1, 3))))
 
 
+def test_both_teleoperators_name_the_driver_command_alike(youbot, cloud):
+    # The controller's joints are `command_driver_rad` from either kind of arm (0.1 called
+    # them `command_joints_rad` for three joints, kept as an alias).
+    out = limen.Teleoperator(youbot, cloud).tick([0.0, 0.0, 0.0])
+    assert np.array_equal(out["command_driver_rad"], out["command_joints_rad"])
+    assert len(out["command_driver_rad"]) == 5  # arm_joint_1..5
+    whole = limen.WholeArm.from_file(str(ROOT / "arms" / "panda-7dof.toml"))
+    out = limen.WholeTeleoperator(whole).tick([0.0, 0.0, 0.0])
+    assert len(out["command_driver_rad"]) == 7
+
+
 def test_line_up_puts_the_robot_under_the_stylus(youbot, cloud):
     # From home the stylus is far from the proxy: the start-up gate keeps the force off
     # until they meet. Lined up first, the force is on from the first tick.
