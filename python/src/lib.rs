@@ -9,8 +9,7 @@ use std::sync::{Arc, Mutex};
 
 use limen::arm::{ArmFile, ArmModel, DeviceDefaults, LoadedArm, LoadedWholeArm, UrdfArm};
 use limen::haptics::{
-    DeviceMapping, DevicePreset, Neighbourhood, ProxyParams, Renderer, RendererChoice,
-    Teleoperator, TickConfig,
+    DevicePreset, Neighbourhood, ProxyParams, Renderer, RendererChoice, Teleoperator, TickConfig,
 };
 use limen::sampling::JointLimitCloud;
 use nalgebra::{Point3, Vector3};
@@ -526,9 +525,7 @@ fn device_of(device: &str) -> PyResult<DevicePreset> {
 
 /// The tick's configuration for `device` and the arm file's mapping.
 pub(crate) fn config_of(defaults: &DeviceDefaults, device: &str) -> PyResult<TickConfig> {
-    let mut c = TickConfig::for_device(device_of(device)?);
-    c.mapping = DeviceMapping::from_defaults(defaults).map_err(to_py)?;
-    Ok(c)
+    TickConfig::for_arm(device_of(device)?, defaults).map_err(to_py)
 }
 
 type Tick = Teleoperator<'static, UrdfArm, Box<dyn Renderer + Send + 'static>>;

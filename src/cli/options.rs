@@ -59,8 +59,7 @@ impl HapticArgs {
 
     /// The tick's configuration, with an arm file's device mapping.
     pub fn config_for(&self, device: &limen::arm::DeviceDefaults) -> Result<TickConfig> {
-        let mut c = TickConfig::for_device(self.device.clone());
-        c.mapping = DeviceMapping::from_defaults(device)?;
+        let mut c = TickConfig::for_arm(self.device.clone(), device)?;
         if let Some(k) = self.stiffness {
             c.stiffness_n_per_m = k;
         }

@@ -100,8 +100,7 @@ pub fn run_view(args: ViewArgs) -> Result<()> {
         .seconds
         .map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
     // The arm file's device mapping, as `demo` and `simulate` use it.
-    let mut config = TickConfig::for_device(limen::haptics::DevicePreset::OMNI);
-    config.mapping = DeviceMapping::from_defaults(&loaded.device)?;
+    let config = TickConfig::for_arm(limen::haptics::DevicePreset::OMNI, &loaded.device)?;
     let served = serve_page(
         arm,
         cloud,

@@ -28,8 +28,7 @@ pub fn run(
     seconds: Option<f64>,
 ) -> Result<()> {
     let arm = &loaded.arm;
-    let mut config = TickConfig::for_device(DevicePreset::OMNI);
-    config.mapping = DeviceMapping::from_defaults(&loaded.device)?;
+    let config = TickConfig::for_arm(DevicePreset::OMNI, &loaded.device)?;
     let deadline = seconds.map(|s| Instant::now() + Duration::from_secs_f64(s.max(0.0)));
     let served = serve_statics(
         no_cloud(),

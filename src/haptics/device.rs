@@ -142,6 +142,28 @@ fn check_scale(scale: f64) -> Result<()> {
 mod tests {
     use super::*;
 
+    /// An arm file's tick configuration carries its mapping, not the youBot's, and a bad
+    /// scale is refused.
+    #[test]
+    fn a_tick_configuration_for_an_arm_file_takes_its_mapping() {
+        let so101 = crate::arm::LoadedArm::from_str_with_urdf(
+            include_str!("../../arms/so101.toml"),
+            "so101.toml",
+            include_str!("../../arms/urdf/so101.urdf"),
+        )
+        .unwrap();
+        let c = crate::haptics::TickConfig::for_arm(DevicePreset::OMNI, &so101.device).unwrap();
+        assert_eq!(
+            c.mapping,
+            DeviceMapping::from_defaults(&so101.device).unwrap()
+        );
+        assert_eq!(c.mapping.scale, so101.device.scale);
+        assert_ne!(c.mapping, DeviceMapping::default());
+        let mut bad = so101.device.clone();
+        bad.scale = f64::NAN;
+        assert!(crate::haptics::TickConfig::for_arm(DevicePreset::OMNI, &bad).is_err());
+    }
+
     #[test]
     fn mapping_round_trips_and_covers_the_front_of_the_youbot() {
         let m = DeviceMapping::default();

@@ -53,7 +53,8 @@ pub struct TickConfig {
 }
 
 impl TickConfig {
-    /// Defaults for `device` with the default mapping.
+    /// Defaults for `device` with the youBot's mapping ([`DeviceMapping::default`]): for the
+    /// built-in youBot; an arm file's arm takes [`for_arm`](Self::for_arm).
     pub fn for_device(device: DevicePreset) -> TickConfig {
         TickConfig {
             stiffness_n_per_m: 0.5 * device.max_stiffness_n_per_m,
@@ -65,6 +66,18 @@ impl TickConfig {
             settle_ticks: 3,
             ramp_s: 0.25,
         }
+    }
+
+    /// Defaults for `device` with the mapping an arm file proposes (its `[device]` table);
+    /// an error for a scale that is not positive and finite.
+    pub fn for_arm(
+        device: DevicePreset,
+        defaults: &crate::arm::DeviceDefaults,
+    ) -> Result<TickConfig> {
+        Ok(TickConfig {
+            mapping: DeviceMapping::from_defaults(defaults)?,
+            ..TickConfig::for_device(device)
+        })
     }
 
     /// Whether a stylus position is usable: finite, and finite once mapped into the robot
@@ -247,6 +260,18 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
     /// operator may still be pushing into a limit).
     pub fn ramp_in(&mut self) {
         self.gate.ramp_in();
+    }
+
+    /// Defaults for `device` with the mapping an arm file proposes (its `[device]` table);
+    /// an error for a scale that is not positive and finite.
+    pub fn for_arm(
+        device: DevicePreset,
+        defaults: &crate::arm::DeviceDefaults,
+    ) -> Result<TickConfig> {
+        Ok(TickConfig {
+            mapping: DeviceMapping::from_defaults(defaults)?,
+            ..TickConfig::for_device(device)
+        })
     }
 
     /// Whether a stylus position is usable: finite, and finite once mapped into the robot
