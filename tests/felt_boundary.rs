@@ -478,6 +478,40 @@ fn the_ur5_s_accuracy_measure_finds_only_real_edges() {
     );
 }
 
+/// What `limen demo` prints of its accuracy is finite and within what the device can push
+/// on every shipped three-joint arm (NaN and forces above the maximum are bugs, not
+/// output).
+#[test]
+fn the_accuracy_summary_is_finite_and_within_the_device_on_every_arm() {
+    use limen::haptics::accuracy::{measure, AccuracyOptions};
+    let max_n = limen::haptics::DevicePreset::OMNI.max_force_n;
+    let options = AccuracyOptions {
+        probes: 40,
+        paths: 6,
+        ..AccuracyOptions::default()
+    };
+    for file in ["so101.toml", "panda.toml", "jaco2.toml", "ur10.toml"] {
+        let s = shipped(file);
+        let report = measure(&s.arm, &s.cloud, &options).unwrap();
+        assert!(report.felt_surface_m.count > 0, "{file}: no probes");
+        for (what, v) in [
+            ("felt surface", report.felt_surface_m.max),
+            ("force angle off edges", report.force_angle_deg.max),
+            ("force angle at edges", report.edge_force_angle_deg.max),
+        ] {
+            assert!(v.is_finite(), "{file}: {what} {v}");
+        }
+        for (what, v) in [
+            ("edge jump, cloud", report.edge_jump_n.0),
+            ("edge jump, exact", report.edge_jump_n.1),
+            ("slide jump, cloud", report.slide_jump_n.0),
+            ("slide jump, exact", report.slide_jump_n.1),
+        ] {
+            assert!(v.is_finite() && v <= max_n, "{file}: {what} {v} N");
+        }
+    }
+}
+
 /// A base range of exactly a turn (+-180 degrees) or of two (the UR5's +-360) has its two
 /// limits meet on one half-plane: every point there is reachable, but not by going on
 /// round. A stylus that circles the base past the seam meets a wall there, with every
