@@ -262,18 +262,6 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
         self.gate.ramp_in();
     }
 
-    /// Defaults for `device` with the mapping an arm file proposes (its `[device]` table);
-    /// an error for a scale that is not positive and finite.
-    pub fn for_arm(
-        device: DevicePreset,
-        defaults: &crate::arm::DeviceDefaults,
-    ) -> Result<TickConfig> {
-        Ok(TickConfig {
-            mapping: DeviceMapping::from_defaults(defaults)?,
-            ..TickConfig::for_device(device)
-        })
-    }
-
     /// Whether a stylus position is usable: finite, and finite once mapped into the robot
     /// frame (a coordinate of 1e308 is finite, and infinite after the mapping's scale).
     pub fn accepts(&self, hip_in_device: &Point3<f64>) -> bool {
