@@ -761,7 +761,6 @@ impl UrdfArm {
         )
     }
 
-    /// The elbow value where the arm is stretched, nearest the middle of its range.
     /// The elbow's limit at its folded end when it is at the fold or before it (the
     /// closed form only), with the shorter link's length: a target inside the folded
     /// arm's reach violates it by the distance short over that length, radians.
@@ -777,6 +776,7 @@ impl UrdfArm {
             .map(|l| (l, core.link1_m.min(core.link2_m)))
     }
 
+    /// The elbow value where the arm is stretched, nearest the middle of its range.
     fn straight_elbow(&self, sign: f64, zero: f64) -> f64 {
         let q = -zero / sign;
         self.middle[2] + wrap_angle(q - self.middle[2])
@@ -896,8 +896,8 @@ impl UrdfArm {
         // axis, with the pitch axes' sense chosen so that the branch is theta3 >= 0. Which
         // way is outward (and so which of the two configurations with the elbow on the
         // branch's side the IK takes: facing the point, or leaning back over the axis
-        // towards it) is the side the arm faces at home; without a home, the side of the
-        // first pitch axis (the shoulder offset >= 0).
+        // towards it) is the side the arm faces at home (the file's, else mid-range); where
+        // home does not tell, the side of the first pitch axis (the shoulder offset >= 0).
         let y0 = (wb - wa * wa.dot(&wb)).normalize();
         let x0 = y0.cross(&wa);
         let by_offset = if (cb - ca).dot(&x0) < 0.0 { -x0 } else { x0 };
@@ -1092,6 +1092,75 @@ impl UrdfArm {
         [0, 1, 2].map(|k| {
             let q = (theta[k] - zero[k]) * sign[k];
             self.middle[k] + wrap_angle(q - self.middle[k])
+        })
+    }
+
+    /// The inverse kinematics behind [`ArmModel::inverse`] and [`ArmModel::inverse_near`]
+    /// (`near`: the caller's start for the numerical IK).
+    fn solve(&self, p: &Point3<f64>, near: Option<&Actuated>) -> Result<IkSolution> {
+        super::model::finite_position(p)?;
+        let exact = matches!(self.kinematics, Kinematics::Closed { exact: true, .. });
+        // Metres short of the folded arm's reach (closer to the shoulder than |L1 - L2|).
+        let mut folded_short_m = 0.0;
+        let (q, shoulder_distance_m, reach_excess) = match closed_parts(&self.kinematics) {
+            Some(e) => {
+                let (core, local) = (e.core, e.local(p));
+                let s = core.inverse(&local);
+                let mut q = self.q_of_theta(e.sign, e.zero, &s.theta);
+                if !exact && s.shoulder_distance_m < core.reach_m() {
+                    q = self.polish(p, q, &e);
+                }
+                // Beyond reach: past the stretched arm, or closer to the yaw axis than the
+                // point's side offset (a UR5's shoulder), which no configuration reaches.
+                let from_axis = (local.x - core.axis_x_m).hypot(local.y - core.axis_y_m);
+                let inside_offset = core.lateral_m.abs() - from_axis;
+                folded_short_m = core.inner_radius_m() - s.shoulder_distance_m;
+                (
+                    q,
+                    s.shoulder_distance_m,
+                    (s.shoulder_distance_m - core.reach_m()).max(inside_offset),
+                )
+            }
+            None => {
+                let (q, miss) = self.numerical(p, near);
+                (q, f64::NAN, miss)
+            }
+        };
+        let q = q.map(|x| if x.is_finite() { x } else { 0.0 });
+        let angles = self.angles(&q);
+        let mut violations = Violations::NONE;
+        for limit in &self.limits {
+            if limit.surface != self.workspace {
+                violations.set(limit.surface, -limit.slack(angles.theta_rad[limit.joint]));
+            }
+        }
+        // Metres beyond reach (the numerical IK's miss when it cannot reach).
+        let mut excess = if reach_excess > 1e-9 {
+            reach_excess
+        } else {
+            0.0
+        };
+        if folded_short_m > 1e-9 {
+            // Inside the folded arm's reach: the folded arm points at the target but does
+            // not reach it. The elbow's limit at the folded end bounds it when that limit
+            // is at the fold or before it; a range past the fold leaves only the branch.
+            match self.folded_limit() {
+                Some((limit, lever_m)) => {
+                    let beyond = -limit.slack(angles.theta_rad[limit.joint]).min(0.0);
+                    violations.set(limit.surface, beyond + folded_short_m / lever_m);
+                }
+                None => excess = excess.max(folded_short_m),
+            }
+        }
+        violations.set(self.workspace, excess.min(f64::MAX));
+        Ok(IkSolution {
+            angles,
+            violations,
+            shoulder_distance_m: if shoulder_distance_m.is_finite() {
+                shoulder_distance_m
+            } else {
+                0.0
+            },
         })
     }
 
@@ -1398,75 +1467,4 @@ impl ArmModel for UrdfArm {
 /// wider than a turn); every angle where the ball holds the axis (`half` None).
 fn about_base(q: &Actuated, half: Option<f64>) -> Interval {
     half.map_or(Interval::EVERYTHING, |h| Interval::new(q[0] - h, q[0] + h))
-}
-
-impl UrdfArm {
-    /// The inverse kinematics behind [`ArmModel::inverse`] and [`ArmModel::inverse_near`]
-    /// (`near`: the caller's start for the numerical IK).
-    fn solve(&self, p: &Point3<f64>, near: Option<&Actuated>) -> Result<IkSolution> {
-        super::model::finite_position(p)?;
-        let exact = matches!(self.kinematics, Kinematics::Closed { exact: true, .. });
-        // Metres short of the folded arm's reach (closer to the shoulder than |L1 - L2|).
-        let mut folded_short_m = 0.0;
-        let (q, shoulder_distance_m, reach_excess) = match closed_parts(&self.kinematics) {
-            Some(e) => {
-                let (core, local) = (e.core, e.local(p));
-                let s = core.inverse(&local);
-                let mut q = self.q_of_theta(e.sign, e.zero, &s.theta);
-                if !exact && s.shoulder_distance_m < core.reach_m() {
-                    q = self.polish(p, q, &e);
-                }
-                // Beyond reach: past the stretched arm, or closer to the yaw axis than the
-                // point's side offset (a UR5's shoulder), which no configuration reaches.
-                let from_axis = (local.x - core.axis_x_m).hypot(local.y - core.axis_y_m);
-                let inside_offset = core.lateral_m.abs() - from_axis;
-                folded_short_m = core.inner_radius_m() - s.shoulder_distance_m;
-                (
-                    q,
-                    s.shoulder_distance_m,
-                    (s.shoulder_distance_m - core.reach_m()).max(inside_offset),
-                )
-            }
-            None => {
-                let (q, miss) = self.numerical(p, near);
-                (q, f64::NAN, miss)
-            }
-        };
-        let q = q.map(|x| if x.is_finite() { x } else { 0.0 });
-        let angles = self.angles(&q);
-        let mut violations = Violations::NONE;
-        for limit in &self.limits {
-            if limit.surface != self.workspace {
-                violations.set(limit.surface, -limit.slack(angles.theta_rad[limit.joint]));
-            }
-        }
-        // Metres beyond reach (the numerical IK's miss when it cannot reach).
-        let mut excess = if reach_excess > 1e-9 {
-            reach_excess
-        } else {
-            0.0
-        };
-        if folded_short_m > 1e-9 {
-            // Inside the folded arm's reach: the folded arm points at the target but does
-            // not reach it. The elbow's limit at the folded end bounds it when that limit
-            // is at the fold or before it; a range past the fold leaves only the branch.
-            match self.folded_limit() {
-                Some((limit, lever_m)) => {
-                    let beyond = -limit.slack(angles.theta_rad[limit.joint]).min(0.0);
-                    violations.set(limit.surface, beyond + folded_short_m / lever_m);
-                }
-                None => excess = excess.max(folded_short_m),
-            }
-        }
-        violations.set(self.workspace, excess.min(f64::MAX));
-        Ok(IkSolution {
-            angles,
-            violations,
-            shoulder_distance_m: if shoulder_distance_m.is_finite() {
-                shoulder_distance_m
-            } else {
-                0.0
-            },
-        })
-    }
 }

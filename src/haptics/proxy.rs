@@ -506,6 +506,15 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         self.gather_radius_m
     }
 
+    /// The inverse kinematics of `p`, continued from the last tick's configuration where
+    /// there is one (a numerical IK stays on the proxy's branch).
+    fn inverse_from_last(&self, p: &Point3<f64>) -> crate::Result<crate::arm::IkSolution> {
+        match self.proxy_q {
+            Some((_, near)) => self.arm.inverse_near(p, &near),
+            None => self.arm.inverse(p),
+        }
+    }
+
     /// The configuration of a proxy at `proxy_in_robot` whose base angle is near
     /// `base_angle_rad`: its inverse kinematics, on that turn of the base joint (what a
     /// tick keeps for its proxy, and what [`gather_at`](Self::gather_at) takes).
@@ -514,12 +523,7 @@ impl<'a, A: ArmModel + ?Sized> CloudRenderer<'a, A> {
         proxy_in_robot: &Point3<f64>,
         base_angle_rad: f64,
     ) -> Option<Actuated> {
-        // Continued from the last tick's configuration (a numerical IK stays on its branch).
-        let ik = match self.proxy_q {
-            Some((_, near)) => self.arm.inverse_near(proxy_in_robot, &near),
-            None => self.arm.inverse(proxy_in_robot),
-        }
-        .ok()?;
+        let ik = self.inverse_from_last(proxy_in_robot).ok()?;
         let mut q = ik.angles.actuated();
         q[0] = base_angle_near(self.arm, proxy_in_robot, base_angle_rad);
         Some(q)
@@ -1161,11 +1165,9 @@ impl<'a, A: ArmModel + ?Sized> Renderer for CloudRenderer<'a, A> {
         };
         // The configuration on the proxy's own turn, then within the limits: continuous,
         // where clamping the atan2 angle would swap between A1max and A1min in the wedge.
-        let ik = match self.proxy_q {
-            Some((_, near)) => self.arm.inverse_near(&x, &near),
-            None => self.arm.inverse(&x),
-        };
-        let mut q = ik.map_or([f64::NAN; 3], |ik| ik.angles.actuated());
+        let mut q = self
+            .inverse_from_last(&x)
+            .map_or([f64::NAN; 3], |ik| ik.angles.actuated());
         q[0] = theta1;
         self.proxy_q = Some((x, q));
         let proxy_angles = self.arm.angles(&project_to_limits(self.arm, &q));
