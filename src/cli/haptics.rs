@@ -5,7 +5,7 @@ use std::time::Instant;
 
 use anyhow::{bail, Context, Result};
 use clap::Args;
-use limen::arm::{feasible_configuration_near, ArmModel, LoadedArm, Surface};
+use limen::arm::{feasible_configuration_near, ArmModel, LoadedArm};
 use limen::haptics::accuracy::{measure, AccuracyOptions};
 use limen::haptics::{Neighbourhood, Renderer, RendererChoice, Teleoperator, TickOutput};
 use limen::io::{write_atomically, write_cloud, Encoding};
@@ -404,6 +404,10 @@ pub fn run_demo(args: DemoArgs) -> Result<()> {
 /// Which sessions never had the limit they are named after active, with why, so that the
 /// demo does not count them as exercised.
 fn print_not_felt<A: ArmModel + ?Sized>(arm: &A, sessions: &[Script], all: &[SessionSummary]) {
+    // A base joint whose range is a turn or more has its limits a turn round the base from
+    // the start the inverse kinematics gives: its sessions would have to circle.
+    let (lo, hi) = limen::haptics::base_range(arm);
+    let whole_turn = hi - lo >= std::f64::consts::TAU - 1e-9;
     let mut missed: Vec<String> = Vec::new();
     for script in sessions {
         let renderers: Vec<&str> = all
@@ -414,18 +418,7 @@ fn print_not_felt<A: ArmModel + ?Sized>(arm: &A, sessions: &[Script], all: &[Ses
         if renderers.is_empty() {
             continue;
         }
-        // A base joint whose range is a turn or more has its limits a turn round the base
-        // from the start the inverse kinematics gives: the session would have to circle.
-        let turns = limen::haptics::base_limit(arm, script.surface).is_some() && {
-            let bounds: Vec<f64> = Surface::all()
-                .filter_map(|s| limen::haptics::base_limit(arm, s))
-                .map(|l| l.bound_rad)
-                .collect();
-            let lo = bounds.iter().copied().fold(f64::INFINITY, f64::min);
-            let hi = bounds.iter().copied().fold(f64::NEG_INFINITY, f64::max);
-            hi - lo >= std::f64::consts::TAU - 1e-9
-        };
-        let why = if turns {
+        let why = if whole_turn && limen::haptics::base_limit(arm, script.surface).is_some() {
             "a turn or more round the base from where the session starts"
         } else {
             "another limit or the reach held the proxy first"

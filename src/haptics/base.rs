@@ -24,7 +24,7 @@ pub(crate) fn wrap(x: f64) -> f64 {
 }
 
 /// The range of the base joint, radians: its limits ([`base_limit`]), unbounded without.
-pub(crate) fn base_range<A: ArmModel + ?Sized>(arm: &A) -> (f64, f64) {
+pub fn base_range<A: ArmModel + ?Sized>(arm: &A) -> (f64, f64) {
     Surface::all().filter_map(|s| base_limit(arm, s)).fold(
         (f64::NEG_INFINITY, f64::INFINITY),
         |(lo, hi), l| match l.side {

@@ -26,6 +26,7 @@ mod thin;
 mod tick;
 mod whole_tick;
 
+pub use base::base_range;
 pub use box_limiter::BoxLimiter;
 pub use choice::RendererChoice;
 pub use device::{DeviceMapping, DevicePreset};
