@@ -608,3 +608,110 @@ fn bad_whole_arm_files_are_refused_with_the_field() {
         .to_string();
     assert!(err.contains("all"), "{err}");
 }
+
+/// No wall where the arm can go: wherever the stylus comes to rest at a point that `k`'s
+/// inverse kinematics reaches with the held orientation within every limit (from the home
+/// or from one of a dozen seeds), the proxy gets there, free, after a jump of a metre away
+/// (the arm stretched, or pinned at its limits) and back; targets drawn about the home and
+/// beside the joints' limits. The joints' speeds bound how soon: each rest lasts 3 s.
+/// (The local step alone stopped short on 39 of 40 such rests on the Panda and 36 of 40
+/// on the UR5, up to 0.78 m away, held by a joint at its limit, the arm stretched, or the
+/// tool at the edge of its orientation's tolerance.)
+#[test]
+fn no_wall_where_the_arm_can_go() {
+    for a in arms() {
+        let (_, k_chain, ..) = oracle_of(a.file);
+        let mut p = JointSpaceProxy::new(&a.arm, JointSpaceParams::default()).unwrap();
+        let home_tool = a.arm.tool_in_root(a.arm.home());
+        let centre = Point3::from(home_tool.translation.vector);
+        let mut seed = 7u64;
+        let mut unit = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut about_home, mut beside_limits, mut slowest) = (0, 0, 0usize);
+        while about_home + beside_limits < 48 {
+            let beside = about_home >= 24;
+            let mut seeds = vec![*a.arm.home()];
+            for _ in 0..11 {
+                let u: Vec<f64> = (0..MAX_CHAIN_JOINTS).map(|_| unit()).collect();
+                seeds.push(within(&a.arm, &u));
+            }
+            let target = if beside {
+                // A configuration with one joint 0.5 to 3 degrees inside a limit, moved
+                // by k onto the held orientation: the target is its tool point.
+                let mut q = seeds[1];
+                let k = (unit() * a.arm.dof() as f64) as usize % a.arm.dof();
+                let j = &a.arm.joints()[k];
+                let inside = (0.5 + 2.5 * unit()).to_radians();
+                q[k] = if unit() < 0.5 {
+                    j.lower_rad + inside
+                } else {
+                    j.upper_rad - inside
+                };
+                if !j.lower_rad.is_finite() || !j.upper_rad.is_finite() {
+                    continue;
+                }
+                let goal = Isometry3::from_parts(
+                    a.arm.point_in_root(&q).coords.into(),
+                    home_tool.rotation,
+                );
+                let Some(reached) = k_reaches(&k_chain, &a.arm, &q, &goal) else {
+                    continue;
+                };
+                let near = (reached[k] - j.lower_rad)
+                    .abs()
+                    .min((reached[k] - j.upper_rad).abs());
+                if near > 5f64.to_radians() {
+                    continue;
+                }
+                a.arm.point_in_root(&reached)
+            } else {
+                centre + Vector3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5) * 0.7
+            };
+            // Reached by k from the home, as the proxy comes from there: the same
+            // connected set of configurations that hold the orientation, most likely.
+            let goal = Isometry3::from_parts(target.coords.into(), home_tool.rotation);
+            if k_reaches(&k_chain, &a.arm, a.arm.home(), &goal).is_none() {
+                continue;
+            }
+            if beside {
+                beside_limits += 1;
+            } else {
+                about_home += 1;
+            }
+            let away = Vector3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5).normalize();
+            for _ in 0..500 {
+                p.update(&(target + away));
+            }
+            let mut reached_at = None;
+            let mut out = p.update(&target);
+            for i in 0..6000 {
+                out = p.update(&target);
+                if (out.proxy_in_robot - target).norm() > 1e-4 {
+                    reached_at = None;
+                } else if reached_at.is_none() {
+                    reached_at = Some(i);
+                }
+            }
+            let Some(at) = reached_at else {
+                panic!(
+                    "{}: the proxy stops {:.1} mm short of {target} (reachable; {}), at {}",
+                    a.file,
+                    (out.proxy_in_robot - target).norm() * 1e3,
+                    if beside {
+                        "beside a limit"
+                    } else {
+                        "about the home"
+                    },
+                    out.active.names(&a.arm)
+                )
+            };
+            assert_eq!(out.state, ProxyState::Free, "{} at {target}", a.file);
+            slowest = slowest.max(at);
+        }
+        println!("{}: the slowest got there in {slowest} ms", a.file);
+    }
+}

@@ -423,10 +423,11 @@ pub fn run_bench(loaded: &LoadedWholeArm, haptic: &HapticArgs, ticks: usize) -> 
     }
     let n = ticks.max(1);
     println!(
-        "{}: {} joints, {} iterations per tick; tick latency over {n} ticks of the demo's sessions ({}); the 1 kHz loop allows 1000 us",
+        "{}: {} joints, {} iterations per tick and {} of the search while the stylus rests held back; tick latency over {n} ticks of the demo's sessions ({}); the 1 kHz loop allows 1000 us",
         arm.name(),
         arm.dof(),
         params.iterations,
+        params.search_iterations,
         config.device.name
     );
     println!(
@@ -442,15 +443,28 @@ pub fn run_bench(loaded: &LoadedWholeArm, haptic: &HapticArgs, ticks: usize) -> 
         std::hint::black_box(arm.jacobian(&q, &mut jacobian));
     });
     let mut rows = vec![("baseline: pose and Jacobian once".to_string(), baseline)];
-    // The default budget, then others for comparison: the worst tick of each, measured.
-    for iterations in [params.iterations, 1, 2, 8, 16] {
-        let label = if iterations == params.iterations {
+    // The default budget, then others for comparison, and the search for a way to a
+    // resting stylus off: the worst tick of each, measured.
+    let budgets = [
+        (params.iterations, params.search_iterations),
+        (1, params.search_iterations),
+        (2, params.search_iterations),
+        (8, params.search_iterations),
+        (16, params.search_iterations),
+        (params.iterations, 0),
+        (params.iterations, 64),
+    ];
+    for (iterations, search_iterations) in budgets {
+        let label = if search_iterations != params.search_iterations {
+            format!("  with {search_iterations} search iterations")
+        } else if iterations == params.iterations {
             "tick: joint-space proxy".to_string()
         } else {
             format!("  with {iterations} iterations")
         };
         let p = JointSpaceParams {
             iterations,
+            search_iterations,
             ..params.clone()
         };
         let mut teleop = WholeArmTeleoperator::new(arm, p, config.clone())?;

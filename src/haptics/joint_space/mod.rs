@@ -35,6 +35,10 @@ use crate::{Error, Result};
 use super::box_limiter::next_interval;
 use super::renderer::ProxyState;
 
+mod search;
+
+use search::{Search, REACHED_M};
+
 /// The joint-space proxy's parameters.
 #[derive(Clone, Debug, PartialEq)]
 pub struct JointSpaceParams {
@@ -53,6 +57,9 @@ pub struct JointSpaceParams {
     pub contact_m: f64,
     /// Servo period, seconds (the box of one tick's motion). Default 0.001.
     pub period_s: f64,
+    /// Iterations of the re-seeded search per tick while the stylus rests and the proxy
+    /// is held back (0: no search). Default 8.
+    pub search_iterations: usize,
 }
 
 impl Default for JointSpaceParams {
@@ -64,6 +71,7 @@ impl Default for JointSpaceParams {
             centring_rad_s: 0.5,
             contact_m: 5e-5,
             period_s: 0.001,
+            search_iterations: 8,
         }
     }
 }
@@ -78,6 +86,9 @@ impl JointSpaceParams {
         };
         if !(1..=64).contains(&self.iterations) {
             return bad("iterations", "must be 1 to 64 per tick");
+        }
+        if self.search_iterations > 64 {
+            return bad("search_iterations", "must be 0 to 64 per tick");
         }
         for (name, v) in [
             ("damping_m", self.damping_m),
@@ -182,7 +193,32 @@ pub struct JointSpaceProxy<'a> {
     /// The stylus's motion over the last tick in joint space (the least squares of its
     /// displacement), radians a tick.
     follow: ChainConfiguration,
+    /// Where the stylus rests, and for how many ticks it has (within [`REST_M`]).
+    rest: Option<(Point3<f64>, u32)>,
+    /// The re-seeded search for a configuration that reaches the resting stylus.
+    searching: Search,
+    /// The configuration the proxy moves to (found by the search), the nearest the proxy
+    /// has come to it (the largest of the joints' distances, radians), and the ticks
+    /// since it last came nearer.
+    goal: Option<(ChainConfiguration, f64, u32)>,
 }
+
+/// The stylus rests while it stays within this of where it came to rest, metres.
+const REST_M: f64 = 1e-3;
+
+/// The search starts once the stylus has rested this many ticks with the proxy held back.
+const REST_TICKS: u32 = 50;
+
+/// On the way to a goal, the tool turns back toward the held orientation over this,
+/// seconds.
+const CORRECTION_S: f64 = 0.2;
+
+/// The proxy gives a goal up when it has come no nearer to it (by [`NEARER_RAD`]) for
+/// this many ticks: the way that keeps the orientation leads elsewhere.
+const TRANSIT_TICKS: u32 = 200;
+
+/// Nearer to the goal by this counts as progress, radians.
+const NEARER_RAD: f64 = 1e-3;
 
 /// The task counts as met within this, metres (and radians times the orientation weight).
 const CONVERGED_M: f64 = 1e-6;
@@ -218,6 +254,82 @@ fn weighted_column(c: &[f64; 6], w: f64) -> Vector6<f64> {
     Vector6::new(c[0], c[1], c[2], w * c[3], w * c[4], w * c[5])
 }
 
+/// One damped least-squares step of the joints in `moving` for the task `e` (metres),
+/// the columns of the task's Jacobian given by `column`, each joint weighted by `inv_w`
+/// (weighted least norm), with `centring` (radians) as spare motion in the task's null
+/// space; every joint kept within `[lo, hi]` from `q`: the joint that would leave its
+/// interval most is pinned at its edge and the others solve for what is left, in turn
+/// (clamping, as in the saturation-in-the-null-space schemes). Damping `damping_m`.
+/// Never allocates.
+#[allow(clippy::too_many_arguments)]
+pub(super) fn pinned_step(
+    column: &impl Fn(usize) -> Vector6<f64>,
+    inv_w: &[f64; MAX_CHAIN_JOINTS],
+    mut moving: [bool; MAX_CHAIN_JOINTS],
+    mut e: Vector6<f64>,
+    damping_m: f64,
+    q: &ChainConfiguration,
+    lo: &[f64; MAX_CHAIN_JOINTS],
+    hi: &[f64; MAX_CHAIN_JOINTS],
+    mut centring: [f64; MAX_CHAIN_JOINTS],
+) -> [f64; MAX_CHAIN_JOINTS] {
+    let n = MAX_CHAIN_JOINTS;
+    let mut step = [0.0; MAX_CHAIN_JOINTS];
+    let lambda2 = damping_m * damping_m;
+    // Solve with the moving joints; pin the one that leaves its box most, repeat.
+    for _ in 0..=n {
+        let mut a = Matrix6::identity() * lambda2;
+        let mut count = 0;
+        for k in (0..n).filter(|&k| moving[k]) {
+            let c = column(k);
+            a += c * c.transpose() * inv_w[k];
+            count += 1;
+        }
+        if count == 0 {
+            break;
+        }
+        let Some(chol) = a.cholesky() else {
+            break;
+        };
+        let y = chol.solve(&e);
+        // The centring, less what the task sees of it (its projection into the task's
+        // null space, damped as the task is).
+        let mut jz = Vector6::zeros();
+        for k in (0..n).filter(|&k| moving[k]) {
+            jz += column(k) * centring[k];
+        }
+        let yz = chol.solve(&jz);
+        let mut worst: Option<(usize, f64, f64)> = None;
+        for k in (0..n).filter(|&k| moving[k]) {
+            let c = column(k);
+            let d = inv_w[k] * (c.dot(&y) - c.dot(&yz)) + centring[k];
+            step[k] = d;
+            let target = q[k] + d;
+            let over = if target > hi[k] {
+                Some((target - hi[k], hi[k]))
+            } else if target < lo[k] {
+                Some((lo[k] - target, lo[k]))
+            } else {
+                None
+            };
+            if let Some((by, bound)) = over {
+                if worst.is_none_or(|(_, b, _)| by > b) {
+                    worst = Some((k, by, bound));
+                }
+            }
+        }
+        let Some((k, _, bound)) = worst else {
+            break;
+        };
+        // Pin joint k at its bound; the others take what is left of the task.
+        step[k] = bound - q[k];
+        e -= column(k) * step[k];
+        moving[k] = false;
+        centring[k] = 0.0;
+    }
+    step
+}
+
 /// A rotation's angle, radians.
 fn angle_between(a: &UnitQuaternion<f64>, b: &UnitQuaternion<f64>) -> f64 {
     a.angle_to(b)
@@ -242,6 +354,9 @@ impl<'a> JointSpaceProxy<'a> {
             last_hip: None,
             tick_start: *arm.home(),
             follow: [0.0; MAX_CHAIN_JOINTS],
+            rest: None,
+            searching: Search::new(),
+            goal: None,
         })
     }
 
@@ -267,6 +382,14 @@ impl<'a> JointSpaceProxy<'a> {
         self.velocity = [0.0; MAX_CHAIN_JOINTS];
         self.speed_limited = false;
         self.last_hip = None;
+        self.forget_rest();
+    }
+
+    /// Forget where the stylus rested, the search and its goal.
+    fn forget_rest(&mut self) {
+        self.rest = None;
+        self.searching.restart();
+        self.goal = None;
     }
 
     /// The proxy's velocity, radians per second (the last update's motion).
@@ -333,6 +456,7 @@ impl<'a> JointSpaceProxy<'a> {
         self.finish_tick(&start);
         self.speed_limited = false;
         self.last_hip = None;
+        self.forget_rest();
     }
 
     /// Move the proxy toward `hip_in_robot` for one tick. A non-finite HIP brakes it
@@ -352,6 +476,25 @@ impl<'a> JointSpaceProxy<'a> {
             Some(last) => self.follow_of(&(hip_in_robot - last)),
             None => [0.0; MAX_CHAIN_JOINTS],
         };
+        self.note_rest(hip_in_robot);
+        // On the way to a goal the search found, the proxy goes on toward it while the
+        // stylus rests.
+        if let Some((goal, nearest, ticks)) = self.goal {
+            if ticks < TRANSIT_TICKS && self.transit(&goal, &rate_lo, &rate_hi) {
+                let far = self.distance_to(&goal);
+                self.goal = Some(if far < nearest - NEARER_RAD {
+                    (goal, far, 0)
+                } else {
+                    (goal, nearest, ticks + 1)
+                });
+                self.speed_limited = true;
+                self.last_hip = Some(*hip_in_robot);
+                self.finish_tick(&start);
+                return self.contact(hip_in_robot);
+            }
+            self.goal = None;
+            self.q = start;
+        }
         // A proxy in motion that cannot stop this tick coasts first (braking along its
         // line as hard as the limits allow); the steps go from there.
         self.coast_into(&rate_lo, &rate_hi);
@@ -389,7 +532,149 @@ impl<'a> JointSpaceProxy<'a> {
         }
         self.last_hip = Some(*hip_in_robot);
         self.finish_tick(&start);
+        // Held back while the stylus rests: the search looks for a way there.
+        let rested = self.rest.is_some_and(|(_, ticks)| ticks >= REST_TICKS);
+        if rested
+            && self.params.search_iterations > 0
+            && (hip_in_robot - self.arm.point_in_root(&self.q)).norm() > self.params.contact_m
+        {
+            let budget = self.params.search_iterations as u32;
+            if let Some(goal) = self.search(hip_in_robot, budget) {
+                self.goal = Some((goal, self.distance_to(&goal), 0));
+            }
+        }
         self.contact(hip_in_robot)
+    }
+
+    /// Count the ticks the stylus has rested at `hip` (within [`REST_M`] of where it came
+    /// to rest); a stylus that moves on restarts the count, the search and its goal.
+    fn note_rest(&mut self, hip: &Point3<f64>) {
+        match self.rest {
+            Some((at, ticks)) if (hip - at).norm() <= REST_M => {
+                self.rest = Some((at, ticks.saturating_add(1)));
+            }
+            _ => {
+                self.forget_rest();
+                self.rest = Some((*hip, 0));
+            }
+        }
+    }
+
+    /// One tick toward `goal` (a configuration within every range that reaches the
+    /// stylus), within the tick's box `[lo, hi]`: along the straight line in joint space,
+    /// as fast as every joint can still stop at its goal, made tangent to the held
+    /// orientation and turned back toward it. A step that would turn the tool beyond its
+    /// tolerance (there, or where a hold would bring it to rest) is tried again slower,
+    /// down to braking. Whether the proxy is still on its way: false once it is there, or
+    /// where no speed keeps the orientation, and the proxy is left where it was.
+    fn transit(
+        &mut self,
+        goal: &ChainConfiguration,
+        lo: &[f64; MAX_CHAIN_JOINTS],
+        hi: &[f64; MAX_CHAIN_JOINTS],
+    ) -> bool {
+        if self.distance_to(goal) < REACHED_M {
+            return false;
+        }
+        // Slower down to braking (0): the last is taken even where a hold from it would
+        // not stop within every range, as the local step takes its braking.
+        for slower in [1.0, 0.5, 0.25, 0.1, 0.0] {
+            let next = self.transit_step(goal, lo, hi, slower);
+            let (rest, within) = self.stop_from(&next, &[0.0; MAX_CHAIN_JOINTS]);
+            let keeps = (within || slower == 0.0)
+                && match self.arm.orientation() {
+                    Orientation::Held { tolerance_rad } => {
+                        let allowed = tolerance_rad.max(self.orientation_error_at(&self.q));
+                        self.orientation_error_at(&next) <= allowed
+                            && self.orientation_error_at(&rest) <= allowed
+                    }
+                    Orientation::Free => true,
+                };
+            if keeps {
+                self.q = next;
+                return true;
+            }
+        }
+        false
+    }
+
+    /// The proxy's distance to `q`: the largest of the moving joints', radians.
+    fn distance_to(&self, q: &ChainConfiguration) -> f64 {
+        (0..self.arm.dof())
+            .filter(|&k| self.free[k])
+            .map(|k| (q[k] - self.q[k]).abs())
+            .fold(0.0f64, f64::max)
+    }
+
+    /// The transit's step toward `goal` within `[lo, hi]`, at `slower` times the speed
+    /// every joint could still stop from at its goal (nine tenths of its limits, the rest
+    /// room for the orientation's correction).
+    fn transit_step(
+        &self,
+        goal: &ChainConfiguration,
+        lo: &[f64; MAX_CHAIN_JOINTS],
+        hi: &[f64; MAX_CHAIN_JOINTS],
+        slower: f64,
+    ) -> ChainConfiguration {
+        let dt = self.params.period_s;
+        let n = self.arm.dof();
+        // The line's rate (per second, of the way left): the slowest joint's, never past
+        // the goal.
+        let mut rate = 1.0 / dt;
+        for (k, j) in self.arm.joints().iter().enumerate() {
+            let d = (goal[k] - self.q[k]).abs();
+            if self.free[k] && d > 0.0 {
+                let speed = (0.9 * j.rate.max_velocity_rad_s)
+                    .min((2.0 * 0.9 * j.rate.max_acceleration_rad_s2 * d).sqrt());
+                rate = rate.min(slower * speed / d);
+            }
+        }
+        let mut next = self.q;
+        for k in 0..n {
+            if self.free[k] {
+                let mid = 0.5 * (lo[k] + hi[k]);
+                let (a, b) = (mid + 0.9 * (lo[k] - mid), mid + 0.9 * (hi[k] - mid));
+                next[k] = (self.q[k] + rate * dt * (goal[k] - self.q[k])).clamp(a, b);
+            }
+        }
+        // The step made tangent to the held orientation, and turned back toward it: the
+        // least change of the step that the tool's angular motion requires (the
+        // orientation alone; the position is left free).
+        let w = self.orientation_weight();
+        if w > 0.0 {
+            let mut jacobian = [[0.0; 6]; MAX_CHAIN_JOINTS];
+            let tool = self.arm.jacobian(&self.q, &mut jacobian);
+            let (_, e_w) = self.task_error(&tool, &Point3::from(tool.translation.vector));
+            let column = |k: usize| {
+                let c = &jacobian[k];
+                Vector6::new(0.0, 0.0, 0.0, w * c[3], w * c[4], w * c[5])
+            };
+            // Turned back over CORRECTION_S: a hold, braking along the tick's motion,
+            // carries the turn on for a while and must not carry it beyond the held
+            // orientation.
+            let e_w = e_w * (dt / CORRECTION_S).min(1.0);
+            let mut e = Vector6::new(0.0, 0.0, 0.0, w * e_w.x, w * e_w.y, w * e_w.z);
+            for k in (0..n).filter(|&k| self.free[k]) {
+                e -= column(k) * (next[k] - self.q[k]);
+            }
+            let step = pinned_step(
+                &column,
+                &[1.0; MAX_CHAIN_JOINTS],
+                self.free,
+                e,
+                1e-4,
+                &next,
+                lo,
+                hi,
+                [0.0; MAX_CHAIN_JOINTS],
+            );
+            for k in 0..n {
+                if self.free[k] {
+                    next[k] = (next[k] + step[k]).clamp(lo[k], hi[k]);
+                }
+            }
+        }
+        next
     }
 
     /// Where the proxy would come to rest from `next` (reached this tick), relative to a
@@ -597,69 +882,18 @@ impl<'a> JointSpaceProxy<'a> {
         if e_p.norm() < 1e-9 && e_w.norm() < 1e-9 {
             return Step::Converged;
         }
-        let mut e = task_vector(&e_p, &e_w, w);
+        let e = task_vector(&e_p, &e_w, w);
         let column = |k: usize| weighted_column(&jacobian[k], w);
         let inv_w = self.inverse_weights();
-        let mut moving = self.free;
-        let mut step = [0.0; MAX_CHAIN_JOINTS];
         // The spare motion toward the middle of the ranges (first iteration of a tick).
-        let mut centring = if centre {
+        let centring = if centre {
             self.centring()
         } else {
             [0.0; MAX_CHAIN_JOINTS]
         };
-        let lambda2 = damping_m * damping_m;
-        // Solve with the moving joints; pin the one that leaves its box most, repeat.
-        for _ in 0..=n {
-            let mut a = Matrix6::identity() * lambda2;
-            let mut count = 0;
-            for k in (0..n).filter(|&k| moving[k]) {
-                let c = column(k);
-                a += c * c.transpose() * inv_w[k];
-                count += 1;
-            }
-            if count == 0 {
-                break;
-            }
-            let Some(chol) = a.cholesky() else {
-                break;
-            };
-            let y = chol.solve(&e);
-            // The centring, less what the task sees of it (its projection into the task's
-            // null space, damped as the task is).
-            let mut jz = Vector6::zeros();
-            for k in (0..n).filter(|&k| moving[k]) {
-                jz += column(k) * centring[k];
-            }
-            let yz = chol.solve(&jz);
-            let mut worst: Option<(usize, f64, f64)> = None;
-            for k in (0..n).filter(|&k| moving[k]) {
-                let c = column(k);
-                let d = inv_w[k] * (c.dot(&y) - c.dot(&yz)) + centring[k];
-                step[k] = d;
-                let target = self.q[k] + d;
-                let over = if target > hi[k] {
-                    Some((target - hi[k], hi[k]))
-                } else if target < lo[k] {
-                    Some((lo[k] - target, lo[k]))
-                } else {
-                    None
-                };
-                if let Some((by, bound)) = over {
-                    if worst.is_none_or(|(_, b, _)| by > b) {
-                        worst = Some((k, by, bound));
-                    }
-                }
-            }
-            let Some((k, _, bound)) = worst else {
-                break;
-            };
-            // Pin joint k at its bound; the others take what is left of the task.
-            step[k] = bound - self.q[k];
-            e -= column(k) * step[k];
-            moving[k] = false;
-            centring[k] = 0.0;
-        }
+        let step = pinned_step(
+            &column, &inv_w, self.free, e, damping_m, &self.q, lo, hi, centring,
+        );
         let mut next = self.q;
         for k in 0..n {
             if self.free[k] {
