@@ -397,6 +397,25 @@ fn exit_statuses_are_as_documented() {
             "{why}"
         );
     }
+    // A renderer that cannot drive a device at 1 kHz: refused before anything is loaded
+    // or sampled (an arm file that does not exist is not even read), naming the renderer,
+    // why, and what to use instead.
+    for (name, why) in [("cloud-tree", "no bound"), ("cloud-kdtree", "allocates")] {
+        let refused = run(&[
+            "--bind",
+            "127.0.0.1:0",
+            "--renderer",
+            name,
+            "--arm",
+            "no-such-arm-file.toml",
+        ]);
+        assert_eq!(refused.status.code(), Some(2), "{name}");
+        let said = String::from_utf8_lossy(&refused.stderr);
+        assert!(
+            said.contains(name) && said.contains(why) && said.contains("--renderer cloud"),
+            "{said}"
+        );
+    }
 }
 
 /// On IPv6 loopback too: the bridge's own clock reaches its socket, so the watchdog trips

@@ -78,13 +78,11 @@ fn retrieval_allocates_nothing() {
     assert!(ALLOCATIONS.load(Ordering::SeqCst) > after, "{v:?}");
 }
 
-/// A servo tick allocates nothing, with either renderer (the cloud one reading the table).
+/// A servo tick allocates nothing with every renderer `limen serve` takes (the real-time
+/// ones: the cloud through the table, and the exact one).
 #[test]
 fn a_tick_allocates_nothing() {
-    use limen::haptics::{
-        CloudRenderer, DevicePreset, ExactParams, ExactRenderer, ProxyParams, Teleoperator,
-        TickConfig,
-    };
+    use limen::haptics::{DevicePreset, ProxyParams, RendererChoice, Teleoperator, TickConfig};
     let arm = LevelledArm::youbot();
     let cloud = sample_boundary(&arm, 0.005).unwrap();
     let config = TickConfig::for_device(DevicePreset::OMNI);
@@ -103,41 +101,47 @@ fn a_tick_allocates_nothing() {
         .collect();
     path.push(nalgebra::Point3::new(f64::NAN, 0.0, 0.0));
     path.push(nalgebra::Point3::new(1.0, -1.0, 1.0));
-    let cloud_renderer = CloudRenderer::new(&arm, &cloud, ProxyParams::for_spacing(0.005)).unwrap();
-    let mut a = Teleoperator::new(&arm, cloud_renderer, config.clone()).unwrap();
-    let mut b = Teleoperator::new(
-        &arm,
-        ExactRenderer::new(&arm, ExactParams::default()),
-        config,
-    )
-    .unwrap();
-    // Warm up: the first tick places the proxy.
-    a.tick(&path[0]);
-    b.tick(&path[0]);
-    MEASURING.with(|m| m.set(true));
-    let before = ALLOCATIONS.load(Ordering::SeqCst);
-    let mut contact = 0;
-    for (k, p) in path.iter().enumerate() {
-        contact += usize::from(!a.tick(p).active.is_empty());
-        contact += usize::from(!b.tick(p).active.is_empty());
-        // Now and then a hold (the bridge's watchdog): the command brakes.
-        if k % 500 == 499 {
-            for _ in 0..20 {
-                a.hold();
-                b.hold();
+    // Every renderer that `limen serve` takes (the real-time ones) allocates nothing; the
+    // kd-tree baseline, which it refuses for allocating, does.
+    for choice in RendererChoice::ALL {
+        let renderer = choice
+            .build(&arm, Some(&cloud), &ProxyParams::for_spacing(0.005))
+            .unwrap();
+        let mut t = Teleoperator::new(&arm, renderer, config.clone()).unwrap();
+        // Warm up: the first tick places the proxy.
+        t.tick(&path[0]);
+        MEASURING.with(|m| m.set(true));
+        let before = ALLOCATIONS.load(Ordering::SeqCst);
+        let mut contact = 0;
+        for (k, p) in path.iter().enumerate() {
+            contact += usize::from(!t.tick(p).active.is_empty());
+            // Now and then a hold (the bridge's watchdog): the command brakes.
+            if k % 500 == 499 {
+                for _ in 0..20 {
+                    t.hold();
+                }
             }
         }
+        let allocations = ALLOCATIONS.load(Ordering::SeqCst) - before;
+        MEASURING.with(|m| m.set(false));
+        assert!(
+            contact > 50,
+            "{choice}: the path never touched a limit: {contact}"
+        );
+        if choice.is_real_time() {
+            assert_eq!(
+                allocations,
+                0,
+                "{choice}: {allocations} allocations in {} ticks",
+                path.len()
+            );
+        } else if choice == RendererChoice::Cloud(limen::haptics::Neighbourhood::KdTree) {
+            assert!(
+                allocations > 0,
+                "{choice} is refused for allocating, and did not"
+            );
+        }
     }
-    let after = ALLOCATIONS.load(Ordering::SeqCst);
-    MEASURING.with(|m| m.set(false));
-    assert_eq!(
-        after - before,
-        0,
-        "{} allocations in {} ticks",
-        after - before,
-        2 * path.len()
-    );
-    assert!(contact > 100, "the path never touched a limit: {contact}");
 }
 
 /// The whole-arm tick (the joint-space proxy on a 7-joint Panda and a 6-joint UR5)

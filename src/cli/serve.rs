@@ -27,7 +27,8 @@ pub struct ServeArgs {
     /// Where joint commands go (UDP, the arm's driver convention); none: not sent.
     #[arg(long, value_name = "ADDR")]
     robot_out: Option<SocketAddr>,
-    /// Renderer: cloud (the paper's, constant-time table), cloud-tree, cloud-kdtree, exact.
+    /// Renderer: cloud (the paper's, constant-time table) or exact; cloud-tree and
+    /// cloud-kdtree are refused (not real-time: use them in simulate and bench).
     #[arg(long, value_parser = parse_renderer, default_value = "cloud", value_name = "NAME")]
     renderer: RendererChoice,
     /// Watchdog: no valid device packet for this long ramps the force out and holds the robot, ms.
@@ -70,6 +71,14 @@ pub fn run_serve(args: ServeArgs) -> Result<()> {
             "--watchdog-ms must be a positive number of milliseconds, got {}",
             args.watchdog_ms
         );
+    }
+    // A usage error, before anything is sampled.
+    if let Some(why) = args.renderer.why_not_real_time() {
+        eprintln!(
+            "limen serve: --renderer {} cannot drive a device at 1 kHz: {why}. Use --renderer cloud (the paper's cloud, read through the constant-time table) or --renderer exact; `limen simulate` and `limen bench` run every renderer.",
+            args.renderer
+        );
+        std::process::exit(2);
     }
     let (mut teleop, joints, source) = servo_of(&args)?;
     let key = match (&args.key_file, Key::from_env()) {

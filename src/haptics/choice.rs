@@ -62,6 +62,28 @@ impl RendererChoice {
             })
     }
 
+    /// Whether it can drive a device at 1 kHz: a bound on its work per tick and no
+    /// allocation after it is built. The cloud renderer with the constant-time table and
+    /// the exact renderer can; with the paper's tree it reads every point its windows
+    /// hold, with no bound, and the kd-tree baseline allocates its result on every tick.
+    /// `limen serve` refuses the two that cannot; `simulate` and `bench` run them all.
+    pub fn is_real_time(self) -> bool {
+        self.why_not_real_time().is_none()
+    }
+
+    /// Why it cannot drive a device, for an error (`None` where it can).
+    pub fn why_not_real_time(self) -> Option<&'static str> {
+        match self {
+            RendererChoice::Cloud(Neighbourhood::Tree) => {
+                Some("the paper's tree reads every point its windows hold, with no bound on a tick's work")
+            }
+            RendererChoice::Cloud(Neighbourhood::KdTree) => {
+                Some("the kd-tree baseline allocates its result on every tick")
+            }
+            RendererChoice::Cloud(Neighbourhood::Table) | RendererChoice::Exact => None,
+        }
+    }
+
     /// Whether it renders the sampled cloud (which must then be passed to
     /// [`build`](Self::build)).
     pub fn needs_cloud(self) -> bool {
