@@ -648,3 +648,71 @@ fn joint_axes_in_the_root_frame_are_k_s() {
         }
     }
 }
+
+/// Every tick says where the proxy and the command are over every moving joint of the
+/// chain (held and coupled joints included), in URDF values that `k` puts where limen
+/// does: the proxy's configuration at the proxy's point, the command's at the arm's point
+/// at the command (the proxy's less the lag). On every shipped three-joint file, with the
+/// stylus pushed a metre out past the workspace limit and back.
+#[test]
+fn a_tick_gives_every_joint_of_proxy_and_command_where_k_puts_them() {
+    use limen::haptics::{DevicePreset, ExactParams, ExactRenderer, Teleoperator, TickConfig};
+    for file in SHIPPED.iter().chain(&["youbot.toml"]) {
+        let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("arms")
+            .join(file);
+        let loaded = LoadedArm::from_file(&path).unwrap();
+        let (arm, oracle) = (&loaded.arm, Oracle::new(file));
+        let config = TickConfig::for_arm(DevicePreset::OMNI, &loaded.device).unwrap();
+        let renderer = ExactRenderer::new(arm, ExactParams::default());
+        let mut t = Teleoperator::new(arm, renderer, config.clone()).unwrap();
+        let home = arm.forward(&arm.home());
+        let at_k = |q: &[f64]| {
+            let named: Vec<(&str, f64)> = oracle
+                .joints
+                .iter()
+                .map(|(n, ..)| n.as_str())
+                .zip(q.iter().copied())
+                .collect();
+            common::oracle::k_pose(&oracle.k, &oracle.robot, &named, &oracle.root, &oracle.tip)
+                * oracle.point
+        };
+        let m = oracle.joints.len();
+        let (mut contact, mut lagging) = (0, 0);
+        for i in 0..4000 {
+            let s = f64::from(i) / 2000.0;
+            let out_m = if s <= 1.0 { s } else { 2.0 - s };
+            let hip = home + nalgebra::Vector3::new(out_m, 0.3 * out_m, 0.0);
+            let out = t.tick(&config.mapping.device_from_robot(&hip));
+            let proxy = at_k(&out.proxy_q_rad[..m]);
+            let command = at_k(&out.command_rad[..m]);
+            assert!(
+                (proxy - out.proxy_in_robot).norm() < 1e-6,
+                "{file} tick {i}: the proxy's joints put it at {proxy}, not {}",
+                out.proxy_in_robot
+            );
+            assert!(
+                ((command - proxy).norm() - out.lag_m).abs() < 1e-9,
+                "{file} tick {i}"
+            );
+            for ((_, value), q) in oracle
+                .values(&out.command.actuated())
+                .iter()
+                .zip(&out.command_rad)
+            {
+                assert!((value - q).abs() < 1e-12, "{file} tick {i}");
+            }
+            assert!(out.command_rad[m..].iter().all(|q| *q == 0.0));
+            // The command limiter held the command back exactly where it lags.
+            assert!(out.speed_limited || out.lag_m == 0.0, "{file} tick {i}");
+            assert!(!out.speed_limited || out.lag_m > 0.0, "{file} tick {i}");
+            assert_eq!(out.orientation_error_rad, 0.0);
+            contact += usize::from(!out.active.is_empty());
+            lagging += usize::from(out.speed_limited);
+        }
+        assert!(
+            contact > 500 && lagging > 10,
+            "{file}: {contact} in contact, {lagging} lagging"
+        );
+    }
+}

@@ -317,6 +317,11 @@ fn queueing_ticks_for_a_recording_allocates_nothing() {
         active: limen::arm::SurfaceSet::EMPTY,
         state: limen::haptics::ProxyState::Free,
         penetration_m: 0.0,
+        proxy_q_rad: [0.0; limen::arm::MAX_CHAIN_JOINTS],
+        command_rad: [0.0; limen::arm::MAX_CHAIN_JOINTS],
+        speed_limited: false,
+        orientation_limited: false,
+        orientation_error_rad: 0.0,
     };
     MEASURING.with(|m| m.set(true));
     let before = ALLOCATIONS.load(Ordering::SeqCst);

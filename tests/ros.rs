@@ -376,3 +376,121 @@ fn compressed_chunks_are_refused_by_name() {
     assert!(e.contains("`zstd`") && e.contains("convert"), "{e}");
     std::fs::remove_dir_all(&dir).unwrap();
 }
+
+/// A `limen_msgs/msg/LimitState` read with the CDR reader: its state, active limits and
+/// the commanded tool's orientation error (docs/ROS.md gives the layout).
+fn limit_state(data: &[u8]) -> (String, Vec<String>, f64) {
+    let mut r = limen::ros::cdr::CdrReader::new(data).unwrap();
+    r.i32().unwrap();
+    r.u32().unwrap();
+    r.string().unwrap();
+    let state = r.string().unwrap();
+    let active = (0..r.u32().unwrap()).map(|_| r.string().unwrap()).collect();
+    for _ in 0..3 {
+        r.f64().unwrap(); // force_scale, penetration_m, lag_m
+    }
+    r.bool().unwrap();
+    (state, active, r.f64().unwrap())
+}
+
+/// The positions of a `sensor_msgs/msg/JointState`.
+fn joint_positions(data: &[u8]) -> Vec<f64> {
+    let mut r = limen::ros::cdr::CdrReader::new(data).unwrap();
+    r.i32().unwrap();
+    r.u32().unwrap();
+    r.string().unwrap();
+    for _ in 0..r.u32().unwrap() {
+        r.string().unwrap();
+    }
+    (0..r.u32().unwrap()).map(|_| r.f64().unwrap()).collect()
+}
+
+/// `limen serve --record` with an arm positioned by all its joints records what the demo's
+/// bags do, nothing dropped on the way through the bridge: the speed and reach words among
+/// the active limits, the commanded tool's orientation error, and the proxy's
+/// configuration, whose tool point is the recorded proxy. (The bridge's tick once dropped
+/// the proxy's configuration, the orientation and the speed flags.)
+#[test]
+fn serve_records_a_whole_arm_with_nothing_dropped() {
+    use limen::arm::{ArmFile, Orientation};
+    let dir = scratch("ros-serve-whole");
+    let path = dir.join("panda.mcap");
+    let file = Path::new(env!("CARGO_MANIFEST_DIR")).join("arms/panda-7dof.toml");
+    let ArmFile::Whole(whole) = ArmFile::from_file(&file).unwrap() else {
+        panic!("panda-7dof.toml positions with all joints")
+    };
+    let arm = &whole.arm;
+    let Orientation::Held { tolerance_rad } = arm.orientation() else {
+        panic!("panda-7dof.toml holds its orientation")
+    };
+    let mapping = limen::haptics::DeviceMapping::from_defaults(&whole.device).unwrap();
+    let mut server = start_server(&[
+        "--arm",
+        file.to_str().unwrap(),
+        "--record",
+        path.to_str().unwrap(),
+    ]);
+    let device = UdpSocket::bind("127.0.0.1:0").unwrap();
+    device
+        .set_read_timeout(Some(Duration::from_millis(200)))
+        .unwrap();
+    // At home, then a jump of 25 cm that the joints cannot keep up with (speed), then a
+    // metre out of reach (reach).
+    let home = arm.point_in_root(arm.home());
+    let mut answered = 0;
+    for seq in 1..=1800u32 {
+        let at = match seq {
+            0..=300 => home,
+            301..=1000 => home + nalgebra::Vector3::new(0.0, 0.25, 0.0),
+            _ => home + nalgebra::Vector3::new(1.0, 0.0, 0.0),
+        };
+        let hip = mapping.device_from_robot(&at);
+        device
+            .send_to(
+                &device_state(seq, [hip.x, hip.y, hip.z], server.session),
+                server.addr,
+            )
+            .unwrap();
+        answered += usize::from(wait_reply(&device, seq, |_| {}).is_some());
+        std::thread::sleep(Duration::from_micros(300));
+    }
+    assert!(answered >= 1700, "{answered} of 1800 answered");
+    server.stop();
+    let bytes = std::fs::read(&path).expect("the bag is in place after shutdown");
+    let limits = messages_on(&bytes, "/limen/limits");
+    let proxy = messages_on(&bytes, "/limen/proxy");
+    let proxy_q = messages_on(&bytes, "/limen/proxy_joint_states");
+    let command = messages_on(&bytes, "/joint_states");
+    assert_eq!(proxy_q.len(), limits.len());
+    assert_eq!(command.len(), limits.len());
+    let words: std::collections::BTreeSet<String> =
+        limits.iter().flat_map(|(_, d)| limit_state(d).1).collect();
+    for word in ["speed", "reach"] {
+        assert!(words.contains(word), "no `{word}` among {words:?}");
+    }
+    let mut worst = 0.0f64;
+    for (((_, l), (_, p)), ((_, q), (_, c))) in
+        limits.iter().zip(&proxy).zip(proxy_q.iter().zip(&command))
+    {
+        let (_, _, orientation_error_rad) = limit_state(l);
+        let q = joint_positions(q);
+        assert_eq!(q.len(), arm.dof());
+        let mut config = [0.0; limen::arm::MAX_CHAIN_JOINTS];
+        config[..q.len()].copy_from_slice(&q);
+        // The proxy's configuration puts the tool on the recorded proxy point.
+        let at = arm.point_in_root(&config);
+        let recorded = messages::stamped_position(p).unwrap();
+        assert!((at - recorded).norm() < 1e-9, "{at} against {recorded}");
+        // The command is the proxy's configuration, and the error is the command's tool's.
+        let c = joint_positions(c);
+        assert!(c.iter().zip(&q).all(|(a, b)| (a - b).abs() < 1e-9));
+        let angle = arm
+            .tool_in_root(&config)
+            .rotation
+            .angle_to(arm.tool_at_home());
+        assert!((angle - orientation_error_rad).abs() < 1e-9);
+        worst = worst.max(orientation_error_rad);
+    }
+    assert!(worst <= tolerance_rad + 1e-9 && worst > 0.0, "{worst}");
+    std::fs::remove_dir_all(&dir).unwrap();
+}

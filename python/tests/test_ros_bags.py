@@ -24,6 +24,7 @@ PER_TICK = [
     "/limen/proxy",
     "/limen/force",
     "/joint_states",
+    "/limen/proxy_joint_states",
     "/limen/limits",
 ]
 ONCE = ["/robot_description", "/tf_static"]
@@ -71,7 +72,7 @@ def test_every_message_deserialises_with_the_standard_types(youbot_session):
     (bag, types), log, _ = youbot_session
     assert types["/limen/stylus"] == "geometry_msgs/msg/PointStamped"
     assert types["/limen/force"] == "geometry_msgs/msg/WrenchStamped"
-    assert types["/joint_states"] == "sensor_msgs/msg/JointState"
+    assert types["/joint_states"] == types["/limen/proxy_joint_states"] == "sensor_msgs/msg/JointState"
     assert types["/limen/cloud"] == "sensor_msgs/msg/PointCloud2"
     assert types["/robot_description"] == "std_msgs/msg/String"
     assert types["/tf_static"] == types["/tf"] == "tf2_msgs/msg/TFMessage"
@@ -176,11 +177,18 @@ def test_a_whole_arm_session(tmp_path):
         assert np.allclose(joints.position, [float(row[f"q_{n}"]) for n in names], atol=1e-12)
         _, limits = bag["/limen/limits"][k]
         assert ("+".join(limits.active) or "-") == row["active"]
-    # The links on /tf put the hand where the joint command does: FK through the bag's own
-    # transforms (fixed joints from /tf_static) against limen's tool pose.
+        assert math.isclose(limits.orientation_error_rad, float(row["orientation_error_rad"]), abs_tol=2e-9)
+    # The proxy's configuration puts the tool's point on the recorded proxy.
     import limen as lm
 
     whole = lm.WholeArm.from_file(arm)
+    proxy_q = np.array([list(m.position) for _, m in bag["/limen/proxy_joint_states"]])
+    assert list(bag["/limen/proxy_joint_states"][0][1].name) == names
+    poses = whole.tool_pose(proxy_q)
+    proxy = np.array([xyz(m.point) for _, m in bag["/limen/proxy"]])
+    assert np.allclose(poses[:, :3, 3], proxy, atol=1e-9)
+    # The links on /tf put the hand where the joint command does: FK through the bag's own
+    # transforms (fixed joints from /tf_static) against limen's tool pose.
     statics = bag["/tf_static"][0][1].transforms
     for t_ns, tf in bag["/tf"][::20]:
         k = t_ns // 1_000_000

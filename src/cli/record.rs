@@ -156,8 +156,8 @@ pub fn record_positioned(
     })
 }
 
-/// Write a whole arm's sessions to `path` (their `active` as the tick log's, with the
-/// speed, orientation and reach words the bridge's ticks do not carry).
+/// Write a whole arm's sessions to `path` (their `active` as the tick log's: joint
+/// limits, then the orientation, speed and reach words).
 pub fn record_whole(
     path: &Path,
     loaded: &LoadedWholeArm,
@@ -240,7 +240,15 @@ impl LiveArm<'_> {
                 let position = arm.from_driver_values(&out.command_joints_rad);
                 // driver_sign is +1 or -1: its own inverse.
                 let velocity = arm.driver_rates(&out.command_joints_velocity_rad_s);
-                let limits = limen::haptics::JointLimitSet(u32::from(out.active.bits())).names(arm);
+                // The bridge's tick carries the joint limits as bits (joint k's lower end
+                // bit 2k, its upper end bit 2k + 1) and the orientation and speed flags.
+                let limits = limen::simulation::limits_label(
+                    arm,
+                    out.state,
+                    limen::haptics::JointLimitSet(u32::from(out.active.bits())),
+                    out.orientation_limited,
+                    out.speed_limited,
+                );
                 (
                     arm.joints().iter().map(|j| j.name.clone()).collect(),
                     position[..n].to_vec(),

@@ -65,9 +65,10 @@ impl<A: ArmModel + ?Sized, R: Renderer> Servo for Teleoperator<'_, A, R> {
 }
 
 impl WholeTickOutput {
-    /// The same tick as a [`TickOutput`]: `command` holds the first four joints (URDF
-    /// values), `command_joints_rad` every joint in the controller's convention, `active`
-    /// the joint limits as bits (joint k's lower end bit 2k, its upper end bit 2k + 1).
+    /// The same tick as a [`TickOutput`], nothing dropped: `command` holds the first four
+    /// joints (URDF values), `command_rad` and `proxy_q_rad` every joint, `command_joints_rad`
+    /// every joint in the controller's convention, `active` the joint limits as bits
+    /// (joint k's lower end bit 2k, its upper end bit 2k + 1).
     pub fn to_tick_output(&self) -> TickOutput {
         let mut theta_rad = [0.0; 4];
         theta_rad.copy_from_slice(&self.command_rad[..4]);
@@ -97,6 +98,11 @@ impl WholeTickOutput {
             active,
             state: self.state,
             penetration_m: self.penetration_m,
+            proxy_q_rad: self.proxy_q_rad,
+            command_rad: self.command_rad,
+            speed_limited: self.speed_limited,
+            orientation_limited: self.orientation_limited,
+            orientation_error_rad: self.orientation_error_rad,
         }
     }
 }

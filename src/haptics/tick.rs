@@ -176,6 +176,24 @@ pub struct TickOutput {
     pub command_velocity_rad_s: [f64; 4],
     /// The same for the robot's controller (held joints: 0), radians per second.
     pub command_joints_velocity_rad_s: [f64; MAX_CHAIN_JOINTS],
+    /// The proxy's configuration: every moving joint of the chain in chain order (a
+    /// three-joint arm's [`ArmModel::urdf_columns`], held and coupled joints at their
+    /// values; a whole arm's joints), URDF values, radians; the rest 0. For a three-joint
+    /// arm it is the renderer's proxy moved into the limits, the configuration the command
+    /// follows; on a tick without input, the command.
+    pub proxy_q_rad: [f64; MAX_CHAIN_JOINTS],
+    /// The joint command the same way: every moving joint, URDF values, radians.
+    pub command_rad: [f64; MAX_CHAIN_JOINTS],
+    /// Whether a joint's velocity or acceleration limit held back what the robot is told:
+    /// for a three-joint arm, the command limiter left the command short of the proxy's
+    /// configuration; for a whole arm, the proxy itself could not keep up with the stylus.
+    pub speed_limited: bool,
+    /// Whether the tool's orientation is at the edge of its tolerance (an arm positioned
+    /// by all joints that holds it; never for a three-joint arm, which positions a point).
+    pub orientation_limited: bool,
+    /// The angle between the commanded tool's orientation and the held one, radians (0
+    /// where the orientation is free, and for three-joint arms).
+    pub orientation_error_rad: f64,
     /// How far the arm (at the command) lags behind the proxy's configuration within the
     /// limits, robot frame, metres: `|FK(command) - FK(target)|`.
     pub lag_m: f64,
@@ -332,6 +350,8 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
             active: contact.active,
             state: contact.state,
             penetration_m,
+            proxy_q_rad: self.moving_joints(&target),
+            speed_limited: step.q_rad != target,
             ..self.command_fields(tick, hip_in_device, &step, lag_in_robot.norm())
         }
     }
@@ -381,6 +401,7 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
             *w = c[0] * v[0] + c[1] * v[1] + c[2] * v[2];
         }
         let at = self.arm.forward(&step.q_rad);
+        let command_rad = self.moving_joints(&step.q_rad);
         TickOutput {
             tick,
             input_valid: false,
@@ -397,7 +418,22 @@ impl<'a, A: ArmModel + ?Sized, R: Renderer> Teleoperator<'a, A, R> {
             active: SurfaceSet::EMPTY,
             state: ProxyState::Free,
             penetration_m: 0.0,
+            proxy_q_rad: command_rad,
+            command_rad,
+            speed_limited: false,
+            orientation_limited: false,
+            orientation_error_rad: 0.0,
         }
+    }
+
+    /// Every moving joint of the chain at `q` ([`ArmModel::urdf_columns`]), URDF values,
+    /// radians; the rest 0.
+    fn moving_joints(&self, q: &Actuated) -> [f64; MAX_CHAIN_JOINTS] {
+        let mut out = [0.0; MAX_CHAIN_JOINTS];
+        for (v, column) in out.iter_mut().zip(self.arm.urdf_columns()) {
+            *v = column.value.eval(q);
+        }
+        out
     }
 }
 

@@ -156,6 +156,15 @@ impl<'a> CdrReader<'a> {
         Ok(f64::from_le_bytes(self.word()?))
     }
 
+    /// A `bool` (one byte, 0 or 1).
+    pub fn bool(&mut self) -> Result<bool, String> {
+        match self.take(1, 1)?[0] {
+            0 => Ok(false),
+            1 => Ok(true),
+            other => Err(format!("a bool is {other}, not 0 or 1")),
+        }
+    }
+
     /// A `string`.
     pub fn string(&mut self) -> Result<String, String> {
         let n = self.u32()? as usize;

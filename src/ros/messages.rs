@@ -22,7 +22,7 @@ const TRANSFORM_STAMPED: &str =
 const POINT_FIELD: &str = "uint8 INT8    = 1\nuint8 UINT8   = 2\nuint8 INT16   = 3\nuint8 UINT16  = 4\nuint8 INT32   = 5\nuint8 UINT32  = 6\nuint8 FLOAT32 = 7\nuint8 FLOAT64 = 8\nstring name\nuint32 offset\nuint8  datatype\nuint32 count\n";
 
 /// The `limen_msgs/msg/LimitState` definition: what holds the proxy back on a tick.
-pub const LIMIT_STATE: &str = "# What holds limen's proxy back on one tick (docs/ROS.md).\nstd_msgs/Header header\n# free, contact or penetrating (docs/HAPTICS.md).\nstring state\n# The limits the proxy is held against: surface labels (A2max) for an arm positioned by\n# three joints, <joint>:min or <joint>:max for one positioned by all joints.\nstring[] active\n# The start-up gate and ramp: 0 (no force) to 1 (full force).\nfloat64 force_scale\n# How far the stylus is beyond the proxy, device frame, metres.\nfloat64 penetration_m\n# How far the arm at the command trails the proxy, robot frame, metres.\nfloat64 lag_m\n# Whether the stylus position was usable (finite, and finite in the robot frame).\nbool input_valid\n";
+pub const LIMIT_STATE: &str = "# What holds limen's proxy back on one tick (docs/ROS.md).\nstd_msgs/Header header\n# free, contact or penetrating (docs/HAPTICS.md).\nstring state\n# The limits the proxy is held against: surface labels (A2max) for an arm positioned by\n# three joints; for one positioned by all joints <joint>:min or <joint>:max, then\n# orientation and speed where those hold it back, or reach where only the reach does.\nstring[] active\n# The start-up gate and ramp: 0 (no force) to 1 (full force).\nfloat64 force_scale\n# How far the stylus is beyond the proxy, device frame, metres.\nfloat64 penetration_m\n# How far the arm at the command trails the proxy, robot frame, metres.\nfloat64 lag_m\n# Whether the stylus position was usable (finite, and finite in the robot frame).\nbool input_valid\n# The angle between the commanded tool's orientation and the held one, radians (0 where\n# the orientation is free, and for an arm positioned by three joints).\nfloat64 orientation_error_rad\n";
 
 /// A message type: its full name and its `ros2msg` schema text.
 #[derive(Copy, Clone, Debug, PartialEq, Eq)]
@@ -243,6 +243,8 @@ pub struct LimitState<'a> {
     pub lag_m: f64,
     /// Whether the stylus position was usable.
     pub input_valid: bool,
+    /// The commanded tool's angle from the held orientation, radians.
+    pub orientation_error_rad: f64,
 }
 
 /// The CDR of a [`LimitState`].
@@ -258,6 +260,7 @@ pub fn limit_state(stamp: &Stamp<'_>, s: &LimitState<'_>) -> Vec<u8> {
     w.f64(s.penetration_m);
     w.f64(s.lag_m);
     w.bool(s.input_valid);
+    w.f64(s.orientation_error_rad);
     w.finish()
 }
 

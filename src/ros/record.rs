@@ -45,10 +45,11 @@ enum Topic {
     Proxy,
     Force,
     JointStates,
+    ProxyJointStates,
     Limits,
 }
 
-const TOPICS: [(Topic, &str, MessageType, bool); 12] = [
+const TOPICS: [(Topic, &str, MessageType, bool); 13] = [
     (
         Topic::RobotDescription,
         "/robot_description",
@@ -87,6 +88,12 @@ const TOPICS: [(Topic, &str, MessageType, bool); 12] = [
     (
         Topic::JointStates,
         "/joint_states",
+        messages::JOINT_STATE,
+        false,
+    ),
+    (
+        Topic::ProxyJointStates,
+        "/limen/proxy_joint_states",
         messages::JOINT_STATE,
         false,
     ),
@@ -275,10 +282,10 @@ impl SessionBag {
         self.write(Topic::Session, time_ns, &messages::string(name))
     }
 
-    /// One tick at `time_ns`: the stylus, the proxy, the force, the joint command
-    /// (`names`, URDF values `position` and `velocity`, in chain order of the moving
-    /// joints), what holds the proxy back (`active`), and every tenth tick the arm's links
-    /// on `/tf` at the command.
+    /// One tick at `time_ns`: the stylus, the proxy (its point, and its configuration over
+    /// the same joints as the command), the force, the joint command (`names`, URDF values
+    /// `position` and `velocity`, in chain order of the moving joints), what holds the
+    /// proxy back (`active`), and every tenth tick the arm's links on `/tf` at the command.
     pub fn tick(
         &mut self,
         time_ns: u64,
@@ -303,6 +310,7 @@ impl SessionBag {
             penetration_m: out.penetration_m,
             lag_m: out.lag_m,
             input_valid: out.input_valid,
+            orientation_error_rad: out.orientation_error_rad,
         };
         let mut messages = vec![
             (
@@ -324,6 +332,10 @@ impl SessionBag {
             (
                 Topic::JointStates,
                 messages::joint_state(&in_robot, names, position, velocity),
+            ),
+            (
+                Topic::ProxyJointStates,
+                messages::joint_state(&in_robot, names, &out.proxy_q_rad[..names.len()], &[]),
             ),
             (Topic::Limits, messages::limit_state(&in_robot, &state)),
         ];

@@ -10,7 +10,7 @@ use nalgebra::{Point3, Vector3};
 use super::operator::Hand;
 use super::sessions::{phase_target, Phase};
 use crate::arm::{column_word, Orientation, WholeArm};
-use crate::haptics::{ProxyState, WholeArmTeleoperator, WholeTickOutput};
+use crate::haptics::{JointLimitSet, ProxyState, WholeArmTeleoperator, WholeTickOutput};
 use crate::simulation::TICK_COLUMNS_HEAD;
 
 /// How fast the scripted hand moves, metres per second (robot frame).
@@ -266,13 +266,32 @@ pub fn run_whole(
 /// acceleration limit held it back (the stylus outran the arm), else `reach` (the arm at
 /// the edge of what it can reach from where it is); `-` when free.
 pub fn active_label(arm: &WholeArm, out: &WholeTickOutput) -> String {
-    if out.state == ProxyState::Free {
+    limits_label(
+        arm,
+        out.state,
+        out.active,
+        out.orientation_limited,
+        out.speed_limited,
+    )
+}
+
+/// The same from its parts: the proxy's `state`, the joints at an end of their range
+/// (`active`), and whether the orientation or a joint's speed held the proxy back (as a
+/// [`TickOutput`](crate::haptics::TickOutput) of the bridge carries them).
+pub fn limits_label(
+    arm: &WholeArm,
+    state: ProxyState,
+    active: JointLimitSet,
+    orientation_limited: bool,
+    speed_limited: bool,
+) -> String {
+    if state == ProxyState::Free {
         return "-".to_string();
     }
-    let mut label = out.active.names(arm);
+    let mut label = active.names(arm);
     for (on, word) in [
-        (out.orientation_limited, "orientation"),
-        (out.speed_limited, "speed"),
+        (orientation_limited, "orientation"),
+        (speed_limited, "speed"),
     ] {
         if on {
             if !label.is_empty() {
