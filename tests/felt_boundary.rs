@@ -1,6 +1,7 @@
-//! The felt surface is the true boundary, on every shipped three-joint arm and with every
-//! renderer: the stylus pushed a few millimetres beyond a face of the boundary, at base
-//! angles of both signs, and the proxy's rest measured against the face as an independent
+//! The felt surface is the true boundary, on every shipped three-joint arm (the youBot's
+//! file included) and with every renderer: the stylus pushed a few millimetres beyond a
+//! face of the boundary, at base angles of both signs, and the proxy's rest measured
+//! against the face as an independent
 //! reading of the arm computes it (the arm file as plain TOML, the URDF by urdf-rs, forward
 //! kinematics by `k`; `tests/common/arm_oracle.rs`), searched by brute force. Nothing here
 //! uses limen's model to say where the boundary is.
@@ -45,6 +46,7 @@ fn shipped(file: &'static str) -> &'static Shipped {
             ("panda.toml", SPACING_M),
             ("jaco2.toml", SPACING_M),
             ("ur10.toml", UR10_SPACING_M),
+            ("youbot.toml", SPACING_M),
         ]
         .iter()
         .map(|&(file, spacing_m)| {
@@ -419,6 +421,22 @@ fn every_face_of_the_ur10_is_felt_at_both_signs_of_the_pan() {
     every_face_is_felt(
         "ur10.toml",
         &["workspace", "shoulder_lift_joint:max", "elbow_joint:max"],
+    );
+}
+
+/// The paper's own arm, from its arm file: every face by every renderer, as the other
+/// arms' (the youBot's exactness is also checked against the analytic `LevelledArm`).
+#[test]
+fn every_face_of_the_youbot_is_felt() {
+    every_face_is_felt(
+        "youbot.toml",
+        &[
+            "arm_joint_1:max",
+            "arm_joint_2:max",
+            "arm_joint_3:max",
+            "arm_joint_4:min",
+            "workspace",
+        ],
     );
 }
 
