@@ -600,6 +600,23 @@ fn demo_of_an_arm_positioned_by_all_joints() {
             });
             assert_eq!(reached, if felt { "yes" } else { "no" }, "{row}");
             assert_eq!(not_reached.contains(&limit), !felt, "{not_reached}");
+            // Each one not reached says why, from what did hold the proxy back.
+            let why = out.lines().find(|l| l.starts_with(&format!("  {limit}: ")));
+            assert_eq!(why.is_some(), !felt, "{out}");
+            if let Some(why) = why {
+                let contact: f64 = row
+                    .split_whitespace()
+                    .nth(2)
+                    .unwrap()
+                    .trim_end_matches('%')
+                    .parse()
+                    .unwrap();
+                assert_eq!(
+                    why.contains("never held back"),
+                    contact == 0.0,
+                    "{why}\n{row}"
+                );
+            }
         }
     }
     assert!(sessions >= 10, "{out}");

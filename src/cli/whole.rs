@@ -229,7 +229,7 @@ pub fn run_demo(
         );
         inside &= s.within_limits;
         if s.limit_reached == Some(false) {
-            not_reached.push(s.name.clone());
+            not_reached.push((s.name.clone(), why_not_reached(&s)));
         }
         let name = format!("{stem}-{}", slug(&s.name));
         let path = out.join(format!("ticks-{name}.csv"));
@@ -245,10 +245,11 @@ pub fn run_demo(
     if not_reached.is_empty() {
         println!("every session named after a joint limit reached it");
     } else {
-        println!(
-            "not reached, so not exercised: {} (the other joints reached the push's end without them, or the reach, the orientation or another limit held the proxy first)",
-            not_reached.join(", ")
-        );
+        let names: Vec<&str> = not_reached.iter().map(|(n, _)| n.as_str()).collect();
+        println!("not reached, so not exercised: {}", names.join(", "));
+        for (name, why) in &not_reached {
+            println!("  {name}: {why}");
+        }
     }
     reach_table(arm, &config, three.as_ref())?;
     #[cfg(feature = "figures")]
@@ -399,6 +400,26 @@ pub fn run_simulate(
         println!("wrote {}", record.display());
     }
     Ok(())
+}
+
+/// Why a session aimed at a joint limit never felt it, from what held the proxy back.
+fn why_not_reached(s: &limen::simulation::WholeSummary) -> String {
+    let others: Vec<&str> = s
+        .active
+        .iter()
+        .map(String::as_str)
+        .filter(|a| *a != s.name && *a != "speed")
+        .collect();
+    if s.contact_ticks == 0 {
+        "never held back: the other joints took the motion over".to_string()
+    } else if others.is_empty() {
+        "held back only by the joints' speeds; the other joints took the rest over".to_string()
+    } else {
+        format!(
+            "held back by {} and never by its own limit",
+            others.join(", ")
+        )
+    }
 }
 
 /// `limen bench --arm WHOLE.toml`: the tick's latency over the demo's sessions, with one
