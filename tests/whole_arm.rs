@@ -715,3 +715,80 @@ fn no_wall_where_the_arm_can_go() {
         println!("{}: the slowest got there in {slowest} ms", a.file);
     }
 }
+
+/// Where the search finds a way to the resting stylus, the felt wall gives way along its
+/// own normal: from the moment the search may start, the force the operator feels keeps
+/// its direction (within 2 degrees) and never grows (by 0.02 N), while the arm swings
+/// over to where it reaches the stylus. (The force once followed the proxy's point on its
+/// way, which swings round the stylus: it turned up to 155 degrees during a rest on the
+/// Panda.)
+#[test]
+fn the_wall_gives_way_along_its_normal() {
+    for a in arms() {
+        let (_, k_chain, ..) = oracle_of(a.file);
+        let mut config = TickConfig::for_device(DevicePreset::OMNI);
+        config.mapping = a.mapping.clone();
+        let mut t =
+            WholeArmTeleoperator::new(&a.arm, JointSpaceParams::default(), config.clone()).unwrap();
+        let home_tool = a.arm.tool_in_root(a.arm.home());
+        let centre = Point3::from(home_tool.translation.vector);
+        let mut seed = 7u64;
+        let mut unit = || {
+            seed = seed
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (seed >> 11) as f64 / (1u64 << 53) as f64
+        };
+        let (mut rise, mut turn, mut gave_way) = (0.0f64, 0.0f64, 0);
+        let mut rests = 0;
+        while rests < 24 {
+            let target = centre + Vector3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5) * 0.7;
+            let goal = Isometry3::from_parts(target.coords.into(), home_tool.rotation);
+            if k_reaches(&k_chain, &a.arm, a.arm.home(), &goal).is_none() {
+                continue;
+            }
+            rests += 1;
+            let away = Vector3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5).normalize();
+            for _ in 0..500 {
+                t.tick(&config.mapping.device_from_robot(&(target + away)));
+            }
+            let hip = config.mapping.device_from_robot(&target);
+            // The search may start after 50 ticks of rest.
+            let mut before = Vector3::zeros();
+            for i in 0..6000 {
+                let f = t.tick(&hip).force_in_device_n;
+                if i == 50 {
+                    before = f;
+                    gave_way += usize::from(f.norm() > 0.5);
+                } else if i > 50 {
+                    rise = rise.max(f.norm() - before.norm());
+                    if f.norm() > 0.05 {
+                        turn = turn.max(f.angle(&before).to_degrees());
+                    }
+                }
+            }
+            let end = t.tick(&hip);
+            assert!(
+                end.force_in_device_n.norm() < 0.02,
+                "{}: {}",
+                a.file,
+                end.force_in_device_n
+            );
+        }
+        assert!(
+            gave_way >= 8,
+            "{}: only {gave_way} rests met a wall",
+            a.file
+        );
+        assert!(
+            turn <= 2.0,
+            "{}: the force turned {turn:.1} degrees during a rest",
+            a.file
+        );
+        assert!(
+            rise <= 0.02,
+            "{}: the force grew by {rise:.3} N during a rest",
+            a.file
+        );
+    }
+}

@@ -180,7 +180,7 @@ impl<'a> WholeArmTeleoperator<'a> {
             lag(&arm.point_in_root(&command), &contact.proxy_in_robot)
         };
         let proxy_in_device = m.device_from_robot(&contact.proxy_in_robot);
-        let felt_in_device = m.device_from_robot(&(contact.proxy_in_robot + lag_in_robot));
+        let felt_in_device = m.device_from_robot(&(contact.felt_in_robot + lag_in_robot));
         let spring = (felt_in_device - hip_in_device) * self.config.stiffness_n_per_m;
         let velocity = match self.last_hip_in_device {
             Some(last) => (hip_in_device - last) / self.config.period_s,

@@ -27,7 +27,7 @@
 //! With more joints than the task needs (a Panda's 7 for 6), the spare motion, projected
 //! into the null space of the task, keeps the joints away from their limits.
 
-use nalgebra::{Matrix6, Point3, UnitQuaternion, Vector6};
+use nalgebra::{Matrix6, Point3, UnitQuaternion, Vector3, Vector6};
 
 use crate::arm::{ChainConfiguration, Orientation, WholeArm, MAX_CHAIN_JOINTS};
 use crate::{Error, Result};
@@ -171,6 +171,31 @@ pub struct JointContact {
     pub speed_limited: bool,
     /// The angle between the tool's orientation and the held one, radians (0 when free).
     pub orientation_error_rad: f64,
+    /// The point the force's spring pulls the stylus toward, robot frame, metres: the
+    /// proxy's point, but on the way to a configuration the re-seeded search found, a
+    /// point that goes from where the proxy was held back straight to the stylus as the
+    /// proxy gets there (the felt wall gives way, its force keeping its direction, while
+    /// the arm swings over), and after the way ends, back onto the proxy's point over
+    /// 0.1 s.
+    pub felt_in_robot: Point3<f64>,
+}
+
+/// The way to a goal the re-seeded search found.
+#[derive(Copy, Clone, Debug, PartialEq)]
+struct Transit {
+    /// The goal.
+    goal: ChainConfiguration,
+    /// The proxy's distance to it when the way began (the largest of the joints'),
+    /// radians.
+    first_rad: f64,
+    /// The nearest the proxy has come to it since, radians.
+    closest_rad: f64,
+    /// The nearest it had come when it last came nearer by [`NEARER_RAD`], radians.
+    nearest_rad: f64,
+    /// Ticks since it last came nearer.
+    since_nearer: u32,
+    /// What the operator felt when the way began, robot frame, metres.
+    wall_in_robot: Point3<f64>,
 }
 
 /// The renderer for a [`WholeArm`]. Never allocates after construction.
@@ -197,11 +222,16 @@ pub struct JointSpaceProxy<'a> {
     rest: Option<(Point3<f64>, u32)>,
     /// The re-seeded search for a configuration that reaches the resting stylus.
     searching: Search,
-    /// The configuration the proxy moves to (found by the search), the nearest the proxy
-    /// has come to it (the largest of the joints' distances, radians), and the ticks
-    /// since it last came nearer.
-    goal: Option<(ChainConfiguration, f64, u32)>,
+    /// The way to the configuration the search found, while the proxy is on it.
+    goal: Option<Transit>,
+    /// The felt point less the proxy's point, robot frame, metres
+    /// ([`JointContact::felt_in_robot`]).
+    felt_offset: Vector3<f64>,
 }
+
+/// After the way to a goal ends, the felt point settles back onto the proxy's point with
+/// this time constant, seconds.
+const FELT_SETTLE_S: f64 = 0.1;
 
 /// The stylus rests while it stays within this of where it came to rest, metres.
 const REST_M: f64 = 1e-3;
@@ -357,6 +387,7 @@ impl<'a> JointSpaceProxy<'a> {
             rest: None,
             searching: Search::new(),
             goal: None,
+            felt_offset: Vector3::zeros(),
         })
     }
 
@@ -383,6 +414,7 @@ impl<'a> JointSpaceProxy<'a> {
         self.speed_limited = false;
         self.last_hip = None;
         self.forget_rest();
+        self.felt_offset = Vector3::zeros();
     }
 
     /// Forget where the stylus rested, the search and its goal.
@@ -457,6 +489,15 @@ impl<'a> JointSpaceProxy<'a> {
         self.speed_limited = false;
         self.last_hip = None;
         self.forget_rest();
+        self.settle_felt();
+    }
+
+    /// One tick of the felt point settling back onto the proxy's point.
+    fn settle_felt(&mut self) {
+        self.felt_offset *= (-self.params.period_s / FELT_SETTLE_S).exp();
+        if self.felt_offset.norm() < 1e-12 {
+            self.felt_offset = Vector3::zeros();
+        }
     }
 
     /// Move the proxy toward `hip_in_robot` for one tick. A non-finite HIP brakes it
@@ -479,14 +520,25 @@ impl<'a> JointSpaceProxy<'a> {
         self.note_rest(hip_in_robot);
         // On the way to a goal the search found, the proxy goes on toward it while the
         // stylus rests.
-        if let Some((goal, nearest, ticks)) = self.goal {
-            if ticks < TRANSIT_TICKS && self.transit(&goal, &rate_lo, &rate_hi) {
-                let far = self.distance_to(&goal);
-                self.goal = Some(if far < nearest - NEARER_RAD {
-                    (goal, far, 0)
+        if let Some(mut way) = self.goal {
+            if way.since_nearer < TRANSIT_TICKS && self.transit(&way.goal, &rate_lo, &rate_hi) {
+                let far = self.distance_to(&way.goal);
+                way.closest_rad = way.closest_rad.min(far);
+                if far < way.nearest_rad - NEARER_RAD {
+                    (way.nearest_rad, way.since_nearer) = (far, 0);
                 } else {
-                    (goal, nearest, ticks + 1)
-                });
+                    way.since_nearer += 1;
+                }
+                // The felt point: from the wall straight to the stylus, by the share of
+                // the way gone.
+                let left = if way.first_rad > 0.0 {
+                    (way.closest_rad / way.first_rad).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let felt = hip_in_robot + (way.wall_in_robot - hip_in_robot) * left;
+                self.felt_offset = felt - self.arm.point_in_root(&self.q);
+                self.goal = Some(way);
                 self.speed_limited = true;
                 self.last_hip = Some(*hip_in_robot);
                 self.finish_tick(&start);
@@ -532,6 +584,7 @@ impl<'a> JointSpaceProxy<'a> {
         }
         self.last_hip = Some(*hip_in_robot);
         self.finish_tick(&start);
+        self.settle_felt();
         // Held back while the stylus rests: the search looks for a way there.
         let rested = self.rest.is_some_and(|(_, ticks)| ticks >= REST_TICKS);
         if rested
@@ -540,7 +593,15 @@ impl<'a> JointSpaceProxy<'a> {
         {
             let budget = self.params.search_iterations as u32;
             if let Some(goal) = self.search(hip_in_robot, budget) {
-                self.goal = Some((goal, self.distance_to(&goal), 0));
+                let first_rad = self.distance_to(&goal);
+                self.goal = Some(Transit {
+                    goal,
+                    first_rad,
+                    closest_rad: first_rad,
+                    nearest_rad: first_rad,
+                    since_nearer: 0,
+                    wall_in_robot: self.arm.point_in_root(&self.q) + self.felt_offset,
+                });
             }
         }
         self.contact(hip_in_robot)
@@ -763,6 +824,7 @@ impl<'a> JointSpaceProxy<'a> {
             orientation_limited: orientation_error_rad >= 0.9 * tolerance,
             speed_limited: self.speed_limited,
             orientation_error_rad,
+            felt_in_robot: proxy + self.felt_offset,
         }
     }
 
