@@ -14,6 +14,8 @@ mod serve;
 mod table;
 #[cfg(feature = "figures")]
 mod view;
+#[cfg(feature = "figures")]
+mod view_json;
 mod whole;
 #[cfg(feature = "figures")]
 mod whole_view;

@@ -23,6 +23,7 @@ use limen::sampling::{sample_boundary, JointLimitCloud};
 use limen::simulation::{scripts, ClosedLoop};
 
 use super::load_arm;
+use super::view_json::{point, range_deg, round, to_json, Frame, Meta, SurfaceMeta};
 
 #[derive(Args, Debug)]
 pub struct ViewArgs {
@@ -305,20 +306,17 @@ fn hex(s: Surface) -> String {
 
 fn meta_json(arm: &UrdfArm, cloud: &JointLimitCloud, mapping: &DeviceMapping) -> String {
     let table = cloud.surface_table();
-    let surfaces: Vec<String> = table
+    let surfaces = table
         .surfaces()
-        .map(|s| {
-            format!(
-                "{{\"code\":{},\"name\":\"{}\",\"colour\":\"{}\",\"count\":{}}}",
-                s.code(),
-                table.label(s),
-                hex(s),
-                cloud.count(s)
-            )
+        .map(|s| SurfaceMeta {
+            code: s.code(),
+            name: table.label(s),
+            colour: hex(s),
+            count: cloud.count(s),
         })
         .collect();
     // Each limited joint's range, degrees, in the arm's joint values (URDF).
-    let limits: Vec<String> = (0..arm.joint_count())
+    let limits_deg = (0..arm.joint_count())
         .map(|j| {
             let (mut lo, mut hi) = (f64::NEG_INFINITY, f64::INFINITY);
             for l in arm.limits().iter().filter(|l| l.joint == j) {
@@ -327,23 +325,18 @@ fn meta_json(arm: &UrdfArm, cloud: &JointLimitCloud, mapping: &DeviceMapping) ->
                     Side::Max => hi = hi.min(l.bound_rad),
                 }
             }
-            let finite = |x: f64, d: f64| if x.is_finite() { x.to_degrees() } else { d };
-            format!("[{:.3},{:.3}]", finite(lo, -180.0), finite(hi, 180.0))
+            range_deg(lo, hi)
         })
         .collect();
-    let names: Vec<String> = (0..arm.joint_count())
-        .map(|j| format!("\"{}\"", arm.joint_name(j)))
-        .collect();
-    format!(
-        "{{\"frame\":\"{}\",\"spacing_m\":{},\"points\":{},\"surfaces\":[{}],\"limits_deg\":[{}],\"joint_names\":[{}],\"device_scale\":{}}}",
-        cloud.frame(),
-        cloud.spacing_m(),
-        cloud.len(),
-        surfaces.join(","),
-        limits.join(","),
-        names.join(","),
-        mapping.scale
-    )
+    to_json(&Meta {
+        frame: cloud.frame(),
+        spacing_m: cloud.spacing_m(),
+        points: cloud.len(),
+        surfaces,
+        limits_deg,
+        joint_names: (0..arm.joint_count()).map(|j| arm.joint_name(j)).collect(),
+        device_scale: mapping.scale,
+    })
 }
 
 /// `u32 n`, `n x 3 f32` positions (metres, arm frame), `n u8` surface codes; little-endian.
@@ -360,10 +353,6 @@ fn cloud_bin(cloud: &JointLimitCloud) -> Vec<u8> {
     out
 }
 
-pub(super) fn v3(p: &[f64; 3]) -> String {
-    format!("[{:.5},{:.5},{:.5}]", p[0], p[1], p[2])
-}
-
 /// One frame of the stream: the tick's HIP, proxy, force, joints, active limits, the arm's
 /// joint origins and the local cloud, as JSON.
 pub(super) fn frame_json(
@@ -377,44 +366,33 @@ pub(super) fn frame_json(
 ) -> String {
     let proxy = out.proxy_in_robot;
     let q = out.command.actuated();
-    let mut local = Vec::new();
+    let mut frame = Frame::of(out, config, session, ticks);
     for i in retrieval
         .around(&limen::arm::feasible_configuration_near(arm, &proxy), 0.02)
         .points(cloud)
     {
-        if (cloud.position(i) - proxy).norm() <= 0.02 && local.len() < 3000 {
-            let p = cloud.positions()[i];
-            local.push(format!("{:.4},{:.4},{:.4}", p[0], p[1], p[2]));
+        if (cloud.position(i) - proxy).norm() <= 0.02 && frame.local.len() < 3 * 3000 {
+            frame
+                .local
+                .extend(cloud.positions()[i].iter().map(|c| round(*c, 4)));
         }
     }
-    let force_robot = config.mapping.rotation * out.force_in_device_n;
     // The arm drawn from its chain: every joint origin and the commanded point.
-    let joints: Vec<String> = arm
+    frame.joints = arm
         .link_points(&q)
         .iter()
-        .map(|p| v3(&[p.x, p.y, p.z]))
+        .map(|p| point(&p.coords))
         .collect();
     let table = arm.surfaces();
-    let active: Vec<String> = out
+    frame.active = out
         .active
         .iter()
-        .map(|s| format!("\"{}\"", table.label(s)))
+        .map(|s| table.label(s).to_string())
         .collect();
-    let theta: Vec<String> = (0..arm.joint_count())
-        .map(|j| format!("{:.2}", out.command.theta_rad[j].to_degrees()))
+    frame.theta_deg = (0..arm.joint_count())
+        .map(|j| round(out.command.theta_rad[j].to_degrees(), 2))
         .collect();
-    format!(
-        "{{\"tick\":{ticks},\"session\":\"{session}\",\"state\":\"{}\",\"hip\":{},\"proxy\":{},\"force_n\":{:.4},\"force_robot\":{},\"theta_deg\":[{}],\"active\":[{}],\"joints\":[{}],\"local\":[{}]}}",
-        out.state.name(),
-        v3(&[out.hip_in_robot.x, out.hip_in_robot.y, out.hip_in_robot.z]),
-        v3(&[proxy.x, proxy.y, proxy.z]),
-        out.force_in_device_n.norm(),
-        v3(&[force_robot.x, force_robot.y, force_robot.z]),
-        theta.join(","),
-        active.join(","),
-        joints.join(","),
-        local.join(",")
-    )
+    to_json(&frame)
 }
 
 fn serve(

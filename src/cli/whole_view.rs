@@ -17,7 +17,8 @@ use limen::haptics::{
 };
 use limen::simulation::{whole_scripts, WholeClosedLoop};
 
-use super::view::{serve_statics, v3};
+use super::view::serve_statics;
+use super::view_json::{point, range_deg, round, to_json, Frame, Meta};
 
 /// `limen view --arm WHOLE.toml`: the whole arm's demo sessions at real time.
 pub fn run(
@@ -119,35 +120,24 @@ fn no_cloud() -> Vec<u8> {
 /// `/meta.json`: the root frame, no surfaces, every joint's range (degrees, URDF values;
 /// +-180 shown for a joint without one) and name.
 fn meta_json(arm: &WholeArm, mapping: &DeviceMapping) -> String {
-    let finite = |x: f64, d: f64| if x.is_finite() { x.to_degrees() } else { d };
-    let limits: Vec<String> = arm
-        .joints()
-        .iter()
-        .map(|j| {
-            format!(
-                "[{:.3},{:.3}]",
-                finite(j.lower_rad, -180.0),
-                finite(j.upper_rad, 180.0)
-            )
-        })
-        .collect();
-    let names: Vec<String> = arm
-        .joints()
-        .iter()
-        .map(|j| format!("\"{}\"", j.name))
-        .collect();
-    format!(
-        "{{\"frame\":\"{}\",\"spacing_m\":0,\"points\":0,\"surfaces\":[],\"limits_deg\":[{}],\"joint_names\":[{}],\"device_scale\":{}}}",
-        arm.chain().root_link,
-        limits.join(","),
-        names.join(","),
-        mapping.scale
-    )
+    to_json(&Meta {
+        frame: &arm.chain().root_link,
+        spacing_m: 0.0,
+        points: 0,
+        surfaces: Vec::new(),
+        limits_deg: arm
+            .joints()
+            .iter()
+            .map(|j| range_deg(j.lower_rad, j.upper_rad))
+            .collect(),
+        joint_names: arm.joints().iter().map(|j| j.name.as_str()).collect(),
+        device_scale: mapping.scale,
+    })
 }
 
 /// One frame: as the three-joint view's, with every joint of the arm, and the active
-/// limits named `joint:min` / `joint:max` (or `reach` when the proxy is held back by
-/// neither).
+/// limits as the tick log names them (`joint:min` / `joint:max`, then `orientation`,
+/// `speed`, or `reach` when the proxy is held back by none of those).
 fn frame_json(
     arm: &WholeArm,
     config: &TickConfig,
@@ -156,36 +146,29 @@ fn frame_json(
     ticks: u64,
 ) -> String {
     let q = arm.from_driver_values(&out.command_joints_rad);
-    let joints: Vec<String> = arm
+    let mut frame = Frame::of(out, config, session, ticks);
+    frame.joints = arm
         .link_points(&q)
         .iter()
-        .map(|p| v3(&[p.x, p.y, p.z]))
+        .map(|p| point(&p.coords))
         .collect();
-    let names = JointLimitSet(u32::from(out.active.bits())).names(arm);
-    let active: Vec<String> = if names.is_empty() {
-        if out.state == limen::haptics::ProxyState::Free {
-            Vec::new()
-        } else {
-            vec!["\"reach\"".to_string()]
-        }
-    } else {
-        names.split('+').map(|n| format!("\"{n}\"")).collect()
-    };
-    let theta: Vec<String> = q[..arm.dof()]
+    // The bridge's tick carries the joint limits as bits (joint k's lower end bit 2k, its
+    // upper end bit 2k + 1) and the orientation and speed flags.
+    let label = limen::simulation::limits_label(
+        arm,
+        out.state,
+        JointLimitSet(u32::from(out.active.bits())),
+        out.orientation_limited,
+        out.speed_limited,
+    );
+    frame.active = label
+        .split('+')
+        .filter(|w| !w.is_empty() && *w != "-")
+        .map(str::to_string)
+        .collect();
+    frame.theta_deg = q[..arm.dof()]
         .iter()
-        .map(|v| format!("{:.2}", v.to_degrees()))
+        .map(|v| round(v.to_degrees(), 2))
         .collect();
-    let force_robot = config.mapping.rotation * out.force_in_device_n;
-    let p = out.proxy_in_robot;
-    format!(
-        "{{\"tick\":{ticks},\"session\":\"{session}\",\"state\":\"{}\",\"hip\":{},\"proxy\":{},\"force_n\":{:.4},\"force_robot\":{},\"theta_deg\":[{}],\"active\":[{}],\"joints\":[{}],\"local\":[]}}",
-        out.state.name(),
-        v3(&[out.hip_in_robot.x, out.hip_in_robot.y, out.hip_in_robot.z]),
-        v3(&[p.x, p.y, p.z]),
-        out.force_in_device_n.norm(),
-        v3(&[force_robot.x, force_robot.y, force_robot.z]),
-        theta.join(","),
-        active.join(","),
-        joints.join(",")
-    )
+    to_json(&frame)
 }

@@ -217,7 +217,8 @@ test("the live view draws an arm positioned by all of its joints", { timeout: 30
       const [lo, hi] = meta.limits_deg[j];
       assert.ok(v >= lo - 0.1 && v <= hi + 0.1, `panda_joint${j + 1} at ${v}, range ${lo} to ${hi}`);
     });
-    // The sessions reach a limit: an active limit is named (a joint's end, or the reach).
+    // The sessions reach a limit: what holds the proxy back is named as the tick log names
+    // it (a joint's end, the orientation, the joints' speeds, or the reach).
     const named = await page.waitForFunction(
       () => {
         const t = document.getElementById("active").textContent;
@@ -227,7 +228,10 @@ test("the live view draws an arm positioned by all of its joints", { timeout: 30
       { timeout: 120000 },
     );
     const text = await named.jsonValue();
-    assert.ok(/panda_joint\d:(min|max)|reach|orientation/.test(text), `active: ${text}`);
+    assert.ok(
+      text.split(", ").every((w) => /^(panda_joint\d:(min|max)|reach|orientation|speed)$/.test(w)),
+      `active: ${text}`,
+    );
     assert.deepEqual(errors, [], "no errors on the page");
   } finally {
     if (browser) await browser.close();
