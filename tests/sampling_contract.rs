@@ -351,3 +351,34 @@ fn unreachable_surfaces_are_reported_and_truly_unreachable() {
         }
     }
 }
+
+/// `refine_holes` reports its progress through both of its stages, sampling then
+/// measuring the gaps, each counted up to its total (a long `limen sample` shows a line
+/// for each instead of falling silent while it measures).
+#[test]
+fn refining_reports_the_sampling_and_the_gap_measurement() {
+    use limen::sampling::{refine_holes, SamplingOptions, Stage};
+    let events = std::sync::Mutex::new(Vec::new());
+    let (cloud, gaps, _) = refine_holes(&arm(), &SamplingOptions::new(0.01), 3000, &mut |p| {
+        events.lock().unwrap().push(p)
+    })
+    .unwrap();
+    let events = events.into_inner().unwrap();
+    assert!(!cloud.is_empty() && !gaps.surfaces.is_empty());
+    let first_gap = events
+        .iter()
+        .position(|p| p.stage == Stage::MeasuringGaps)
+        .expect("the gap measurement reports its progress");
+    assert!(first_gap > 0 && events[0].stage == Stage::Sampling);
+    for stage in [Stage::Sampling, Stage::MeasuringGaps] {
+        let of: Vec<_> = events.iter().filter(|p| p.stage == stage).collect();
+        assert!(of.iter().all(|p| p.done <= p.total), "{stage:?}");
+        let last = of.last().unwrap();
+        assert!(
+            last.done * 10 >= last.total * 9,
+            "{stage:?} ends at {} of {}",
+            last.done,
+            last.total
+        );
+    }
+}

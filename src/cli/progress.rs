@@ -25,6 +25,17 @@ impl ProgressLine {
         }
     }
 
+    /// Report `done` of `total` of the work called `label` (the line is relabelled when
+    /// the work moves on to another stage).
+    pub fn update_as(&mut self, label: &'static str, done: u64, total: u64) {
+        if label != self.label {
+            self.finish();
+            self.label = label;
+            self.last = None;
+        }
+        self.update(done, total);
+    }
+
     /// Report `done` of `total`.
     pub fn update(&mut self, done: u64, total: u64) {
         if !self.enabled || self.started.elapsed() < Duration::from_millis(300) {

@@ -51,7 +51,7 @@ pub fn run(args: SampleArgs) -> Result<()> {
     // sampled again on a finer grid, and a hole that remains is an error.
     let (cloud, gaps, rounds) = if args.gap_probes > 0 {
         let (cloud, gaps, rounds) = refine_holes(arm, &options, args.gap_probes, &mut |p| {
-            bar.update(p.done, p.total)
+            bar.update_as(p.stage.name(), p.done, p.total)
         })?;
         (cloud, Some(gaps), rounds)
     } else {

@@ -139,6 +139,7 @@ pub fn measure_gaps<A: ArmModel + ?Sized>(
             gap.probes += 1;
             if gap.probes % 1024 == 0 {
                 progress(Progress {
+                    stage: super::sampler::Stage::MeasuringGaps,
                     done: (k * probes_per_face + gap.probes) as u64,
                     total,
                 });

@@ -12,5 +12,5 @@ pub use face::FaceGrid;
 pub use increments::{chord_angle, increment_for};
 pub use sampler::{
     available_memory_bytes, refine_holes, sample_boundary, sample_boundary_with, Progress,
-    SamplingOptions, REFINE_ROUNDS, SLACK_TOLERANCE_RAD,
+    SamplingOptions, Stage, REFINE_ROUNDS, SLACK_TOLERANCE_RAD,
 };

@@ -22,12 +22,33 @@ pub const SLACK_TOLERANCE_RAD: f64 = 1e-12;
 /// Memory per sample while sampling (positions, angles, label and build scratch), bytes.
 const BYTES_PER_SAMPLE: u64 = 112;
 
-/// Where the sampler has got to, for progress bars.
+/// Which part of the work a [`Progress`] counts.
+#[derive(Copy, Clone, Debug, PartialEq, Eq)]
+pub enum Stage {
+    /// Sampling the surfaces: grid points.
+    Sampling,
+    /// Measuring the cloud's gaps ([`measure_gaps`](super::gap::measure_gaps)): probes.
+    MeasuringGaps,
+}
+
+impl Stage {
+    /// `sampling` or `measuring gaps`, for a progress line.
+    pub fn name(self) -> &'static str {
+        match self {
+            Stage::Sampling => "sampling",
+            Stage::MeasuringGaps => "measuring gaps",
+        }
+    }
+}
+
+/// Where the work has got to, for progress bars.
 #[derive(Copy, Clone, Debug)]
 pub struct Progress {
-    /// Grid points done.
+    /// What is being counted.
+    pub stage: Stage,
+    /// Grid points (or probes) done.
     pub done: u64,
-    /// Grid points in all.
+    /// Grid points (or probes) in all.
     pub total: u64,
 }
 
@@ -142,7 +163,11 @@ pub fn sample_boundary_with<A: ArmModel + ?Sized>(
                 let cells = sampler.grid.cell_count() as u64;
                 let d = done.fetch_add(cells, std::sync::atomic::Ordering::Relaxed) + cells;
                 if let Ok(mut p) = progress.lock() {
-                    (*p)(Progress { done: d, total });
+                    (*p)(Progress {
+                        stage: Stage::Sampling,
+                        done: d,
+                        total,
+                    });
                 }
                 if let Ok(mut r) = results.lock() {
                     r[face] = Some(part);
@@ -576,7 +601,7 @@ pub fn refine_holes<A: ArmModel + ?Sized>(
     let mut round = 0;
     loop {
         let cloud = sample_boundary_with(arm, &options, progress)?;
-        let gaps = super::gap::measure_gaps(arm, &cloud, probes, 1, &mut |_| {});
+        let gaps = super::gap::measure_gaps(arm, &cloud, probes, 1, progress);
         let holes: Vec<_> = gaps
             .surfaces
             .iter()
