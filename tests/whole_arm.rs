@@ -325,8 +325,10 @@ fn a_joint_limit_is_felt_and_named() {
         let hip = start + Vector3::new(f64::from(i) * 1e-4, 0.0, 0.0);
         c = p.update(&hip);
     }
-    let names = c.active.names(&arm);
+    let names = arm.surfaces().set_label(c.active);
     assert_eq!(names, "panda_joint4:max");
+    // As docs/protocol.md numbers the bits: joint k's upper end is bit 2k + 1 (k = 3).
+    assert_eq!(c.active.bits(), 1 << 7);
     assert!((c.q_rad[3] - (-100f64).to_radians()).abs() < 1e-9);
     assert_eq!(c.state, ProxyState::Contact);
     assert!(arm.within_limits(&c.q_rad));
@@ -706,7 +708,7 @@ fn no_wall_where_the_arm_can_go() {
                     } else {
                         "about the home"
                     },
-                    out.active.names(&a.arm)
+                    a.arm.surfaces().set_label(out.active)
                 )
             };
             assert_eq!(out.state, ProxyState::Free, "{} at {target}", a.file);

@@ -13,6 +13,7 @@ use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 
 use super::chain::Chain;
 use super::model::RateLimit;
+use super::surface::{Side, Surface, SurfaceEntry, SurfaceKind, SurfaceTable};
 use super::urdf_arm::{check_hold, joint_range, joint_rate, JointSettings, MAX_CHAIN_JOINTS};
 use crate::{Error, Result};
 
@@ -89,6 +90,7 @@ pub struct WholeArm {
     home: ChainConfiguration,
     orientation: Orientation,
     tool_at_home: UnitQuaternion<f64>,
+    surfaces: SurfaceTable,
 }
 
 impl WholeArm {
@@ -234,6 +236,12 @@ impl WholeArm {
                 ));
             }
         }
+        let surfaces = joint_ends(&joints).ok_or_else(|| {
+            Error::arm(
+                "urdf",
+                "two moving joints of the chain share a name; give each joint of the URDF its own",
+            )
+        })?;
         let mut arm = WholeArm {
             name: spec.name.clone(),
             urdf_source: spec.urdf_source.clone(),
@@ -243,6 +251,7 @@ impl WholeArm {
             home,
             orientation: spec.orientation,
             tool_at_home: UnitQuaternion::identity(),
+            surfaces,
         };
         arm.tool_at_home = arm.tool_in_root(&home).rotation;
         Ok(arm)
@@ -276,6 +285,23 @@ impl WholeArm {
     /// The moving joints, in chain order.
     pub fn joints(&self) -> &[WholeJoint] {
         &self.joints
+    }
+
+    /// The limits, as the three-joint arms' surfaces are named: joint k's lower end is
+    /// code `2k` (`joint:min`), its upper end `2k + 1` (`joint:max`), in chain order
+    /// (held joints included, never active).
+    pub fn surfaces(&self) -> &SurfaceTable {
+        &self.surfaces
+    }
+
+    /// The limit at joint `k`'s lower (`upper = false`) or upper end.
+    ///
+    /// # Panics
+    /// If `k >= dof()`, as indexing a slice does: the index is the caller's.
+    pub fn joint_end(&self, k: usize, upper: bool) -> Surface {
+        assert!(k < self.dof(), "joint {k} of {}", self.dof());
+        Surface::from_code((2 * k + usize::from(upper)) as u8)
+            .expect("at most MAX_CHAIN_JOINTS joints: two codes each fit Surface::MAX")
     }
 
     /// Where the arm starts.
@@ -401,4 +427,23 @@ impl WholeArm {
         }
         out
     }
+}
+
+/// The surface table of `joints`' ends: joint k's lower end code `2k`, its upper end
+/// `2k + 1`, named `joint:min` and `joint:max`; None where two joints share a name.
+fn joint_ends(joints: &[WholeJoint]) -> Option<SurfaceTable> {
+    let entries = joints
+        .iter()
+        .flat_map(|j| {
+            [Side::Min, Side::Max].map(|side| SurfaceEntry {
+                name: format!("{}:{}", j.name, side.name()),
+                label: format!("{}:{}", j.name, side.name()),
+                kind: SurfaceKind::Joint {
+                    joint: j.name.clone(),
+                    side,
+                },
+            })
+        })
+        .collect();
+    SurfaceTable::new(entries)
 }

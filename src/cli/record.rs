@@ -240,12 +240,10 @@ impl LiveArm<'_> {
                 let position = arm.from_driver_values(&out.command_joints_rad);
                 // driver_sign is +1 or -1: its own inverse.
                 let velocity = arm.driver_rates(&out.command_joints_velocity_rad_s);
-                // The bridge's tick carries the joint limits as bits (joint k's lower end
-                // bit 2k, its upper end bit 2k + 1) and the orientation and speed flags.
                 let limits = limen::simulation::limits_label(
                     arm,
                     out.state,
-                    limen::haptics::JointLimitSet(u32::from(out.active.bits())),
+                    out.active,
                     out.orientation_limited,
                     out.speed_limited,
                 );

@@ -12,8 +12,7 @@ use std::time::{Duration, Instant};
 use anyhow::Result;
 use limen::arm::{LoadedWholeArm, WholeArm};
 use limen::haptics::{
-    DeviceMapping, DevicePreset, JointLimitSet, JointSpaceParams, TickConfig, TickOutput,
-    WholeArmTeleoperator,
+    DeviceMapping, DevicePreset, JointSpaceParams, TickConfig, TickOutput, WholeArmTeleoperator,
 };
 use limen::simulation::{whole_scripts, WholeClosedLoop};
 
@@ -152,12 +151,10 @@ fn frame_json(
         .iter()
         .map(|p| point(&p.coords))
         .collect();
-    // The bridge's tick carries the joint limits as bits (joint k's lower end bit 2k, its
-    // upper end bit 2k + 1) and the orientation and speed flags.
     let label = limen::simulation::limits_label(
         arm,
         out.state,
-        JointLimitSet(u32::from(out.active.bits())),
+        out.active,
         out.orientation_limited,
         out.speed_limited,
     );

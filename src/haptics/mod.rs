@@ -31,7 +31,7 @@ pub use box_limiter::BoxLimiter;
 pub use choice::RendererChoice;
 pub use device::{DeviceMapping, DevicePreset};
 pub use exact::{ExactParams, ExactRenderer};
-pub use joint_space::{JointContact, JointLimitSet, JointSpaceParams, JointSpaceProxy};
+pub use joint_space::{JointContact, JointSpaceParams, JointSpaceProxy};
 pub use limiter::{CommandLimiter, CommandStep};
 pub use offset::{base_angles, base_limit, offset_positions, outward_normal_at, outward_normals};
 pub use proxy::{CloudRenderer, Neighbourhood, ProxyParams};

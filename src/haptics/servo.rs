@@ -7,7 +7,7 @@ use nalgebra::Point3;
 use super::renderer::Renderer;
 use super::tick::{Teleoperator, TickOutput};
 use super::whole_tick::{WholeArmTeleoperator, WholeTickOutput};
-use crate::arm::{ArmModel, JointAngles, SurfaceSet, MAX_CHAIN_JOINTS};
+use crate::arm::{ArmModel, JointAngles, MAX_CHAIN_JOINTS};
 
 /// A teleoperation tick as the bridge uses it. Never allocates.
 pub trait Servo {
@@ -67,21 +67,14 @@ impl<A: ArmModel + ?Sized, R: Renderer> Servo for Teleoperator<'_, A, R> {
 impl WholeTickOutput {
     /// The same tick as a [`TickOutput`], nothing dropped: `command` holds the first four
     /// joints (URDF values), `command_rad` and `proxy_q_rad` every joint, `command_joints_rad`
-    /// every joint in the controller's convention, `active` the joint limits as bits
-    /// (joint k's lower end bit 2k, its upper end bit 2k + 1).
+    /// every joint in the controller's convention, `active` the joint limits as
+    /// [`WholeArm::surfaces`](crate::arm::WholeArm::surfaces) numbers them (joint k's lower
+    /// end code 2k, its upper end 2k + 1).
     pub fn to_tick_output(&self) -> TickOutput {
         let mut theta_rad = [0.0; 4];
         theta_rad.copy_from_slice(&self.command_rad[..4]);
         let mut velocity = [0.0; 4];
         velocity.copy_from_slice(&self.command_velocity_rad_s[..4]);
-        let mut active = SurfaceSet::EMPTY;
-        for bit in 0..16u8 {
-            if self.active.0 & (1 << bit) != 0 {
-                if let Some(s) = crate::arm::Surface::from_code(bit) {
-                    active.insert(s);
-                }
-            }
-        }
         TickOutput {
             tick: self.tick,
             input_valid: self.input_valid,
@@ -95,7 +88,7 @@ impl WholeTickOutput {
             command_velocity_rad_s: velocity,
             command_joints_velocity_rad_s: self.command_driver_velocity_rad_s,
             lag_m: self.lag_m,
-            active,
+            active: self.active,
             state: self.state,
             penetration_m: self.penetration_m,
             proxy_q_rad: self.proxy_q_rad,

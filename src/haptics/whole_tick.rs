@@ -16,10 +16,10 @@ use nalgebra::{Point3, Vector3};
 
 use super::box_limiter::BoxLimiter;
 use super::gate::ForceGate;
-use super::joint_space::{JointLimitSet, JointSpaceParams, JointSpaceProxy};
+use super::joint_space::{JointSpaceParams, JointSpaceProxy};
 use super::renderer::ProxyState;
 use super::tick::{lag, TickConfig};
-use crate::arm::{ChainConfiguration, WholeArm};
+use crate::arm::{ChainConfiguration, SurfaceSet, WholeArm};
 use crate::{Error, Result};
 
 /// Everything one whole-arm tick produced.
@@ -56,8 +56,9 @@ pub struct WholeTickOutput {
     /// How far the arm at the command lags the proxy's point, robot frame, metres (0 but
     /// for rounding: the command is the proxy's configuration).
     pub lag_m: f64,
-    /// Joints at an end of their range holding the proxy back (empty while free).
-    pub active: JointLimitSet,
+    /// Joints at an end of their range holding the proxy back (empty while free), as
+    /// [`WholeArm::surfaces`] names them.
+    pub active: SurfaceSet,
     /// Whether a joint's velocity or acceleration limit held the proxy back (the stylus
     /// moved faster, or turned harder, than the arm can follow).
     pub speed_limited: bool,
@@ -216,7 +217,7 @@ impl<'a> WholeArmTeleoperator<'a> {
             // The limits holding the proxy back: none while it reaches the stylus (a joint
             // may rest at an end of its range while the others follow).
             active: if contact.state == ProxyState::Free {
-                JointLimitSet::EMPTY
+                SurfaceSet::EMPTY
             } else {
                 contact.active
             },
@@ -262,7 +263,7 @@ impl<'a> WholeArmTeleoperator<'a> {
             command_velocity_rad_s: *self.limiter.velocity_rad_s(),
             command_driver_velocity_rad_s: arm.driver_rates(self.limiter.velocity_rad_s()),
             lag_m: 0.0,
-            active: JointLimitSet::EMPTY,
+            active: SurfaceSet::EMPTY,
             orientation_limited: false,
             speed_limited: false,
             orientation_error_rad: self.proxy.orientation_error_at(&q),

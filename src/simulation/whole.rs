@@ -9,8 +9,9 @@ use nalgebra::{Point3, Vector3};
 
 use super::operator::Hand;
 use super::sessions::{phase_target, Phase};
+use crate::arm::SurfaceSet;
 use crate::arm::{column_word, Orientation, WholeArm};
-use crate::haptics::{JointLimitSet, ProxyState, WholeArmTeleoperator, WholeTickOutput};
+use crate::haptics::{ProxyState, WholeArmTeleoperator, WholeTickOutput};
 use crate::simulation::TICK_COLUMNS_HEAD;
 
 /// How fast the scripted hand moves, metres per second (robot frame).
@@ -281,14 +282,19 @@ pub fn active_label(arm: &WholeArm, out: &WholeTickOutput) -> String {
 pub fn limits_label(
     arm: &WholeArm,
     state: ProxyState,
-    active: JointLimitSet,
+    active: SurfaceSet,
     orientation_limited: bool,
     speed_limited: bool,
 ) -> String {
     if state == ProxyState::Free {
         return "-".to_string();
     }
-    let mut label = active.names(arm);
+    let table = arm.surfaces();
+    let mut label = active
+        .iter()
+        .map(|s| table.label(s))
+        .collect::<Vec<_>>()
+        .join("+");
     for (on, word) in [
         (orientation_limited, "orientation"),
         (speed_limited, "speed"),

@@ -29,7 +29,7 @@
 
 use nalgebra::{Matrix6, Point3, UnitQuaternion, Vector3, Vector6};
 
-use crate::arm::{ChainConfiguration, Orientation, WholeArm, MAX_CHAIN_JOINTS};
+use crate::arm::{ChainConfiguration, Orientation, SurfaceSet, WholeArm, MAX_CHAIN_JOINTS};
 use crate::{Error, Result};
 
 use super::box_limiter::next_interval;
@@ -110,45 +110,6 @@ impl JointSpaceParams {
     }
 }
 
-/// Which limits hold the proxy back, as bits: joint k at its lower end is bit `2k`, at its
-/// upper end bit `2k + 1` (k in chain order of the moving joints).
-#[derive(Copy, Clone, Debug, Default, PartialEq, Eq)]
-pub struct JointLimitSet(pub u32);
-
-impl JointLimitSet {
-    /// No limit.
-    pub const EMPTY: JointLimitSet = JointLimitSet(0);
-
-    /// Whether joint `k` is at its lower (`upper = false`) or upper end.
-    pub fn contains(self, k: usize, upper: bool) -> bool {
-        k < 16 && self.0 & (1 << (2 * k + usize::from(upper))) != 0
-    }
-
-    fn insert(&mut self, k: usize, upper: bool) {
-        if k < 16 {
-            self.0 |= 1 << (2 * k + usize::from(upper));
-        }
-    }
-
-    /// Whether no joint is at a limit.
-    pub fn is_empty(self) -> bool {
-        self.0 == 0
-    }
-
-    /// The names, `joint:min` or `joint:max`, joined by `+` (empty when none).
-    pub fn names(self, arm: &WholeArm) -> String {
-        let mut out = Vec::new();
-        for (k, j) in arm.joints().iter().enumerate() {
-            for (upper, side) in [(false, "min"), (true, "max")] {
-                if self.contains(k, upper) {
-                    out.push(format!("{}:{side}", j.name));
-                }
-            }
-        }
-        out.join("+")
-    }
-}
-
 /// The joint-space proxy's answer for one tick.
 #[derive(Copy, Clone, Debug, PartialEq)]
 pub struct JointContact {
@@ -162,8 +123,9 @@ pub struct JointContact {
     pub velocity_rad_s: ChainConfiguration,
     /// `free` while the proxy reaches the stylus, else `contact`.
     pub state: ProxyState,
-    /// The joints at an end of their range.
-    pub active: JointLimitSet,
+    /// The joints at an end of their range ([`WholeArm::surfaces`]: joint k's lower end
+    /// code `2k`, its upper end `2k + 1`).
+    pub active: SurfaceSet,
     /// Whether the tool's orientation is at the edge of its tolerance.
     pub orientation_limited: bool,
     /// Whether a joint's velocity or acceleration limit held the proxy back this tick
@@ -792,16 +754,16 @@ impl<'a> JointSpaceProxy<'a> {
     pub(crate) fn contact(&self, hip_in_robot: &Point3<f64>) -> JointContact {
         let tool = self.arm.tool_in_root(&self.q);
         let proxy = Point3::from(tool.translation.vector);
-        let mut active = JointLimitSet::EMPTY;
+        let mut active = SurfaceSet::EMPTY;
         for (k, j) in self.arm.joints().iter().enumerate() {
             if !self.free[k] {
                 continue;
             }
             if self.q[k] <= j.lower_rad {
-                active.insert(k, false);
+                active.insert(self.arm.joint_end(k, false));
             }
             if self.q[k] >= j.upper_rad {
-                active.insert(k, true);
+                active.insert(self.arm.joint_end(k, true));
             }
         }
         let (orientation_error_rad, tolerance) = match self.arm.orientation() {
