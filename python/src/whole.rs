@@ -286,14 +286,7 @@ pub(crate) fn tick_dict<'py>(
     // As the tick log's `active` column: the joint limits, then `orientation` and `speed`
     // when those hold the proxy back, `reach` when only the arm's reach does.
     let active = limen::simulation::active_label(arm, out);
-    d.set_item(
-        "active",
-        active
-            .split('+')
-            .filter(|s| !s.is_empty() && *s != "-")
-            .map(str::to_string)
-            .collect::<Vec<_>>(),
-    )?;
+    d.set_item("active", limen::simulation::label_words(&active))?;
     d.set_item("input_valid", out.input_valid)?;
     d.set_item("speed_limited", out.speed_limited)?;
     d.set_item("orientation_limited", out.orientation_limited)?;

@@ -176,21 +176,12 @@ pub fn record_whole(
     record_sessions(path, &arm, None, sessions, period_s, |out| {
         (
             out.to_tick_output(),
-            active_words(&limen::simulation::active_label(whole, out)),
+            limen::simulation::label_words(&limen::simulation::active_label(whole, out)),
             names.clone(),
             out.command_rad[..n].to_vec(),
             out.command_velocity_rad_s[..n].to_vec(),
         )
     })
-}
-
-/// A tick log's `active` label (`a+b`, `-` when free) as its words.
-fn active_words(label: &str) -> Vec<String> {
-    label
-        .split('+')
-        .filter(|s| !s.is_empty() && *s != "-")
-        .map(str::to_string)
-        .collect()
 }
 
 /// The arm of a live recording (`limen serve --record`): its ticks come through the
@@ -251,7 +242,7 @@ impl LiveArm<'_> {
                     arm.joints().iter().map(|j| j.name.clone()).collect(),
                     position[..n].to_vec(),
                     velocity[..n].to_vec(),
-                    active_words(&limits),
+                    limen::simulation::label_words(&limits),
                 )
             }
         }

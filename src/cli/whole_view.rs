@@ -158,11 +158,7 @@ fn frame_json(
         out.orientation_limited,
         out.speed_limited,
     );
-    frame.active = label
-        .split('+')
-        .filter(|w| !w.is_empty() && *w != "-")
-        .map(str::to_string)
-        .collect();
+    frame.active = limen::simulation::label_words(&label);
     frame.theta_deg = q[..arm.dof()]
         .iter()
         .map(|v| round(v.to_degrees(), 2))

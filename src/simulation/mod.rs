@@ -14,6 +14,7 @@ pub use sessions::{
     SessionSummary,
 };
 pub use whole::{
-    active_label, limits_label, orientation_word, reach_along, run_whole, whole_scripts,
-    whole_tick_columns, write_whole_ticks_csv, WholeClosedLoop, WholeScript, WholeSummary,
+    active_label, label_words, limits_label, orientation_word, reach_along, run_whole,
+    whole_scripts, whole_tick_columns, write_whole_ticks_csv, WholeClosedLoop, WholeScript,
+    WholeSummary,
 };

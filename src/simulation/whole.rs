@@ -312,6 +312,16 @@ pub fn limits_label(
     label
 }
 
+/// A limits label ([`active_label`], [`limits_label`]: `a+b`, `-` when free) as its
+/// words, as bags, Python and the live view list them.
+pub fn label_words(label: &str) -> Vec<String> {
+    label
+        .split('+')
+        .filter(|s| !s.is_empty() && *s != "-")
+        .map(str::to_string)
+        .collect()
+}
+
 /// How far a proxy goes from `start` along `direction` (unit) before the stylus, moving
 /// at 0.05 m/s, is 1 mm past it, metres (up to `max_m`): `proxy` takes the stylus's
 /// position (robot frame) and gives the proxy's. The reach the operator has before a

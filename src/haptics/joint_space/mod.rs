@@ -7,9 +7,9 @@
 //! A joint whose step would leave the box is pinned at the box's edge and the others
 //! solve for what is left (clamping, as in the saturation-in-the-null-space schemes), so
 //! the configuration is always within every limit. The force is the spring from the
-//! stylus to the proxy's point; the joint command is the proxy's configuration. Where the
-//! stylus moves faster, or turns harder, than the joints can follow, the lag is between
-//! the proxy and the stylus: felt.
+//! stylus to the proxy's point (the felt point, [`JointContact::felt_in_robot`]); the joint
+//! command is the proxy's configuration. Where the stylus moves faster, or turns harder,
+//! than the joints can follow, the lag is between the proxy and the stylus: felt.
 //!
 //! A proxy in motion cannot stop at once. Each tick it first brakes along its line in
 //! joint space (every joint's velocity scaled by one factor, as hard as the acceleration
@@ -21,11 +21,15 @@
 //! orientation on every tick, braking included, and a hold stops the proxy on its line.
 //!
 //! Where a configuration within the limits reaches the stylus, the proxy converges onto
-//! it within the tick's iterations and the operator feels nothing. Where none does, the
-//! proxy stays on the boundary of what the arm can reach from where it is: a joint pinned
-//! at a limit, the arm stretched, or the tool at the edge of its orientation tolerance.
-//! With more joints than the task needs (a Panda's 7 for 6), the spare motion, projected
-//! into the null space of the task, keeps the joints away from their limits.
+//! it within the tick's iterations and the operator feels nothing. Where none does from
+//! where the proxy is, the local step stays on the boundary of what the arm can reach
+//! from there: a joint pinned at a limit, the arm stretched, or the tool at the edge of
+//! its orientation tolerance. Where the stylus then rests, the re-seeded search
+//! ([`search`]) looks for a configuration elsewhere that reaches it, and the proxy moves
+//! there in joint space within the joints' limits ([`JointSpaceProxy::transit`]), the felt
+//! wall giving way along its normal as it goes. With more joints than the task needs (a
+//! Panda's 7 for 6), the spare motion, projected into the null space of the task, keeps
+//! the joints away from their limits.
 
 use nalgebra::{Matrix6, Point3, UnitQuaternion, Vector3, Vector6};
 
