@@ -741,7 +741,7 @@ fn the_wall_gives_way_along_its_normal() {
                 .wrapping_add(1442695040888963407);
             (seed >> 11) as f64 / (1u64 << 53) as f64
         };
-        let (mut rise, mut turn, mut gave_way) = (0.0f64, 0.0f64, 0);
+        let (mut rise, mut turn, mut gave_way, mut springs) = (0.0f64, 0.0f64, 0, 0);
         let mut rests = 0;
         while rests < 24 {
             let target = centre + Vector3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5) * 0.7;
@@ -758,7 +758,25 @@ fn the_wall_gives_way_along_its_normal() {
             // The search may start after 50 ticks of rest.
             let mut before = Vector3::zeros();
             for i in 0..6000 {
-                let f = t.tick(&hip).force_in_device_n;
+                let out = t.tick(&hip);
+                let f = out.force_in_device_n;
+                // At rest the force is the spring alone, and the depth beyond what the
+                // stylus feels is in the robot frame: the device's stretch times the scale.
+                if i > 0
+                    && out.state == ProxyState::Contact
+                    && f.norm() < 0.99 * config.device.max_force_n
+                    && out.force_scale == 1.0
+                {
+                    springs += 1;
+                    let spring =
+                        config.stiffness_n_per_m * out.penetration_m / config.mapping.scale;
+                    assert!(
+                        (f.norm() - spring).abs() < 1e-6,
+                        "{}: {} N against {spring} N",
+                        a.file,
+                        f.norm()
+                    );
+                }
                 if i == 50 {
                     before = f;
                     gave_way += usize::from(f.norm() > 0.5);
@@ -780,6 +798,11 @@ fn the_wall_gives_way_along_its_normal() {
         assert!(
             gave_way >= 8,
             "{}: only {gave_way} rests met a wall",
+            a.file
+        );
+        assert!(
+            springs > 1000,
+            "{}: {springs} ticks of the spring alone",
             a.file
         );
         assert!(

@@ -16,6 +16,8 @@ use nalgebra::{Point3, Vector3};
 
 use super::box_limiter::BoxLimiter;
 use super::gate::ForceGate;
+#[cfg(doc)]
+use super::joint_space::JointContact;
 use super::joint_space::{JointSpaceParams, JointSpaceProxy};
 use super::renderer::ProxyState;
 use super::tick::{lag, TickConfig};
@@ -69,7 +71,9 @@ pub struct WholeTickOutput {
     pub orientation_error_rad: f64,
     /// `free` while the proxy reaches the stylus, else `contact`.
     pub state: ProxyState,
-    /// How far the stylus is from the proxy, device frame, metres (0 when free).
+    /// How far the stylus is beyond what it feels, robot frame, metres (0 when free): its
+    /// distance from the felt point ([`JointContact::felt_in_robot`]), the three-joint
+    /// tick's depth along the normal where there is no surface.
     pub penetration_m: f64,
 }
 
@@ -180,7 +184,6 @@ impl<'a> WholeArmTeleoperator<'a> {
         } else {
             lag(&arm.point_in_root(&command), &contact.proxy_in_robot)
         };
-        let proxy_in_device = m.device_from_robot(&contact.proxy_in_robot);
         let felt_in_device = m.device_from_robot(&(contact.felt_in_robot + lag_in_robot));
         let spring = (felt_in_device - hip_in_device) * self.config.stiffness_n_per_m;
         let velocity = match self.last_hip_in_device {
@@ -194,10 +197,12 @@ impl<'a> WholeArmTeleoperator<'a> {
             -velocity * self.config.damping_n_s_per_m
         };
         let (force, scale) = self.gate.shape(spring + damping, elapsed_s, &self.config);
+        // As the three-joint tick's: the stylus's depth beyond what it feels, robot frame.
+        // With no surface, the depth along the spring: its distance from the felt point.
         let penetration_m = if contact.state == ProxyState::Free {
             0.0
         } else {
-            (proxy_in_device - hip_in_device).norm()
+            (contact.felt_in_robot - hip_in_robot).norm()
         };
         WholeTickOutput {
             tick,
