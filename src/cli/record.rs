@@ -231,13 +231,7 @@ impl LiveArm<'_> {
                 let position = arm.from_driver_values(&out.command_joints_rad);
                 // driver_sign is +1 or -1: its own inverse.
                 let velocity = arm.driver_rates(&out.command_joints_velocity_rad_s);
-                let limits = limen::simulation::limits_label(
-                    arm,
-                    out.state,
-                    out.active,
-                    out.orientation_limited,
-                    out.speed_limited,
-                );
+                let limits = limen::simulation::limits_label(arm, out);
                 (
                     arm.joints().iter().map(|j| j.name.clone()).collect(),
                     position[..n].to_vec(),

@@ -151,14 +151,7 @@ fn frame_json(
         .iter()
         .map(|p| point(&p.coords))
         .collect();
-    let label = limen::simulation::limits_label(
-        arm,
-        out.state,
-        out.active,
-        out.orientation_limited,
-        out.speed_limited,
-    );
-    frame.active = limen::simulation::label_words(&label);
+    frame.active = limen::simulation::label_words(&limen::simulation::limits_label(arm, out));
     frame.theta_deg = q[..arm.dof()]
         .iter()
         .map(|v| round(v.to_degrees(), 2))

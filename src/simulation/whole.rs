@@ -9,9 +9,8 @@ use nalgebra::{Point3, Vector3};
 
 use super::operator::Hand;
 use super::sessions::{phase_target, Phase};
-use crate::arm::SurfaceSet;
 use crate::arm::{column_word, Orientation, WholeArm};
-use crate::haptics::{ProxyState, WholeArmTeleoperator, WholeTickOutput};
+use crate::haptics::{ProxyState, TickOutput, WholeArmTeleoperator, WholeTickOutput};
 use crate::simulation::TICK_COLUMNS_HEAD;
 
 /// How fast the scripted hand moves, metres per second (robot frame).
@@ -267,37 +266,23 @@ pub fn run_whole(
 /// acceleration limit held it back (the stylus outran the arm), else `reach` (the arm at
 /// the edge of what it can reach from where it is); `-` when free.
 pub fn active_label(arm: &WholeArm, out: &WholeTickOutput) -> String {
-    limits_label(
-        arm,
-        out.state,
-        out.active,
-        out.orientation_limited,
-        out.speed_limited,
-    )
+    limits_label(arm, &out.to_tick_output())
 }
 
-/// The same from its parts: the proxy's `state`, the joints at an end of their range
-/// (`active`), and whether the orientation or a joint's speed held the proxy back (as a
-/// [`TickOutput`](crate::haptics::TickOutput) of the bridge carries them).
-pub fn limits_label(
-    arm: &WholeArm,
-    state: ProxyState,
-    active: SurfaceSet,
-    orientation_limited: bool,
-    speed_limited: bool,
-) -> String {
-    if state == ProxyState::Free {
+/// The same for a [`TickOutput`] of the arm (as the bridge's ticks come), which carries
+/// the joint limits and the orientation and speed flags too.
+pub fn limits_label(arm: &WholeArm, out: &TickOutput) -> String {
+    if out.state == ProxyState::Free {
         return "-".to_string();
     }
-    let table = arm.surfaces();
-    let mut label = active
-        .iter()
-        .map(|s| table.label(s))
-        .collect::<Vec<_>>()
-        .join("+");
+    let mut label = if out.active.is_empty() {
+        String::new()
+    } else {
+        arm.surfaces().set_label(out.active)
+    };
     for (on, word) in [
-        (orientation_limited, "orientation"),
-        (speed_limited, "speed"),
+        (out.orientation_limited, "orientation"),
+        (out.speed_limited, "speed"),
     ] {
         if on {
             if !label.is_empty() {

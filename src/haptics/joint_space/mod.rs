@@ -603,20 +603,21 @@ impl<'a> JointSpaceProxy<'a> {
         if self.distance_to(goal) < REACHED_M {
             return false;
         }
+        let allowed = match self.arm.orientation() {
+            Orientation::Held { tolerance_rad } => {
+                tolerance_rad.max(self.orientation_error_at(&self.q))
+            }
+            Orientation::Free => f64::INFINITY,
+        };
         // Slower down to braking (0): the last is taken even where a hold from it would
         // not stop within every range, as the local step takes its braking.
         for slower in [1.0, 0.5, 0.25, 0.1, 0.0] {
             let next = self.transit_step(goal, lo, hi, slower);
             let (rest, within) = self.stop_from(&next, &[0.0; MAX_CHAIN_JOINTS]);
+            // (The angle is 0 with the orientation free, within an infinite allowance.)
             let keeps = (within || slower == 0.0)
-                && match self.arm.orientation() {
-                    Orientation::Held { tolerance_rad } => {
-                        let allowed = tolerance_rad.max(self.orientation_error_at(&self.q));
-                        self.orientation_error_at(&next) <= allowed
-                            && self.orientation_error_at(&rest) <= allowed
-                    }
-                    Orientation::Free => true,
-                };
+                && self.orientation_error_at(&next) <= allowed
+                && self.orientation_error_at(&rest) <= allowed;
             if keeps {
                 self.q = next;
                 return true;
