@@ -222,9 +222,9 @@ fn messages_on(bytes: &[u8], topic: &str) -> Vec<(u64, Vec<u8>)> {
         .collect()
 }
 
-/// The velocities of a `sensor_msgs/msg/JointState` (read with the CDR reader: header,
-/// names, positions, then velocities).
-fn joint_velocities(data: &[u8]) -> Vec<f64> {
+/// The positions and velocities of a `sensor_msgs/msg/JointState` (read with the CDR
+/// reader: header, names, positions, then velocities).
+fn joint_arrays(data: &[u8]) -> (Vec<f64>, Vec<f64>) {
     let mut r = limen::ros::cdr::CdrReader::new(data).unwrap();
     r.i32().unwrap();
     r.u32().unwrap();
@@ -232,10 +232,19 @@ fn joint_velocities(data: &[u8]) -> Vec<f64> {
     for _ in 0..r.u32().unwrap() {
         r.string().unwrap();
     }
-    for _ in 0..r.u32().unwrap() {
-        r.f64().unwrap();
-    }
-    (0..r.u32().unwrap()).map(|_| r.f64().unwrap()).collect()
+    let mut values = || -> Vec<f64> { (0..r.u32().unwrap()).map(|_| r.f64().unwrap()).collect() };
+    let positions = values();
+    (positions, values())
+}
+
+/// The velocities of a `sensor_msgs/msg/JointState`.
+fn joint_velocities(data: &[u8]) -> Vec<f64> {
+    joint_arrays(data).1
+}
+
+/// The positions of a `sensor_msgs/msg/JointState`.
+fn joint_positions(data: &[u8]) -> Vec<f64> {
+    joint_arrays(data).0
 }
 
 /// `limen serve --record`: every state the bridge answers is a tick in the bag, in order,
@@ -391,18 +400,6 @@ fn limit_state(data: &[u8]) -> (String, Vec<String>, f64) {
     }
     r.bool().unwrap();
     (state, active, r.f64().unwrap())
-}
-
-/// The positions of a `sensor_msgs/msg/JointState`.
-fn joint_positions(data: &[u8]) -> Vec<f64> {
-    let mut r = limen::ros::cdr::CdrReader::new(data).unwrap();
-    r.i32().unwrap();
-    r.u32().unwrap();
-    r.string().unwrap();
-    for _ in 0..r.u32().unwrap() {
-        r.string().unwrap();
-    }
-    (0..r.u32().unwrap()).map(|_| r.f64().unwrap()).collect()
 }
 
 /// `limen serve --record` with an arm positioned by all its joints records what the demo's

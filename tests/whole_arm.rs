@@ -47,6 +47,25 @@ fn arms() -> &'static [Loaded] {
     })
 }
 
+/// The tick of `a` with the Omni and the file's device mapping, and its configuration.
+fn teleoperator(a: &'static Loaded) -> (TickConfig, WholeArmTeleoperator<'static>) {
+    let mut config = TickConfig::for_device(DevicePreset::OMNI);
+    config.mapping = a.mapping.clone();
+    let t = WholeArmTeleoperator::new(&a.arm, JointSpaceParams::default(), config.clone()).unwrap();
+    (config, t)
+}
+
+/// Uniform numbers in [0, 1) from `seed` (a 64-bit linear congruential generator), the
+/// same sequence on every run.
+fn uniform(mut seed: u64) -> impl FnMut() -> f64 {
+    move || {
+        seed = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        (seed >> 11) as f64 / (1u64 << 53) as f64
+    }
+}
+
 /// The file as plain TOML: the URDF, the root and tip links, the commanded point.
 fn oracle_of(file: &str) -> (urdf_rs::Robot, k::Chain<f64>, String, String, Point3<f64>) {
     let text = std::fs::read_to_string(arms_dir().join(file)).unwrap();
@@ -187,10 +206,7 @@ fn k_reaches(
 fn transparent_where_the_arm_can_follow() {
     for a in arms() {
         let (_, k_chain, ..) = oracle_of(a.file);
-        let mut config = TickConfig::for_device(DevicePreset::OMNI);
-        config.mapping = a.mapping.clone();
-        let mut t =
-            WholeArmTeleoperator::new(&a.arm, JointSpaceParams::default(), config.clone()).unwrap();
+        let (config, mut t) = teleoperator(a);
         let home_tool = a.arm.tool_in_root(a.arm.home());
         let centre = Point3::from(home_tool.translation.vector);
         let (mut worst_gap, mut worst_force, mut checked) = (0.0f64, 0.0f64, 0);
@@ -459,18 +475,10 @@ fn the_commanded_tool_keeps_its_orientation() {
             k_pose(&k_chain, &robot, &named, &root, &tip)
         };
         let held = tool(a.arm.home()).rotation;
-        let mut config = TickConfig::for_device(DevicePreset::OMNI);
-        config.mapping = a.mapping.clone();
-        let mut t =
-            WholeArmTeleoperator::new(&a.arm, JointSpaceParams::default(), config.clone()).unwrap();
+        let (config, mut t) = teleoperator(a);
         let home = tool(a.arm.home()) * point;
-        let mut seed = 28u64;
-        let mut unit = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64 - 0.5
-        };
+        let mut uniform_28 = uniform(28);
+        let mut unit = || uniform_28() - 0.5;
         let mut path = Vec::new();
         for _ in 0..12 {
             let jump = Vector3::new(unit(), unit(), unit()) * 0.8;
@@ -533,9 +541,7 @@ proptest! {
         repeat in 1usize..40,
     ) {
         let a = &arms()[which];
-        let mut config = TickConfig::for_device(DevicePreset::OMNI);
-        config.mapping = a.mapping.clone();
-        let mut t = WholeArmTeleoperator::new(&a.arm, JointSpaceParams::default(), config.clone()).unwrap();
+        let (config, mut t) = teleoperator(a);
         let tolerance = match a.arm.orientation() {
             Orientation::Held { tolerance_rad } => tolerance_rad,
             Orientation::Free => f64::INFINITY,
@@ -626,13 +632,7 @@ fn no_wall_where_the_arm_can_go() {
         let mut p = JointSpaceProxy::new(&a.arm, JointSpaceParams::default()).unwrap();
         let home_tool = a.arm.tool_in_root(a.arm.home());
         let centre = Point3::from(home_tool.translation.vector);
-        let mut seed = 7u64;
-        let mut unit = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut unit = uniform(7);
         let (mut about_home, mut beside_limits, mut slowest) = (0, 0, 0usize);
         while about_home + beside_limits < 48 {
             let beside = about_home >= 24;
@@ -728,19 +728,10 @@ fn no_wall_where_the_arm_can_go() {
 fn the_wall_gives_way_along_its_normal() {
     for a in arms() {
         let (_, k_chain, ..) = oracle_of(a.file);
-        let mut config = TickConfig::for_device(DevicePreset::OMNI);
-        config.mapping = a.mapping.clone();
-        let mut t =
-            WholeArmTeleoperator::new(&a.arm, JointSpaceParams::default(), config.clone()).unwrap();
+        let (config, mut t) = teleoperator(a);
         let home_tool = a.arm.tool_in_root(a.arm.home());
         let centre = Point3::from(home_tool.translation.vector);
-        let mut seed = 7u64;
-        let mut unit = || {
-            seed = seed
-                .wrapping_mul(6364136223846793005)
-                .wrapping_add(1442695040888963407);
-            (seed >> 11) as f64 / (1u64 << 53) as f64
-        };
+        let mut unit = uniform(7);
         let (mut rise, mut turn, mut gave_way, mut springs) = (0.0f64, 0.0f64, 0, 0);
         let mut rests = 0;
         while rests < 24 {
